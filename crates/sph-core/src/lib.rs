@@ -1,0 +1,49 @@
+//! Core types of the sph workspace: the [`Real`] scalar trait, dimension checks, the
+//! structure-of-arrays [`Particles`] store, the CSR [`NeighborList`], the simulation
+//! [`Domain`] (bounded, unbounded or periodic per axis) and the one [`Error`] type.
+//!
+//! Everything here is plain data with validating constructors; the numerical
+//! components (kernels, neighbour finders, schemes, boundary models) live in their own
+//! crates and meet through these types.
+//!
+//! ```
+//! use sph_core::{Particles, SmoothingLength, Vector};
+//!
+//! // Four particles of a 2D lattice of spacing 0.1 at rest, density 1000.
+//! let dx = 0.1_f64;
+//! let x: Vec<Vector<f64, 2>> = (0..4)
+//!     .map(|k| Vector::<f64, 2>::new((k % 2) as f64 * dx, (k / 2) as f64 * dx))
+//!     .collect();
+//! let n = x.len();
+//! let particles = Particles::new(
+//!     x,
+//!     vec![Vector::<f64, 2>::zeros(); n],
+//!     vec![1000.0 * dx * dx; n],
+//!     vec![1000.0; n],
+//!     SmoothingLength::Uniform(1.3 * dx),
+//! )?;
+//! assert_eq!(particles.len(), 4);
+//! # Ok::<(), sph_core::Error>(())
+//! ```
+
+mod dim;
+mod domain;
+mod error;
+mod neighbor_list;
+mod particles;
+mod permutation;
+mod real;
+
+pub use dim::{assert_supported_dim, unit_ball_volume};
+pub use domain::{Axis, Domain};
+pub use error::{Error, Field};
+pub use neighbor_list::NeighborList;
+pub use particles::{ParticleFields, Particles, SmoothingLength};
+pub use permutation::{Permutation, Permute};
+pub use real::Real;
+
+/// A column vector of `D` reals: positions, velocities, gradients.
+pub type Vector<R, const D: usize> = nalgebra::SVector<R, D>;
+
+/// A `D x D` matrix: correction matrices, velocity gradients, stress.
+pub type Matrix<R, const D: usize> = nalgebra::SMatrix<R, D, D>;

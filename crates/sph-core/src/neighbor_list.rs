@@ -1,0 +1,147 @@
+use serde::{Deserialize, Serialize};
+
+use crate::Error;
+
+/// Neighbour lists in compressed sparse row form.
+///
+/// The neighbours of query `i` are `indices[offsets[i]..offsets[i + 1]]`, sorted ascending,
+/// each an index into the source point set (the same set for fluid-fluid lists, another
+/// one such as boundary particles for fluid-boundary lists). Indices are `u32`: SPH sums
+/// walk these arrays several times a step, and half-width indices halve that traffic.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NeighborList {
+    offsets: Vec<u32>,
+    indices: Vec<u32>,
+}
+
+impl NeighborList {
+    /// An empty list (no queries), ready to be filled by a neighbour finder.
+    pub fn new() -> Self {
+        NeighborList {
+            offsets: vec![0],
+            indices: Vec::new(),
+        }
+    }
+
+    /// Builds a list from raw CSR arrays, checking that `offsets` starts at 0, never
+    /// decreases and ends at `indices.len()`, that every index is below `num_sources`, and
+    /// that each row is strictly ascending.
+    pub fn from_raw(
+        offsets: Vec<u32>,
+        indices: Vec<u32>,
+        num_sources: usize,
+    ) -> Result<Self, Error> {
+        let bad = |reason: String| Err(Error::InvalidNeighborList { reason });
+        if offsets.first() != Some(&0) {
+            return bad("offsets must start with 0".into());
+        }
+        if *offsets.last().unwrap_or(&0) as usize != indices.len() {
+            return bad(format!(
+                "last offset {} differs from the {} indices",
+                offsets.last().unwrap_or(&0),
+                indices.len()
+            ));
+        }
+        for (i, w) in offsets.windows(2).enumerate() {
+            if w[0] > w[1] {
+                return bad(format!("offsets decrease at row {i}"));
+            }
+            let row = &indices[w[0] as usize..w[1] as usize];
+            if let Some(&j) = row.iter().find(|&&j| j as usize >= num_sources) {
+                return bad(format!("row {i} names source {j} of {num_sources}"));
+            }
+            if row.windows(2).any(|p| p[0] >= p[1]) {
+                return bad(format!("row {i} is not strictly ascending"));
+            }
+        }
+        Ok(NeighborList { offsets, indices })
+    }
+
+    /// Replaces the contents with already-validated rows (for neighbour finders).
+    ///
+    /// `offsets` and `indices` must satisfy the invariants of [`NeighborList::from_raw`];
+    /// debug builds check them.
+    pub fn set_unchecked(&mut self, offsets: Vec<u32>, indices: Vec<u32>) {
+        debug_assert!(Self::from_raw(offsets.clone(), indices.clone(), usize::MAX).is_ok());
+        self.offsets = offsets;
+        self.indices = indices;
+    }
+
+    /// Mutable access to both arrays, for finders that refill the list in place and keep
+    /// its allocations. The caller must restore the invariants of [`NeighborList::from_raw`].
+    pub fn raw_parts_mut(&mut self) -> (&mut Vec<u32>, &mut Vec<u32>) {
+        (&mut self.offsets, &mut self.indices)
+    }
+
+    /// The number of query points (rows).
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Whether there are no rows.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The neighbours of query `i`, ascending.
+    #[inline(always)]
+    pub fn neighbors(&self, i: usize) -> &[u32] {
+        &self.indices[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    /// The row offsets (`len() + 1` entries).
+    pub fn offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// All neighbour indices, row after row.
+    pub fn indices(&self) -> &[u32] {
+        &self.indices
+    }
+
+    /// The total number of (query, neighbour) pairs.
+    pub fn num_pairs(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// Iterates over the rows.
+    pub fn rows(&self) -> impl ExactSizeIterator<Item = &[u32]> + '_ {
+        self.offsets
+            .windows(2)
+            .map(|w| &self.indices[w[0] as usize..w[1] as usize])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_read_back() {
+        let l = NeighborList::from_raw(vec![0, 2, 2, 3], vec![0, 4, 1], 5).unwrap();
+        assert_eq!(l.len(), 3);
+        assert_eq!(l.neighbors(0), &[0, 4]);
+        assert!(l.neighbors(1).is_empty());
+        assert_eq!(l.rows().map(<[u32]>::len).collect::<Vec<_>>(), vec![2, 0, 1]);
+        assert_eq!(l.num_pairs(), 3);
+    }
+
+    #[test]
+    fn malformed_arrays_are_errors() {
+        for (offsets, indices) in [
+            (vec![1, 2], vec![0, 1]),
+            (vec![0, 3], vec![0, 1]),
+            (vec![0, 2, 1], vec![0, 1]),
+            (vec![0, 2], vec![1, 0]),
+            (vec![0, 2], vec![1, 1]),
+            (vec![0, 1], vec![9]),
+        ] {
+            assert!(
+                NeighborList::from_raw(offsets.clone(), indices.clone(), 5).is_err(),
+                "accepted {offsets:?} {indices:?}"
+            );
+        }
+    }
+}
