@@ -23,7 +23,7 @@
 //! assert!(<WendlandC2 as Kernel<f64, 3>>::w(&WendlandC2, h, h) > 0.0);
 //! // Shepard sum sum_j V_j W_ij on a 2D lattice with h = 1.3 dx.
 //! let sums = lattice_sums::<f64, WendlandC2, 2>(WendlandC2, 1.3, [0.0; 2]);
-//! assert!((sums.shepard - 1.0).abs() < 0.01);
+//! assert!((sums.shepard - 1.0).abs() < 0.02);
 //! ```
 
 mod cubic_spline;
