@@ -155,6 +155,16 @@ pub enum Error {
         /// The count.
         count: usize,
     },
+    /// A per-query search radius larger than the radius the finder was built for.
+    #[error("search radius {radius} of query {index} exceeds the radius {built} the finder was built for")]
+    RadiusAboveBuilt {
+        /// The query index.
+        index: usize,
+        /// Its radius.
+        radius: f64,
+        /// The built radius.
+        built: f64,
+    },
     /// A query made before the finder was built over a point set.
     #[error("the neighbour finder has not been built over a point set")]
     NotBuilt,

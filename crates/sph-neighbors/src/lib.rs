@@ -1,0 +1,246 @@
+//! Neighbour search for SPH: which points lie within a radius of each query point.
+//!
+//! A [`NeighborSearch`] builds an index over a point set for a search radius, answers
+//! "all points within r of q", and fills a CSR [`NeighborList`] for a whole query set (the
+//! same set, or another one such as boundary particles), in parallel and bit-identically
+//! for any number of threads. Three finders, one contract:
+//!
+//! - [`BruteForce`]: the O(N^2) reference every other finder is tested against;
+//! - [`CellGrid`]: a uniform grid of cells no smaller than the radius, filled by a counting
+//!   sort; the fast default, with an optional Z-order (Morton) [`Permutation`] for
+//!   callers to reorder their particles by;
+//! - [`KdTree`]: a `kiddo` k-d tree, suited to strongly varying smoothing lengths.
+//!
+//! **The neighbour rule**, the same in every finder: point `j` is a neighbour of query `q`
+//! for radius `r` exactly when `d . d <= r * r`, where `d = domain.separation(q, x_j)` is
+//! the minimum-image separation ([`Domain::separation`]) and both sides are evaluated in
+//! the precision `R`. A point at exactly distance `r` is a neighbour, and so is the query
+//! point itself. Rows of the CSR list are sorted by ascending index. Periodic axes require
+//! `r <= L / 2`, so each neighbour appears once.
+//!
+//! ```
+//! use sph_core::{Domain, NeighborList, Vector};
+//! use sph_neighbors::{CellGrid, NeighborSearch};
+//!
+//! let points: Vec<Vector<f64, 2>> =
+//!     (0..100).map(|k| Vector::<f64, 2>::new((k % 10) as f64, (k / 10) as f64)).collect();
+//! let mut grid = CellGrid::new(Domain::unbounded());
+//! grid.build(&points, 1.0)?;
+//! let mut list = NeighborList::new();
+//! grid.fill(&points, &mut list)?;
+//! // An interior lattice point has itself and four neighbours at distance exactly 1.
+//! assert_eq!(list.neighbors(55), &[45, 54, 55, 56, 65]);
+//! # Ok::<(), sph_core::Error>(())
+//! ```
+
+mod brute_force;
+mod cell_grid;
+mod kd_tree;
+
+pub use brute_force::BruteForce;
+pub use cell_grid::CellGrid;
+pub use kd_tree::KdTree;
+
+use rayon::prelude::*;
+use sph_core::{Domain, Error, Field, NeighborList, Permutation, Real, Vector};
+
+/// A spatial index over a point set that answers fixed-radius neighbour queries.
+///
+/// Implementations must follow the neighbour rule of the crate docs exactly (the
+/// `sph-tests` suite checks it against [`BruteForce`]). Only
+/// [`NeighborSearch::for_each_within_radius`] has to be written; CSR fills are derived.
+pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
+    /// Indexes `points` for queries of radius up to `radius`, reusing earlier storage.
+    ///
+    /// Errors: a non-finite point or one outside the domain, a radius that is not positive
+    /// and finite or exceeds half a period, more than `u32::MAX` points. On error the finder
+    /// holds no points.
+    fn build(&mut self, points: &[Vector<R, D>], radius: R) -> Result<(), Error>;
+
+    /// The domain whose minimum-image separation defines distance.
+    fn domain(&self) -> &Domain<R, D>;
+
+    /// The radius the index was built for (`None` before a successful build).
+    fn radius(&self) -> Option<R>;
+
+    /// The number of indexed points.
+    fn num_points(&self) -> usize;
+
+    /// Calls `visit(j)` once for every indexed point `j` within `radius` of `q`, in no
+    /// particular order. `radius` must not exceed the built radius and `q` must be finite
+    /// and inside the domain; callers that cannot promise this use the checked fills.
+    fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, visit: F);
+
+    /// [`NeighborSearch::for_each_within_radius`] at the built radius.
+    #[inline]
+    fn for_each_within<F: FnMut(u32)>(&self, q: &Vector<R, D>, visit: F) {
+        if let Some(r) = self.radius() {
+            self.for_each_within_radius(q, r, visit);
+        }
+    }
+
+    /// The points within the built radius of `q`, ascending, into `out` (cleared first).
+    fn query(&self, q: &Vector<R, D>, out: &mut Vec<u32>) -> Result<(), Error> {
+        let radius = self.radius().ok_or(Error::NotBuilt)?;
+        self.domain().check_points(std::slice::from_ref(q), Field::QueryPoint)?;
+        out.clear();
+        self.for_each_within_radius(q, radius, |j| out.push(j));
+        out.sort_unstable();
+        Ok(())
+    }
+
+    /// Fills `list` with one sorted row per query point, at the built radius.
+    fn fill(&self, queries: &[Vector<R, D>], list: &mut NeighborList) -> Result<(), Error>
+    where
+        Self: Sized,
+    {
+        let radius = self.radius().ok_or(Error::NotBuilt)?;
+        self.domain().check_points(queries, Field::QueryPoint)?;
+        fill_rows(self, queries, |_| radius, list)
+    }
+
+    /// Fills `list` with one sorted row per query point, query `i` using `radii[i]` (for
+    /// variable smoothing lengths). Every radius must be positive, finite and at most the
+    /// built radius.
+    fn fill_with_radii(
+        &self,
+        queries: &[Vector<R, D>],
+        radii: &[R],
+        list: &mut NeighborList,
+    ) -> Result<(), Error>
+    where
+        Self: Sized,
+    {
+        let built = self.radius().ok_or(Error::NotBuilt)?;
+        if radii.len() != queries.len() {
+            return Err(Error::LengthMismatch {
+                field: Field::SearchRadius,
+                expected: queries.len(),
+                found: radii.len(),
+            });
+        }
+        for (index, &r) in radii.iter().enumerate() {
+            if !r.finite() {
+                return Err(Error::NonFinite {
+                    field: Field::SearchRadius,
+                    index,
+                    component: 0,
+                    value: r.to_f64(),
+                });
+            }
+            if r <= R::zero() {
+                return Err(Error::NonPositive {
+                    field: Field::SearchRadius,
+                    index,
+                    value: r.to_f64(),
+                });
+            }
+            if r > built {
+                return Err(Error::RadiusAboveBuilt {
+                    index,
+                    radius: r.to_f64(),
+                    built: built.to_f64(),
+                });
+            }
+        }
+        self.domain().check_points(queries, Field::QueryPoint)?;
+        fill_rows(self, queries, |i| radii[i], list)
+    }
+}
+
+/// The neighbour rule: squared separation at most the squared radius, in `R`.
+#[inline(always)]
+pub(crate) fn is_neighbor<R: Real, const D: usize>(d: &Vector<R, D>, radius: R) -> bool {
+    d.norm_squared() <= radius * radius
+}
+
+/// Queries per parallel task: large enough to amortise scheduling, small enough to balance.
+const CHUNK: usize = 512;
+
+/// Builds the CSR rows chunk by chunk in parallel, then concatenates them in query order,
+/// so the result does not depend on how rayon schedules the chunks.
+fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
+    finder: &N,
+    queries: &[Vector<R, D>],
+    radius_of: impl Fn(usize) -> R + Sync,
+    list: &mut NeighborList,
+) -> Result<(), Error> {
+    if u32::try_from(queries.len()).is_err() {
+        return Err(Error::IndexOverflow {
+            what: "query points",
+            count: queries.len(),
+        });
+    }
+    let chunks: Vec<(Vec<u32>, Vec<u32>)> = queries
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut counts = Vec::with_capacity(chunk.len());
+            let mut indices = Vec::with_capacity(chunk.len() * 32);
+            for (k, q) in chunk.iter().enumerate() {
+                let start = indices.len();
+                finder.for_each_within_radius(q, radius_of(c * CHUNK + k), |j| indices.push(j));
+                indices[start..].sort_unstable();
+                counts.push((indices.len() - start) as u32);
+            }
+            (counts, indices)
+        })
+        .collect();
+    let total: usize = chunks.iter().map(|(_, idx)| idx.len()).sum();
+    if u32::try_from(total).is_err() {
+        return Err(Error::IndexOverflow {
+            what: "neighbour pairs",
+            count: total,
+        });
+    }
+    let (offsets, indices) = list.raw_parts_mut();
+    offsets.clear();
+    offsets.reserve(queries.len() + 1);
+    offsets.push(0);
+    indices.clear();
+    indices.reserve(total);
+    let mut running = 0u32;
+    for (counts, idx) in &chunks {
+        for &c in counts {
+            running += c;
+            offsets.push(running);
+        }
+        indices.extend_from_slice(idx);
+    }
+    Ok(())
+}
+
+/// Checks the inputs of a build; shared by every finder so their errors agree.
+pub(crate) fn check_build<R: Real, const D: usize>(
+    domain: &Domain<R, D>,
+    points: &[Vector<R, D>],
+    radius: R,
+) -> Result<(), Error> {
+    domain.check_radius(radius)?;
+    if u32::try_from(points.len()).is_err() {
+        return Err(Error::IndexOverflow {
+            what: "points",
+            count: points.len(),
+        });
+    }
+    domain.check_points(points, Field::Position)
+}
+
+/// Interleaves the bits of per-axis cell coordinates into a Z-order (Morton) key.
+pub(crate) fn morton_key<const D: usize>(cell: [u32; D]) -> u64 {
+    let bits = 64 / D as u32;
+    let mut key = 0u64;
+    for b in 0..bits {
+        for (k, &c) in cell.iter().enumerate() {
+            key |= u64::from((c >> b) & 1) << (b as usize * D + k);
+        }
+    }
+    key
+}
+
+/// Sorts point indices by a key, ties by index, into a gather permutation.
+pub(crate) fn permutation_by_key(keys: &[u64]) -> Permutation {
+    let mut order: Vec<u32> = (0..keys.len() as u32).collect();
+    order.par_sort_unstable_by_key(|&i| (keys[i as usize], i));
+    Permutation::new(order).expect("a sorted index range is a permutation")
+}
