@@ -1,0 +1,5 @@
+//! The workspace's own components through the reusable suites, and proof that the suites
+//! reject wrong components.
+
+mod kernels;
+mod neighbors;
