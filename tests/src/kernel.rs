@@ -170,17 +170,23 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
     });
     let h_range = 0.01_f64..10.0;
 
-    run_property(name, "normalisation", config.cases.min(32), h_range.clone(), |h| {
-        let err = (kernel_integral::<R, K, D>(kernel, h) - 1.0).abs();
-        let mut rep = report.borrow_mut();
-        rep.integral_error = rep.integral_error.max(err);
-        prop_assert!(
-            err <= config.integral_tolerance,
-            "|integral W - 1| = {err:.3e} > {:.1e} at h = {h}",
-            config.integral_tolerance
-        );
-        Ok(())
-    })?;
+    run_property(
+        name,
+        "normalisation",
+        config.cases.min(32),
+        h_range.clone(),
+        |h| {
+            let err = (kernel_integral::<R, K, D>(kernel, h) - 1.0).abs();
+            let mut rep = report.borrow_mut();
+            rep.integral_error = rep.integral_error.max(err);
+            prop_assert!(
+                err <= config.integral_tolerance,
+                "|integral W - 1| = {err:.3e} > {:.1e} at h = {h}",
+                config.integral_tolerance
+            );
+            Ok(())
+        },
+    )?;
 
     run_property(
         name,
@@ -247,7 +253,8 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
         |(h, q)| {
             let hr = R::of(h);
             let e = step * h;
-            let fd = (kernel.w(R::of(q * h + e), hr).to_f64() - kernel.w(R::of(q * h - e), hr).to_f64())
+            let fd = (kernel.w(R::of(q * h + e), hr).to_f64()
+                - kernel.w(R::of(q * h - e), hr).to_f64())
                 / (2.0 * e);
             let dw = kernel.dw_dr(R::of(q * h), hr).to_f64();
             let scale = peak / h.powi(D as i32 + 1);
@@ -267,7 +274,12 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
         name,
         "gradient",
         config.cases,
-        (h_range.clone(), 0.0..1.2 * support, -1.0..1.0f64, -1.0..1.0f64),
+        (
+            h_range.clone(),
+            0.0..1.2 * support,
+            -1.0..1.0f64,
+            -1.0..1.0f64,
+        ),
         |(h, q, a, b)| {
             let u = unit_vector::<D>(&[a, b]);
             let r_ij = Vector::<R, D>::from_fn(|k, _| R::of(u[k] * q * h));
@@ -280,7 +292,10 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
                 "grad W(r_ij) = {g:?} but grad W(-r_ij) = {gm:?}"
             );
             if r <= R::EPSILON * hr {
-                prop_assert!(g == Vector::<R, D>::zeros(), "grad W = {g:?} at r = {r} (inside the r -> 0 guard)");
+                prop_assert!(
+                    g == Vector::<R, D>::zeros(),
+                    "grad W = {g:?} at r = {r} (inside the r -> 0 guard)"
+                );
                 return Ok(());
             }
             let dw = kernel.dw_dr(r, hr).to_f64();
@@ -326,16 +341,22 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
         },
     )?;
 
-    run_property(name, "node gradient sum", config.cases.min(32), lo..=hi, |ratio| {
-        let g = lattice_sums::<R, K, D>(kernel, ratio, [0.0; D]).gradient_error();
-        let mut rep = report.borrow_mut();
-        rep.node_gradient_error = rep.node_gradient_error.max(g);
-        prop_assert!(
-            g <= config.node_gradient_tolerance,
-            "|h sum V grad W| = {g:.3e} at a node, h/dx = {ratio}"
-        );
-        Ok(())
-    })?;
+    run_property(
+        name,
+        "node gradient sum",
+        config.cases.min(32),
+        lo..=hi,
+        |ratio| {
+            let g = lattice_sums::<R, K, D>(kernel, ratio, [0.0; D]).gradient_error();
+            let mut rep = report.borrow_mut();
+            rep.node_gradient_error = rep.node_gradient_error.max(g);
+            prop_assert!(
+                g <= config.node_gradient_tolerance,
+                "|h sum V grad W| = {g:.3e} at a node, h/dx = {ratio}"
+            );
+            Ok(())
+        },
+    )?;
 
     Ok(report.into_inner())
 }

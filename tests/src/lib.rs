@@ -70,7 +70,11 @@ pub struct PropertyFailure {
 
 impl std::fmt::Display for PropertyFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}: property '{}' failed: {}", self.component, self.property, self.detail)
+        write!(
+            f,
+            "{}: property '{}' failed: {}",
+            self.component, self.property, self.detail
+        )
     }
 }
 

@@ -102,86 +102,136 @@ where
         })
         .collect();
     let strategy = (kinds(), 1..=config.max_points, any::<u8>(), any::<u64>());
-    run_property(name, "matches brute force", config.cases, strategy, |(kind, n, axes, seed)| {
-        let set = PointSet::<R, D>::generate(kind, n, axes, seed);
-        let mut brute = BruteForce::new(set.domain);
-        let mut finder = make(set.domain);
-        brute.build(&set.points, set.radius).map_err(|e| TestCaseError::fail(format!("brute force build: {e}")))?;
-        finder.build(&set.points, set.radius).map_err(|e| TestCaseError::fail(format!("build: {e}")))?;
-        let (mut expected, mut got) = (NeighborList::new(), NeighborList::new());
+    run_property(
+        name,
+        "matches brute force",
+        config.cases,
+        strategy,
+        |(kind, n, axes, seed)| {
+            let set = PointSet::<R, D>::generate(kind, n, axes, seed);
+            let mut brute = BruteForce::new(set.domain);
+            let mut finder = make(set.domain);
+            brute
+                .build(&set.points, set.radius)
+                .map_err(|e| TestCaseError::fail(format!("brute force build: {e}")))?;
+            finder
+                .build(&set.points, set.radius)
+                .map_err(|e| TestCaseError::fail(format!("build: {e}")))?;
+            let (mut expected, mut got) = (NeighborList::new(), NeighborList::new());
 
-        let compare = |what: &str, expected: &NeighborList, got: &NeighborList| {
-            if let Some(diff) = first_difference(expected, got) {
-                return Err(TestCaseError::fail(format!("{what}: {diff}")));
+            let compare = |what: &str, expected: &NeighborList, got: &NeighborList| {
+                if let Some(diff) = first_difference(expected, got) {
+                    return Err(TestCaseError::fail(format!("{what}: {diff}")));
+                }
+                let mut rep = report.borrow_mut();
+                rep.pairs += expected.num_pairs();
+                rep.max_row = rep
+                    .max_row
+                    .max(expected.rows().map(<[u32]>::len).max().unwrap_or(0));
+                Ok(())
+            };
+
+            brute
+                .fill(&set.points, &mut expected)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            finder
+                .fill(&set.points, &mut got)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            compare("indexed set", &expected, &got)?;
+            let r2 = set.radius * set.radius;
+            let at_radius = (0..expected.len())
+                .flat_map(|i| expected.neighbors(i).iter().map(move |&j| (i, j as usize)))
+                .filter(|&(i, j)| {
+                    set.domain
+                        .separation(&set.points[i], &set.points[j])
+                        .norm_squared()
+                        == r2
+                })
+                .count();
+            report.borrow_mut().pairs_at_radius += at_radius;
+
+            let mut row = Vec::new();
+            for (i, q) in set.points.iter().enumerate().take(8) {
+                finder
+                    .query(q, &mut row)
+                    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                prop_assert_eq!(
+                    &row[..],
+                    expected.neighbors(i),
+                    "single query of point {}",
+                    i
+                );
             }
-            let mut rep = report.borrow_mut();
-            rep.pairs += expected.num_pairs();
-            rep.max_row = rep.max_row.max(expected.rows().map(<[u32]>::len).max().unwrap_or(0));
+
+            brute
+                .fill(&set.queries, &mut expected)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            finder
+                .fill(&set.queries, &mut got)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            compare("other query set", &expected, &got)?;
+
+            brute
+                .fill_with_radii(&set.points, &set.radii, &mut expected)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            finder
+                .fill_with_radii(&set.points, &set.radii, &mut got)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            compare("per-query radii", &expected, &got)?;
+
+            // Rebuilding the same finder over part of the set must forget the old points.
+            let half = &set.points[..set.points.len().div_ceil(2)];
+            brute
+                .build(half, set.radius)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            finder
+                .build(half, set.radius)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            brute
+                .fill(&set.points, &mut expected)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            finder
+                .fill(&set.points, &mut got)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            compare("after rebuild", &expected, &got)?;
+
+            report.borrow_mut().cases += 1;
             Ok(())
-        };
-
-        brute.fill(&set.points, &mut expected).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        finder.fill(&set.points, &mut got).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        compare("indexed set", &expected, &got)?;
-        let r2 = set.radius * set.radius;
-        let at_radius = (0..expected.len())
-            .flat_map(|i| expected.neighbors(i).iter().map(move |&j| (i, j as usize)))
-            .filter(|&(i, j)| set.domain.separation(&set.points[i], &set.points[j]).norm_squared() == r2)
-            .count();
-        report.borrow_mut().pairs_at_radius += at_radius;
-
-        let mut row = Vec::new();
-        for (i, q) in set.points.iter().enumerate().take(8) {
-            finder.query(q, &mut row).map_err(|e| TestCaseError::fail(e.to_string()))?;
-            prop_assert_eq!(&row[..], expected.neighbors(i), "single query of point {}", i);
-        }
-
-        brute.fill(&set.queries, &mut expected).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        finder.fill(&set.queries, &mut got).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        compare("other query set", &expected, &got)?;
-
-        brute
-            .fill_with_radii(&set.points, &set.radii, &mut expected)
-            .map_err(|e| TestCaseError::fail(e.to_string()))?;
-        finder
-            .fill_with_radii(&set.points, &set.radii, &mut got)
-            .map_err(|e| TestCaseError::fail(e.to_string()))?;
-        compare("per-query radii", &expected, &got)?;
-
-        // Rebuilding the same finder over part of the set must forget the old points.
-        let half = &set.points[..set.points.len().div_ceil(2)];
-        brute.build(half, set.radius).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        finder.build(half, set.radius).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        brute.fill(&set.points, &mut expected).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        finder.fill(&set.points, &mut got).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        compare("after rebuild", &expected, &got)?;
-
-        report.borrow_mut().cases += 1;
-        Ok(())
-    })?;
+        },
+    )?;
 
     let strategy = (kinds(), 1..=config.max_points, any::<u8>(), any::<u64>());
-    run_property(name, "thread independence", config.cases.min(12), strategy, |(kind, n, axes, seed)| {
-        let set = PointSet::<R, D>::generate(kind, n, axes, seed);
-        let lists: Vec<Result<NeighborList, Error>> = pools
-            .iter()
-            .map(|pool| {
-                let mut finder = make(set.domain);
-                let mut list = NeighborList::new();
-                pool.install(|| {
-                    finder.build(&set.points, set.radius)?;
-                    finder.fill(&set.points, &mut list)
-                })?;
-                Ok(list)
-            })
-            .collect();
-        let first = lists[0].as_ref().map_err(|e| TestCaseError::fail(e.to_string()))?;
-        for (list, threads) in lists[1..].iter().zip([2, 4]) {
-            let list = list.as_ref().map_err(|e| TestCaseError::fail(e.to_string()))?;
-            prop_assert!(list == first, "{} threads differ from 1 thread", threads);
-        }
-        Ok(())
-    })?;
+    run_property(
+        name,
+        "thread independence",
+        config.cases.min(12),
+        strategy,
+        |(kind, n, axes, seed)| {
+            let set = PointSet::<R, D>::generate(kind, n, axes, seed);
+            let lists: Vec<Result<NeighborList, Error>> = pools
+                .iter()
+                .map(|pool| {
+                    let mut finder = make(set.domain);
+                    let mut list = NeighborList::new();
+                    pool.install(|| {
+                        finder.build(&set.points, set.radius)?;
+                        finder.fill(&set.points, &mut list)
+                    })?;
+                    Ok(list)
+                })
+                .collect();
+            let first = lists[0]
+                .as_ref()
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            for (list, threads) in lists[1..].iter().zip([2, 4]) {
+                let list = list
+                    .as_ref()
+                    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                prop_assert!(list == first, "{} threads differ from 1 thread", threads);
+            }
+            Ok(())
+        },
+    )?;
 
     check_input_errors::<R, N, D>(name, &make)?;
     Ok(report.into_inner())
@@ -202,19 +252,31 @@ fn check_input_errors<R: Real, N: NeighborSearch<R, D>, const D: usize>(
     let mut finder = make(Domain::unbounded());
     let mut list = NeighborList::new();
     if !matches!(finder.fill(&good, &mut list), Err(Error::NotBuilt)) {
-        return Err(fail("a fill before any build was not Error::NotBuilt".into()));
+        return Err(fail(
+            "a fill before any build was not Error::NotBuilt".into(),
+        ));
     }
     for bad in [f64::NAN, f64::INFINITY] {
         let mut points = good.clone();
         points[3][D - 1] = R::of(bad);
         match finder.build(&points, R::one()) {
             Err(Error::NonFinite { index: 3, .. }) => {}
-            other => return Err(fail(format!("a point with {bad} gave {other:?}, not NonFinite at 3"))),
+            other => {
+                return Err(fail(format!(
+                    "a point with {bad} gave {other:?}, not NonFinite at 3"
+                )));
+            }
         }
-        finder.build(&good, R::one()).map_err(|e| fail(e.to_string()))?;
+        finder
+            .build(&good, R::one())
+            .map_err(|e| fail(e.to_string()))?;
         match finder.fill(&points, &mut list) {
             Err(Error::NonFinite { index: 3, .. }) => {}
-            other => return Err(fail(format!("a query with {bad} gave {other:?}, not NonFinite at 3"))),
+            other => {
+                return Err(fail(format!(
+                    "a query with {bad} gave {other:?}, not NonFinite at 3"
+                )));
+            }
         }
     }
     for radius in [0.0, -1.0, f64::NAN, f64::INFINITY] {
@@ -222,18 +284,25 @@ fn check_input_errors<R: Real, N: NeighborSearch<R, D>, const D: usize>(
             return Err(fail(format!("radius {radius} was accepted")));
         }
     }
-    finder.build(&good, R::one()).map_err(|e| fail(e.to_string()))?;
+    finder
+        .build(&good, R::one())
+        .map_err(|e| fail(e.to_string()))?;
     let mut radii = vec![R::one(); good.len()];
     radii[2] = R::of(2.0);
     if finder.fill_with_radii(&good, &radii, &mut list).is_ok() {
-        return Err(fail("a per-query radius above the built radius was accepted".into()));
+        return Err(fail(
+            "a per-query radius above the built radius was accepted".into(),
+        ));
     }
     radii[2] = R::zero();
     if finder.fill_with_radii(&good, &radii, &mut list).is_ok() {
         return Err(fail("a zero per-query radius was accepted".into()));
     }
-    let unit = Domain::periodic(Vector::<R, D>::zeros(), Vector::<R, D>::from_element(R::one()))
-        .map_err(|e| fail(e.to_string()))?;
+    let unit = Domain::periodic(
+        Vector::<R, D>::zeros(),
+        Vector::<R, D>::from_element(R::one()),
+    )
+    .map_err(|e| fail(e.to_string()))?;
     let mut periodic = make(unit);
     match periodic.build(&good, R::of(0.75)) {
         Err(Error::RadiusExceedsHalfPeriod { .. }) => {}
@@ -242,7 +311,9 @@ fn check_input_errors<R: Real, N: NeighborSearch<R, D>, const D: usize>(
     let mut outside = good.clone();
     outside[1][0] = R::of(1.5);
     match periodic.build(&outside, R::of(0.25)) {
-        Err(Error::OutsideDomain { index: 1, axis: 0, .. }) => {}
+        Err(Error::OutsideDomain {
+            index: 1, axis: 0, ..
+        }) => {}
         other => return Err(fail(format!("a point outside the box gave {other:?}"))),
     }
     Ok(())

@@ -82,14 +82,18 @@ impl<R: Real, const D: usize> PointSet<R, D> {
             PointSetKind::Uniform | PointSetKind::Coincident => {
                 let per_point = 1.0 / n as f64;
                 let target = 2.0 + rng.unit() * 30.0;
-                let r = (target * per_point / sph_core::unit_ball_volume::<D>()).powf(1.0 / D as f64);
-                let pts = (0..n).map(|_| std::array::from_fn(|_| rng.unit())).collect();
+                let r =
+                    (target * per_point / sph_core::unit_ball_volume::<D>()).powf(1.0 / D as f64);
+                let pts = (0..n)
+                    .map(|_| std::array::from_fn(|_| rng.unit()))
+                    .collect();
                 (1.0, r.min(0.5), pts)
             }
             PointSetKind::Clustered => {
                 let clusters = 1 + rng.below(4) as usize;
-                let centres: Vec<[f64; D]> =
-                    (0..clusters).map(|_| std::array::from_fn(|_| rng.unit())).collect();
+                let centres: Vec<[f64; D]> = (0..clusters)
+                    .map(|_| std::array::from_fn(|_| rng.unit()))
+                    .collect();
                 let spread = 0.002 + 0.05 * rng.unit();
                 let pts = (0..n)
                     .map(|i| {

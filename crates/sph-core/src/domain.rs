@@ -57,13 +57,14 @@ impl<R: Real, const D: usize> TryFrom<DomainRepr<R>> for Domain<R, D> {
     type Error = Error;
 
     fn try_from(repr: DomainRepr<R>) -> Result<Self, Error> {
-        let axes: [Axis<R>; D] = repr.axes.try_into().map_err(|axes: Vec<Axis<R>>| {
-            Error::LengthMismatch {
-                field: Field::Position,
-                expected: D,
-                found: axes.len(),
-            }
-        })?;
+        let axes: [Axis<R>; D] =
+            repr.axes
+                .try_into()
+                .map_err(|axes: Vec<Axis<R>>| Error::LengthMismatch {
+                    field: Field::Position,
+                    expected: D,
+                    found: axes.len(),
+                })?;
         Domain::new(axes)
     }
 }
@@ -134,9 +135,7 @@ impl<R: Real, const D: usize> Domain<R, D> {
 
     /// Whether any axis is periodic.
     pub fn has_periodic_axis(&self) -> bool {
-        self.axes
-            .iter()
-            .any(|a| matches!(a, Axis::Periodic { .. }))
+        self.axes.iter().any(|a| matches!(a, Axis::Periodic { .. }))
     }
 
     /// The separation `x_i - x_j`, taking the minimum image along periodic axes.
@@ -252,7 +251,10 @@ mod tests {
             },
         ])
         .unwrap();
-        let s = d.separation(&Vector::<f64, 2>::new(0.95, 0.9), &Vector::<f64, 2>::new(0.05, 0.1));
+        let s = d.separation(
+            &Vector::<f64, 2>::new(0.95, 0.9),
+            &Vector::<f64, 2>::new(0.05, 0.1),
+        );
         assert!((s[0] + 0.1).abs() < 1e-12, "periodic component {}", s[0]);
         assert!((s[1] - 0.8).abs() < 1e-12, "bounded component {}", s[1]);
     }
@@ -277,7 +279,11 @@ mod tests {
             .unwrap();
         assert!(matches!(
             d.check_points(&[Vector::<f64, 1>::new(1.0)], Field::Position),
-            Err(Error::OutsideDomain { index: 0, axis: 0, .. })
+            Err(Error::OutsideDomain {
+                index: 0,
+                axis: 0,
+                ..
+            })
         ));
         assert!(matches!(
             d.check_radius(0.6),
@@ -288,8 +294,9 @@ mod tests {
 
     #[test]
     fn serde_round_trip_checks_dimension() {
-        let d = Domain::<f64, 2>::bounded(Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(2.0, 1.0))
-            .unwrap();
+        let d =
+            Domain::<f64, 2>::bounded(Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(2.0, 1.0))
+                .unwrap();
         let json = serde_json::to_string(&d).unwrap();
         let back: Domain<f64, 2> = serde_json::from_str(&json).unwrap();
         assert_eq!(back, d);

@@ -93,7 +93,9 @@ pub enum Error {
         value: f64,
     },
     /// A domain whose bounds are not finite or not increasing along an axis.
-    #[error("domain axis {axis}: lower bound {lower} must be finite and below the upper bound {upper}")]
+    #[error(
+        "domain axis {axis}: lower bound {lower} must be finite and below the upper bound {upper}"
+    )]
     InvalidDomain {
         /// The axis.
         axis: usize,
@@ -103,7 +105,9 @@ pub enum Error {
         upper: f64,
     },
     /// A point outside a bounded (or periodic) domain.
-    #[error("point {index} lies outside the domain on axis {axis}: {value} not in [{lower}, {upper}]")]
+    #[error(
+        "point {index} lies outside the domain on axis {axis}: {value} not in [{lower}, {upper}]"
+    )]
     OutsideDomain {
         /// The point index.
         index: usize,
@@ -156,7 +160,9 @@ pub enum Error {
         count: usize,
     },
     /// A per-query search radius larger than the radius the finder was built for.
-    #[error("search radius {radius} of query {index} exceeds the radius {built} the finder was built for")]
+    #[error(
+        "search radius {radius} of query {index} exceeds the radius {built} the finder was built for"
+    )]
     RadiusAboveBuilt {
         /// The query index.
         index: usize,

@@ -124,7 +124,10 @@ mod tests {
         assert_eq!(l.len(), 3);
         assert_eq!(l.neighbors(0), &[0, 4]);
         assert!(l.neighbors(1).is_empty());
-        assert_eq!(l.rows().map(<[u32]>::len).collect::<Vec<_>>(), vec![2, 0, 1]);
+        assert_eq!(
+            l.rows().map(<[u32]>::len).collect::<Vec<_>>(),
+            vec![2, 0, 1]
+        );
         assert_eq!(l.num_pairs(), 3);
     }
 

@@ -86,7 +86,10 @@ fn check_len(field: Field, expected: usize, found: usize) -> Result<(), Error> {
     }
 }
 
-fn check_vectors<R: Real, const D: usize>(field: Field, values: &[Vector<R, D>]) -> Result<(), Error> {
+fn check_vectors<R: Real, const D: usize>(
+    field: Field,
+    values: &[Vector<R, D>],
+) -> Result<(), Error> {
     for (index, value) in values.iter().enumerate() {
         if let Some(component) = (0..D).find(|&k| !value[k].finite()) {
             return Err(Error::NonFinite {
@@ -323,7 +326,13 @@ mod tests {
 
     #[test]
     fn bad_input_names_field_and_particle() {
-        let e = Particles::<f64, 2>::new(vec![], vec![], vec![], vec![], SmoothingLength::Uniform(1.0));
+        let e = Particles::<f64, 2>::new(
+            vec![],
+            vec![],
+            vec![],
+            vec![],
+            SmoothingLength::Uniform(1.0),
+        );
         assert!(matches!(e, Err(Error::Empty { .. })));
         let e = Particles::new(
             vec![V::zeros(), V::new(f64::NAN, 0.0)],
@@ -334,7 +343,12 @@ mod tests {
         );
         assert!(matches!(
             e,
-            Err(Error::NonFinite { field: Field::Position, index: 1, component: 0, .. })
+            Err(Error::NonFinite {
+                field: Field::Position,
+                index: 1,
+                component: 0,
+                ..
+            })
         ));
         let e = Particles::new(
             vec![V::zeros(); 2],
@@ -343,7 +357,14 @@ mod tests {
             vec![1.0; 2],
             SmoothingLength::Uniform(1.0),
         );
-        assert!(matches!(e, Err(Error::NonPositive { field: Field::Mass, index: 1, .. })));
+        assert!(matches!(
+            e,
+            Err(Error::NonPositive {
+                field: Field::Mass,
+                index: 1,
+                ..
+            })
+        ));
         let e = Particles::new(
             vec![V::zeros(); 2],
             vec![V::zeros(); 2],
@@ -351,7 +372,14 @@ mod tests {
             vec![1.0; 2],
             SmoothingLength::PerParticle(vec![1.0, 0.0]),
         );
-        assert!(matches!(e, Err(Error::NonPositive { field: Field::SmoothingLength, index: 1, .. })));
+        assert!(matches!(
+            e,
+            Err(Error::NonPositive {
+                field: Field::SmoothingLength,
+                index: 1,
+                ..
+            })
+        ));
         let e = Particles::new(
             vec![V::zeros(); 2],
             vec![V::zeros(); 3],
@@ -359,7 +387,14 @@ mod tests {
             vec![1.0; 2],
             SmoothingLength::Uniform(1.0),
         );
-        assert!(matches!(e, Err(Error::LengthMismatch { field: Field::Velocity, expected: 2, found: 3 })));
+        assert!(matches!(
+            e,
+            Err(Error::LengthMismatch {
+                field: Field::Velocity,
+                expected: 2,
+                found: 3
+            })
+        ));
     }
 
     #[test]

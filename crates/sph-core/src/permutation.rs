@@ -132,7 +132,10 @@ mod tests {
         let p = Permutation::identity(3);
         assert!(matches!(
             p.apply(&mut [1, 2]),
-            Err(Error::PermutationLength { permutation: 3, len: 2 })
+            Err(Error::PermutationLength {
+                permutation: 3,
+                len: 2
+            })
         ));
     }
 }

@@ -21,7 +21,11 @@ impl<R: Real, const D: usize> Kernel<R, D> for CubicSpline {
 
     #[inline(always)]
     fn sigma() -> f64 {
-        per_dim::<D>(2.0 / 3.0, 10.0 / (7.0 * std::f64::consts::PI), 1.0 / std::f64::consts::PI)
+        per_dim::<D>(
+            2.0 / 3.0,
+            10.0 / (7.0 * std::f64::consts::PI),
+            1.0 / std::f64::consts::PI,
+        )
     }
 
     #[inline(always)]

@@ -5,7 +5,7 @@
 //! support radius in units of `h`. The [`Kernel`] trait derives from these
 //!
 //! ```text
-//! W(r, h)      = sigma_D / h^D       f(r / h)             for r / h < support, else 0
+//! W(r, h)      = sigma_D / h^D       f(r / h)             for r < support * h, else 0
 //! dW/dr(r, h)  = sigma_D / h^(D + 1) f'(r / h)
 //! grad_i W_ij  = dW/dr (r_ij) r_ij / |r_ij|,   r_ij = x_i - x_j,   0 at r_ij = 0
 //! ```
@@ -45,8 +45,11 @@ use sph_core::{Real, Vector};
 ///
 /// Implementors provide the shape (`f`, `df_dq`, `sigma`, [`Kernel::SUPPORT`],
 /// [`Kernel::NAME`]); the evaluation methods are derived and should not be overridden.
-/// `f` and `df_dq` are only called for `0 <= q < SUPPORT`.
-pub trait Kernel<R: Real, const D: usize>: Copy + Default + std::fmt::Debug + Send + Sync + 'static {
+/// `f` and `df_dq` are only called for `0 <= q <= SUPPORT` (`q` can round up to
+/// `SUPPORT` just inside the support radius).
+pub trait Kernel<R: Real, const D: usize>:
+    Copy + Default + std::fmt::Debug + Send + Sync + 'static
+{
     /// A short name for tables and errors.
     const NAME: &'static str;
 
@@ -56,10 +59,10 @@ pub trait Kernel<R: Real, const D: usize>: Copy + Default + std::fmt::Debug + Se
     /// The normalisation `sigma_D` making the integral of `W` over its support 1.
     fn sigma() -> f64;
 
-    /// The dimensionless profile `f(q)`, for `0 <= q < SUPPORT`.
+    /// The dimensionless profile `f(q)`, for `0 <= q <= SUPPORT`.
     fn f(q: R) -> R;
 
-    /// Its derivative `df/dq`, for `0 <= q < SUPPORT`.
+    /// Its derivative `df/dq`, for `0 <= q <= SUPPORT`.
     fn df_dq(q: R) -> R;
 
     /// The support radius in units of `h`, as a value of `R`.
@@ -77,21 +80,21 @@ pub trait Kernel<R: Real, const D: usize>: Copy + Default + std::fmt::Debug + Se
     /// `W(r, h)`.
     #[inline(always)]
     fn w(&self, r: R, h: R) -> R {
-        let q = r / h;
-        if q >= R::of(Self::SUPPORT) {
+        // Compared in r, not q = r / h: r = SUPPORT * h must give 0 even where r / h
+        // rounds to just below SUPPORT.
+        if r >= R::of(Self::SUPPORT) * h {
             return R::zero();
         }
-        R::of(Self::sigma()) / h.powi(D as i32) * Self::f(q)
+        R::of(Self::sigma()) / h.powi(D as i32) * Self::f(r / h)
     }
 
     /// `dW/dr(r, h)`, non-positive for the kernels provided.
     #[inline(always)]
     fn dw_dr(&self, r: R, h: R) -> R {
-        let q = r / h;
-        if q >= R::of(Self::SUPPORT) {
+        if r >= R::of(Self::SUPPORT) * h {
             return R::zero();
         }
-        R::of(Self::sigma()) / h.powi(D as i32 + 1) * Self::df_dq(q)
+        R::of(Self::sigma()) / h.powi(D as i32 + 1) * Self::df_dq(r / h)
     }
 
     /// `grad_i W(x_i - x_j, h) = dW/dr r_ij / r` with `r_ij = x_i - x_j` and `r = |r_ij|`

@@ -147,10 +147,7 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC6 {
                 * (R::of(3.0) + u * (R::of(18.0) + R::of(35.0) * u))
         } else {
             // 1/2 * (-22 u (1 - u)^7 (1 + 7u + 16u^2))
-            R::of(-11.0)
-                * u
-                * one_minus_pow(u, 7)
-                * (R::one() + u * (R::of(7.0) + R::of(16.0) * u))
+            R::of(-11.0) * u * one_minus_pow(u, 7) * (R::one() + u * (R::of(7.0) + R::of(16.0) * u))
         }
     }
 }

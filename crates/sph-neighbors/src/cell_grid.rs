@@ -100,7 +100,11 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
             }
         }
         for k in 0..D {
-            if let Axis::Periodic { lower: lo, upper: hi } = self.domain.axes()[k] {
+            if let Axis::Periodic {
+                lower: lo,
+                upper: hi,
+            } = self.domain.axes()[k]
+            {
                 lower[k] = lo.to_f64();
                 upper[k] = hi.to_f64();
             }

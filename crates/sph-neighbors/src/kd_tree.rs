@@ -43,7 +43,13 @@ impl<R: Real, const D: usize> KdTree<R, D> {
     }
 
     #[inline]
-    fn candidates<F: FnMut(u32)>(&self, tree: &ImmutableKdTree<f64, D>, q: [f64; D], r: f64, visit: &mut F) {
+    fn candidates<F: FnMut(u32)>(
+        &self,
+        tree: &ImmutableKdTree<f64, D>,
+        q: [f64; D],
+        r: f64,
+        visit: &mut F,
+    ) {
         let reach = r + self.slack;
         tree.query(&q)
             .within::<SquaredEuclidean<f64>>(reach * reach)

@@ -82,7 +82,8 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
     /// The points within the built radius of `q`, ascending, into `out` (cleared first).
     fn query(&self, q: &Vector<R, D>, out: &mut Vec<u32>) -> Result<(), Error> {
         let radius = self.radius().ok_or(Error::NotBuilt)?;
-        self.domain().check_points(std::slice::from_ref(q), Field::QueryPoint)?;
+        self.domain()
+            .check_points(std::slice::from_ref(q), Field::QueryPoint)?;
         out.clear();
         self.for_each_within_radius(q, radius, |j| out.push(j));
         out.sort_unstable();

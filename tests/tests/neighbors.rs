@@ -1,0 +1,95 @@
+//! Every finder of `sph-neighbors` in 1, 2 and 3 dimensions and both precisions through
+//! `check_neighbor_search`, and a deliberately wrong finder that the suite must reject.
+
+use sph_core::{Domain, Error, Real, Vector};
+use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
+use sph_tests::{NeighborCheckConfig, check_neighbor_search};
+
+fn run<R: Real, N: NeighborSearch<R, D>, const D: usize>(
+    name: &str,
+    make: impl Fn(Domain<R, D>) -> N,
+) {
+    let config = NeighborCheckConfig::default();
+    let label = format!("{name} {D}D {}", std::any::type_name::<R>());
+    match check_neighbor_search::<R, N, D>(&label, make, &config) {
+        Ok(report) => println!("{label}: {report}"),
+        Err(failure) => panic!("{failure}"),
+    }
+}
+
+macro_rules! finder_tests {
+    ($($name:ident: $finder:ident;)*) => {
+        $(
+            #[test]
+            fn $name() {
+                run::<f64, _, 1>(stringify!($finder), $finder::new);
+                run::<f64, _, 2>(stringify!($finder), $finder::new);
+                run::<f64, _, 3>(stringify!($finder), $finder::new);
+                run::<f32, _, 2>(stringify!($finder), $finder::new);
+                run::<f32, _, 3>(stringify!($finder), $finder::new);
+            }
+        )*
+    };
+}
+
+finder_tests! {
+    brute_force: BruteForce;
+    cell_grid: CellGrid;
+    kd_tree: KdTree;
+}
+
+/// A cell grid that (wrongly) treats the radius as exclusive: it drops neighbours at
+/// exactly `r`, the edge case the suite's lattice and exact-radius sets are built for.
+struct ExclusiveRadius<R: Real, const D: usize>(CellGrid<R, D>);
+
+impl<R: Real, const D: usize> NeighborSearch<R, D> for ExclusiveRadius<R, D> {
+    fn build(&mut self, points: &[Vector<R, D>], radius: R) -> Result<(), Error> {
+        self.0.build(points, radius)
+    }
+    fn domain(&self) -> &Domain<R, D> {
+        self.0.domain()
+    }
+    fn radius(&self) -> Option<R> {
+        self.0.radius()
+    }
+    fn num_points(&self) -> usize {
+        self.0.num_points()
+    }
+    fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, mut visit: F) {
+        let shrunk = radius * (R::one() - R::EPSILON * R::of(4.0));
+        self.0.for_each_within_radius(q, shrunk, |j| visit(j));
+    }
+}
+
+#[test]
+fn suite_rejects_an_exclusive_radius() {
+    let result = check_neighbor_search::<f64, _, 2>(
+        "exclusive radius",
+        |d| ExclusiveRadius(CellGrid::new(d)),
+        &NeighborCheckConfig::default(),
+    );
+    match result {
+        Ok(report) => panic!("the suite accepted a finder that drops pairs at r: {report}"),
+        Err(failure) => {
+            println!("rejected as expected: {failure}");
+            assert_eq!(failure.property, "matches brute force", "{failure}");
+        }
+    }
+}
+
+#[test]
+fn morton_permutation_orders_cells_along_the_z_curve() {
+    // A 4 x 4 lattice of spacing 1 and radius 0.9: one point per cell, so the Z-order of the
+    // points is the Z-order of their cells.
+    let points: Vec<Vector<f64, 2>> = (0..16)
+        .map(|i| Vector::<f64, 2>::new((i % 4) as f64 + 0.5, (i / 4) as f64 + 0.5))
+        .collect();
+    let mut grid = CellGrid::new(Domain::unbounded());
+    grid.build(&points, 0.9).unwrap();
+    assert_eq!(grid.dims(), [4, 4]);
+    let order = grid.morton_permutation().unwrap();
+    assert_eq!(
+        order.order(),
+        &[0, 1, 4, 5, 2, 3, 6, 7, 8, 9, 12, 13, 10, 11, 14, 15]
+    );
+}
