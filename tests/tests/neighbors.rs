@@ -1,9 +1,9 @@
 //! Every finder of `sph-neighbors` in 1, 2 and 3 dimensions and both precisions through
 //! `check_neighbor_search`, and a deliberately wrong finder that the suite must reject.
 
-use sph_core::{Domain, Error, Real, Vector};
+use sph_core::{Domain, Error, NeighborList, Permute, Real, Vector};
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
-use sph_tests::{NeighborCheckConfig, check_neighbor_search};
+use sph_tests::{NeighborCheckConfig, PointSet, PointSetKind, check_neighbor_search};
 
 fn run<R: Real, N: NeighborSearch<R, D>, const D: usize>(
     name: &str,
@@ -38,6 +38,75 @@ finder_tests! {
     kd_tree: KdTree;
 }
 
+#[test]
+fn cell_grid_other_subdivisions() {
+    for k in [1, 3, 4] {
+        let name = format!("CellGrid k={k}");
+        run::<f64, _, 2>(&name, |d| CellGrid::with_subdivision(d, k));
+        run::<f32, _, 3>(&name, |d| CellGrid::with_subdivision(d, k));
+    }
+}
+
+/// After the grid's own cell-order permutation the fill skips its sort: the rows must
+/// still equal brute force's, for every kind of point set and domain.
+fn cell_order_matches_brute_force<R: Real, const D: usize>() {
+    let kinds = [
+        PointSetKind::Uniform,
+        PointSetKind::Clustered,
+        PointSetKind::Lattice,
+        PointSetKind::Coincident,
+        PointSetKind::ExactRadius,
+    ];
+    let mut sorted_fills = 0;
+    for seed in 0..60u64 {
+        let kind = kinds[seed as usize % kinds.len()];
+        let set = PointSet::<R, D>::generate(kind, 50 + 7 * seed as usize, (seed * 37) as u8, seed);
+        for k in [1, 2, 3] {
+            let mut grid = CellGrid::with_subdivision(set.domain, k);
+            grid.build(&set.points, set.radius).unwrap();
+            let mut points = set.points.clone();
+            points
+                .permute(&grid.cell_order_permutation().unwrap())
+                .unwrap();
+            grid.build(&points, set.radius).unwrap();
+            assert!(
+                grid.is_in_cell_order(),
+                "not in cell order after the permutation ({kind:?}, seed {seed})"
+            );
+            let mut brute = BruteForce::new(set.domain);
+            brute.build(&points, set.radius).unwrap();
+            let (mut expected, mut got) = (NeighborList::new(), NeighborList::new());
+            brute.fill(&points, &mut expected).unwrap();
+            grid.fill(&points, &mut got).unwrap();
+            assert_eq!(
+                got, expected,
+                "{kind:?} seed {seed} k {k}: cell-ordered fill differs"
+            );
+            brute
+                .fill_with_radii(&points, &set.radii, &mut expected)
+                .unwrap();
+            grid.fill_with_radii(&points, &set.radii, &mut got).unwrap();
+            assert_eq!(
+                got, expected,
+                "{kind:?} seed {seed} k {k}: cell-ordered radii fill differs"
+            );
+            sorted_fills += 1;
+        }
+    }
+    println!(
+        "{D}D {}: {sorted_fills} sort-free fills matched brute force",
+        std::any::type_name::<R>()
+    );
+}
+
+#[test]
+fn cell_grid_in_cell_order_needs_no_sort() {
+    cell_order_matches_brute_force::<f64, 1>();
+    cell_order_matches_brute_force::<f64, 2>();
+    cell_order_matches_brute_force::<f64, 3>();
+    cell_order_matches_brute_force::<f32, 3>();
+}
+
 /// A cell grid that (wrongly) treats the radius as exclusive: it drops neighbours at
 /// exactly `r`, the edge case the suite's lattice and exact-radius sets are built for.
 struct ExclusiveRadius<R: Real, const D: usize>(CellGrid<R, D>);
@@ -55,9 +124,9 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for ExclusiveRadius<R, D> {
     fn num_points(&self) -> usize {
         self.0.num_points()
     }
-    fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, mut visit: F) {
+    fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, visit: F) {
         let shrunk = radius * (R::one() - R::EPSILON * R::of(4.0));
-        self.0.for_each_within_radius(q, shrunk, |j| visit(j));
+        self.0.for_each_within_radius(q, shrunk, visit);
     }
 }
 
@@ -84,7 +153,7 @@ fn morton_permutation_orders_cells_along_the_z_curve() {
     let points: Vec<Vector<f64, 2>> = (0..16)
         .map(|i| Vector::<f64, 2>::new((i % 4) as f64 + 0.5, (i / 4) as f64 + 0.5))
         .collect();
-    let mut grid = CellGrid::new(Domain::unbounded());
+    let mut grid = CellGrid::with_subdivision(Domain::unbounded(), 1);
     grid.build(&points, 0.9).unwrap();
     assert_eq!(grid.dims(), [4, 4]);
     let order = grid.morton_permutation().unwrap();

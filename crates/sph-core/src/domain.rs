@@ -143,16 +143,22 @@ impl<R: Real, const D: usize> Domain<R, D> {
     /// For points inside the domain each periodic component lies in `[-L/2, L/2]`.
     #[inline(always)]
     pub fn separation(&self, xi: &Vector<R, D>, xj: &Vector<R, D>) -> Vector<R, D> {
-        let mut d = xi - xj;
-        for k in 0..D {
-            if let Axis::Periodic { lower, upper } = self.axes[k] {
-                let period = upper - lower;
-                let half = period * R::of(0.5);
-                if d[k] > half {
-                    d[k] -= period;
-                } else if d[k] < -half {
-                    d[k] += period;
-                }
+        Vector::<R, D>::from_fn(|k, _| self.separation_component(k, xi[k], xj[k]))
+    }
+
+    /// Component `k` of [`Domain::separation`]: `a - b`, shifted by one period towards 0
+    /// on a periodic axis when it exceeds half the period. Finders that store coordinates
+    /// axis by axis call this to get the same bits as [`Domain::separation`].
+    #[inline(always)]
+    pub fn separation_component(&self, k: usize, a: R, b: R) -> R {
+        let d = a - b;
+        if let Axis::Periodic { lower, upper } = self.axes[k] {
+            let period = upper - lower;
+            let half = period * R::of(0.5);
+            if d > half {
+                return d - period;
+            } else if d < -half {
+                return d + period;
             }
         }
         d

@@ -46,6 +46,10 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for BruteForce<R, D> {
         self.points.len()
     }
 
+    fn visits_in_ascending_order(&self) -> bool {
+        true
+    }
+
     fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, mut visit: F) {
         for (j, x) in self.points.iter().enumerate() {
             if is_neighbor(&self.domain.separation(q, x), radius) {

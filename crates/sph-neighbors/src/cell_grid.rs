@@ -1,35 +1,53 @@
 use rayon::prelude::*;
 use sph_core::{Axis, Domain, Error, Permutation, Real, Vector};
 
-use crate::{NeighborSearch, check_build, is_neighbor, morton_key, permutation_by_key};
+use crate::{NeighborSearch, check_build, morton_key, permutation_by_key};
 
-/// A uniform grid of cells at least as wide as the search radius, so the neighbours of a
-/// point lie in its own cell and the `3^D - 1` around it.
+/// The most cells a search reaches along one axis on either side: cells are at least
+/// `r / MAX_SUBDIVISION` wide.
+const MAX_SUBDIVISION: usize = 4;
+
+/// A uniform grid of cells at least `r / k` wide (`k` cells per radius, 2 by default),
+/// so the neighbours of a point lie within `k` cells of its own along every axis.
 ///
-/// Built by a counting sort of the points by cell (stable, so points keep their index
-/// order inside a cell), with a copy of the positions in cell order so a query reads
-/// memory contiguously along the fastest axis. Periodic axes are divided into a whole
-/// number of cells; an unbounded axis spans the points' bounding box. The number of cells
-/// is capped at about four per point: sparse, clustered sets get wider cells instead of a
-/// mostly empty grid (correct either way, since wider cells only add candidates).
+/// Built by a stable counting sort of the points by cell, with a copy of the positions in
+/// cell order so a query reads memory contiguously along the fastest axis (axis 0). A query
+/// walks the rows of cells along axis 0 and skips every row, and every cell at the ends of
+/// a row, whose nearest face is farther than `r` (plus a rounding slack): with `k = 2` the
+/// candidates tested are about 40 % of those of a plain 3^3 stencil in 3D.
 ///
-/// [`CellGrid::morton_permutation`] gives the Z-order of the points by cell, for callers to
-/// reorder their particles with so that neighbours are close in memory.
+/// Periodic axes are divided into a whole number of cells; an unbounded axis spans the
+/// points' bounding box. The number of cells is capped at about four per point, so sparse,
+/// clustered sets get wider cells instead of a mostly empty grid.
+///
+/// **Order.** Rows of a CSR list must be ascending. Cells are visited in ascending order of
+/// their linear index, so when the points are stored in the grid's own cell order (apply
+/// [`CellGrid::cell_order_permutation`]) every query visits its neighbours in ascending
+/// order and the fill needs no sort. [`CellGrid::morton_permutation`] gives the Z-order of
+/// the points by cell instead, the better layout for other passes over the particles.
 #[derive(Clone, Debug)]
 pub struct CellGrid<R: Real, const D: usize> {
     domain: Domain<R, D>,
+    subdivision: usize,
     radius: Option<R>,
+    /// Absolute slack on the radius for pruning cells, covering the rounding of the
+    /// neighbour test in `R`.
+    slack: f64,
     origin: [f64; D],
+    width: [f64; D],
     inv_width: [f64; D],
     dims: [usize; D],
     /// `cell_start[c]..cell_start[c + 1]` are the sorted slots of cell `c`.
     cell_start: Vec<u32>,
     /// Point index in each sorted slot.
     sorted: Vec<u32>,
-    /// Positions in sorted order.
-    sorted_x: Vec<Vector<R, D>>,
+    /// Coordinates in sorted order, one array per axis (so a run of slots is read as
+    /// `D` contiguous streams).
+    coords: [Vec<R>; D],
     /// Linear cell of each point, by original index.
     cell_of: Vec<u32>,
+    /// Whether `sorted` is the identity (points already in cell order).
+    in_cell_order: bool,
 }
 
 impl<R: Real, const D: usize> Default for CellGrid<R, D> {
@@ -38,20 +56,39 @@ impl<R: Real, const D: usize> Default for CellGrid<R, D> {
     }
 }
 
+/// The cells along one axis that a query may reach, ascending by cell index, each with
+/// the distance from the query to the cell's nearest face (0 inside it).
+#[derive(Clone, Copy)]
+struct AxisCells {
+    cells: [(usize, f64); 2 * MAX_SUBDIVISION + 1],
+    len: usize,
+}
+
 impl<R: Real, const D: usize> CellGrid<R, D> {
-    /// An empty grid over `domain`.
+    /// An empty grid over `domain` with two cells per search radius.
     pub fn new(domain: Domain<R, D>) -> Self {
+        Self::with_subdivision(domain, 2)
+    }
+
+    /// An empty grid over `domain` with `cells_per_radius` cells (1 to 4) per search
+    /// radius: 1 is the classic `3^D` stencil, larger values test fewer candidates at the
+    /// cost of more, smaller cells. Values outside 1..=4 are clamped.
+    pub fn with_subdivision(domain: Domain<R, D>, cells_per_radius: usize) -> Self {
         sph_core::assert_supported_dim::<D>();
         CellGrid {
             domain,
+            subdivision: cells_per_radius.clamp(1, MAX_SUBDIVISION),
             radius: None,
+            slack: 0.0,
             origin: [0.0; D],
+            width: [1.0; D],
             inv_width: [1.0; D],
             dims: [1; D],
             cell_start: Vec::new(),
             sorted: Vec::new(),
-            sorted_x: Vec::new(),
+            coords: std::array::from_fn(|_| Vec::new()),
             cell_of: Vec::new(),
+            in_cell_order: false,
         }
     }
 
@@ -76,6 +113,22 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         Ok(permutation_by_key(&keys))
     }
 
+    /// The permutation that stores the points in the grid's cell order (cells by linear
+    /// index, axis 0 fastest; points of a cell by index). After applying it and
+    /// rebuilding, CSR fills visit neighbours in ascending order and skip their sort.
+    pub fn cell_order_permutation(&self) -> Result<Permutation, Error> {
+        if self.radius.is_none() {
+            return Err(Error::NotBuilt);
+        }
+        Permutation::new(self.sorted.clone())
+    }
+
+    /// Whether the indexed points are in the grid's cell order (see
+    /// [`CellGrid::cell_order_permutation`]).
+    pub fn is_in_cell_order(&self) -> bool {
+        self.in_cell_order
+    }
+
     fn coords_of(&self, mut linear: usize) -> [u32; D] {
         std::array::from_fn(|k| {
             let c = linear % self.dims[k];
@@ -85,8 +138,8 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
     }
 
     #[inline(always)]
-    fn cell_coord(&self, x: R, k: usize) -> i64 {
-        ((x.to_f64() - self.origin[k]) * self.inv_width[k]).floor() as i64
+    fn cell_coord(&self, x: f64, k: usize) -> i64 {
+        ((x - self.origin[k]) * self.inv_width[k]).floor() as i64
     }
 
     /// Chooses the cell layout for `points` and the radius.
@@ -111,14 +164,14 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         }
         // The neighbour test runs in R: its rounding (relative to the coordinates'
         // magnitude, including the period subtracted for the minimum image) can accept a
-        // pair slightly farther apart than r. Cells get that much extra width, so such a
-        // pair is still in adjacent cells.
+        // pair slightly farther apart than r. That much slack keeps such a pair within
+        // reach of the cell search and of the pruning.
         let scale = (0..D)
             .map(|k| lower[k].abs().max(upper[k].abs()))
             .fold(0.0, f64::max);
-        let eps = R::EPSILON.to_f64();
         let r = radius.to_f64();
-        let mut width = r + 8.0 * eps * (r + scale);
+        self.slack = 8.0 * R::EPSILON.to_f64() * (r + scale);
+        let mut width = (r + self.slack) / self.subdivision as f64;
         let max_cells = (4 * points.len()).max(64) as f64;
         loop {
             let mut total = 1.0;
@@ -132,6 +185,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
                 };
                 self.dims[k] = n as usize;
                 self.origin[k] = lower[k];
+                self.width[k] = w;
                 self.inv_width[k] = 1.0 / w;
                 total *= n;
             }
@@ -141,45 +195,193 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
             width *= (total / max_cells).powf(1.0 / D as f64) * 1.01;
         }
     }
-}
 
-/// The up to three distinct cells along one axis around coordinate `c`.
-#[derive(Clone, Copy)]
-struct AxisCells {
-    cells: [usize; 3],
-    len: usize,
-}
-
-impl AxisCells {
+    /// The cells along axis `k` within reach of coordinate `x`.
     #[inline(always)]
-    fn around(c: i64, n: usize, periodic: bool) -> Self {
+    fn axis_cells(&self, x: f64, k: usize, reach: f64) -> AxisCells {
+        let n = self.dims[k];
+        let periodic = self.domain.period(k).is_some();
         let mut out = AxisCells {
-            cells: [0; 3],
+            cells: [(0, 0.0); 2 * MAX_SUBDIVISION + 1],
             len: 0,
         };
-        for o in -1..=1 {
-            let mut cell = c + o;
-            if periodic {
-                cell = cell.rem_euclid(n as i64);
-            } else if cell < 0 || cell >= n as i64 {
+        // How many cells the reach spans on either side (at most `subdivision`, more only
+        // where wide cells were forced by the cell cap, which also keeps this small).
+        let span = ((reach * self.inv_width[k]).ceil() as i64).clamp(1, MAX_SUBDIVISION as i64);
+        if periodic && n < 2 * span as usize + 1 {
+            // The stencil would meet a cell twice: take every cell once, unpruned.
+            for c in 0..n {
+                out.cells[c] = (c, 0.0);
+            }
+            out.len = n;
+            return out;
+        }
+        let mut c0 = self.cell_coord(x, k);
+        if periodic {
+            c0 = c0.clamp(0, n as i64 - 1);
+        }
+        for o in -span..=span {
+            let c = c0 + o;
+            let lo = self.origin[k] + c as f64 * self.width[k];
+            let hi = lo + self.width[k];
+            let gap = if x < lo {
+                lo - x
+            } else if x > hi {
+                x - hi
+            } else {
+                0.0
+            };
+            if gap > reach {
                 continue;
             }
-            let cell = cell as usize;
-            if !out.cells[..out.len].contains(&cell) {
-                out.cells[out.len] = cell;
-                out.len += 1;
+            let cell = if periodic {
+                c.rem_euclid(n as i64) as usize
+            } else if c < 0 || c >= n as i64 {
+                continue;
+            } else {
+                c as usize
+            };
+            out.cells[out.len] = (cell, gap * gap);
+            out.len += 1;
+        }
+        out.cells[..out.len].sort_unstable_by_key(|&(c, _)| c);
+        out
+    }
+
+    /// Calls `run(start, end)` for every run of sorted slots a query at `q` must test,
+    /// in ascending slot order: rows along axis 0 in ascending linear order, skipping rows
+    /// and end cells whose nearest face is beyond the radius.
+    #[inline(always)]
+    fn for_each_run(&self, q: &Vector<R, D>, radius: R, mut run: impl FnMut(usize, usize)) {
+        let qf: [f64; D] = std::array::from_fn(|k| q[k].to_f64());
+        let reach = radius.to_f64() + self.slack;
+        let reach2 = reach * reach;
+        let mut around = [AxisCells {
+            cells: [(0, 0.0); 2 * MAX_SUBDIVISION + 1],
+            len: 0,
+        }; D];
+        for k in 0..D {
+            around[k] = self.axis_cells(qf[k], k, reach);
+            if around[k].len == 0 {
+                return;
             }
         }
-        out.cells[..out.len].sort_unstable();
-        out
+        // An odometer over axes 1..D, axis 1 fastest, so rows come in ascending order.
+        let mut digit = [0usize; D];
+        loop {
+            let mut base = 0usize;
+            let mut stride = self.dims[0];
+            let mut gap2 = 0.0;
+            for k in 1..D {
+                let (cell, g2) = around[k].cells[digit[k]];
+                base += cell * stride;
+                gap2 += g2;
+                stride *= self.dims[k];
+            }
+            if gap2 <= reach2 {
+                let mut open: Option<(usize, usize)> = None;
+                for &(cell, g2) in &around[0].cells[..around[0].len] {
+                    if gap2 + g2 > reach2 {
+                        continue;
+                    }
+                    open = match open {
+                        Some((first, last)) if last + 1 == cell => Some((first, cell)),
+                        Some((first, last)) => {
+                            run(
+                                self.cell_start[base + first] as usize,
+                                self.cell_start[base + last + 1] as usize,
+                            );
+                            Some((cell, cell))
+                        }
+                        None => Some((cell, cell)),
+                    };
+                }
+                if let Some((first, last)) = open {
+                    run(
+                        self.cell_start[base + first] as usize,
+                        self.cell_start[base + last + 1] as usize,
+                    );
+                }
+            }
+            let mut k = 1;
+            loop {
+                if k == D {
+                    return;
+                }
+                digit[k] += 1;
+                if digit[k] < around[k].len {
+                    break;
+                }
+                digit[k] = 0;
+                k += 1;
+            }
+        }
+    }
+
+    /// The squared separation of `q` from the point in `slot`, with the arithmetic of
+    /// `is_neighbor(domain.separation(q, x))` (component by component, summed left to
+    /// right); without periodic axes the minimum image is the plain difference.
+    #[inline(always)]
+    fn squared_distance<const PERIODIC: bool>(&self, q: &Vector<R, D>, slot: usize) -> R {
+        let component = |k: usize| {
+            if PERIODIC {
+                self.domain
+                    .separation_component(k, q[k], self.coords[k][slot])
+            } else {
+                q[k] - self.coords[k][slot]
+            }
+        };
+        let d0 = component(0);
+        let mut s = d0 * d0;
+        for k in 1..D {
+            let d = component(k);
+            s += d * d;
+        }
+        s
+    }
+
+    #[inline(always)]
+    fn visit_runs<const PERIODIC: bool>(
+        &self,
+        q: &Vector<R, D>,
+        radius: R,
+        mut visit: impl FnMut(u32),
+    ) {
+        let r2 = radius * radius;
+        self.for_each_run(q, radius, |start, end| {
+            for slot in start..end {
+                if self.squared_distance::<PERIODIC>(q, slot) <= r2 {
+                    visit(self.sorted[slot]);
+                }
+            }
+        });
+    }
+
+    /// Writes every candidate of a run and advances the end only past the accepted ones:
+    /// no branch on the (unpredictable) outcome of the distance test.
+    #[inline(always)]
+    fn append_runs<const PERIODIC: bool>(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
+        let r2 = radius * radius;
+        self.for_each_run(q, radius, |start, end| {
+            let mut len = out.len();
+            out.resize(len + (end - start), 0);
+            for slot in start..end {
+                out[len] = self.sorted[slot];
+                len += usize::from(self.squared_distance::<PERIODIC>(q, slot) <= r2);
+            }
+            out.truncate(len);
+        });
     }
 }
 
 impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
     fn build(&mut self, points: &[Vector<R, D>], radius: R) -> Result<(), Error> {
         self.radius = None;
+        self.in_cell_order = false;
         self.sorted.clear();
-        self.sorted_x.clear();
+        for c in &mut self.coords {
+            c.clear();
+        }
         self.cell_of.clear();
         self.cell_start.clear();
         check_build(&self.domain, points, radius)?;
@@ -196,7 +398,9 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
             .map(|x| {
                 let mut linear = 0usize;
                 for k in (0..D).rev() {
-                    let c = this.cell_coord(x[k], k).clamp(0, this.dims[k] as i64 - 1);
+                    let c = this
+                        .cell_coord(x[k].to_f64(), k)
+                        .clamp(0, this.dims[k] as i64 - 1);
                     linear = linear * this.dims[k] + c as usize;
                 }
                 linear as u32
@@ -213,13 +417,22 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
         }
         let mut cursor = self.cell_start.clone();
         self.sorted.resize(points.len(), 0);
-        self.sorted_x.resize(points.len(), Vector::<R, D>::zeros());
+        for c in &mut self.coords {
+            c.resize(points.len(), R::zero());
+        }
         for (i, &c) in self.cell_of.iter().enumerate() {
             let slot = cursor[c as usize] as usize;
             cursor[c as usize] += 1;
             self.sorted[slot] = i as u32;
-            self.sorted_x[slot] = points[i];
+            for (axis, coords) in self.coords.iter_mut().enumerate() {
+                coords[slot] = points[i][axis];
+            }
         }
+        self.in_cell_order = self
+            .sorted
+            .iter()
+            .enumerate()
+            .all(|(s, &i)| s == i as usize);
         self.radius = Some(radius);
         Ok(())
     }
@@ -236,57 +449,31 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
         self.sorted.len()
     }
 
+    fn visits_in_ascending_order(&self) -> bool {
+        self.in_cell_order
+    }
+
     #[inline]
-    fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, mut visit: F) {
+    fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, visit: F) {
         if self.sorted.is_empty() {
             return;
         }
-        let mut around = [AxisCells {
-            cells: [0; 3],
-            len: 0,
-        }; D];
-        for (k, cells) in around.iter_mut().enumerate() {
-            let periodic = self.domain.period(k).is_some();
-            let mut c = self.cell_coord(q[k], k);
-            if periodic {
-                c = c.clamp(0, self.dims[k] as i64 - 1);
-            }
-            *cells = AxisCells::around(c, self.dims[k], periodic);
-            if cells.len == 0 {
-                return;
-            }
+        if self.domain.has_periodic_axis() {
+            self.visit_runs::<true>(q, radius, visit);
+        } else {
+            self.visit_runs::<false>(q, radius, visit);
         }
-        // Runs of consecutive cells along axis 0 are contiguous in the sorted arrays.
-        let mut runs = [(0usize, 0usize); 3];
-        let mut num_runs = 0;
-        let a0 = around[0];
-        for &c in &a0.cells[..a0.len] {
-            if num_runs > 0 && runs[num_runs - 1].1 + 1 == c {
-                runs[num_runs - 1].1 = c;
-            } else {
-                runs[num_runs] = (c, c);
-                num_runs += 1;
-            }
+    }
+
+    #[inline]
+    fn append_within_radius(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
+        if self.sorted.is_empty() {
+            return;
         }
-        let outer: usize = around[1..].iter().map(|a| a.len).product();
-        for t in 0..outer {
-            let mut rest = t;
-            let mut base = 0usize;
-            let mut stride = self.dims[0];
-            for (k, a) in around.iter().enumerate().skip(1) {
-                base += a.cells[rest % a.len] * stride;
-                rest /= a.len;
-                stride *= self.dims[k];
-            }
-            for &(first, last) in &runs[..num_runs] {
-                let start = self.cell_start[base + first] as usize;
-                let end = self.cell_start[base + last + 1] as usize;
-                for slot in start..end {
-                    if is_neighbor(&self.domain.separation(q, &self.sorted_x[slot]), radius) {
-                        visit(self.sorted[slot]);
-                    }
-                }
-            }
+        if self.domain.has_periodic_axis() {
+            self.append_runs::<true>(q, radius, out);
+        } else {
+            self.append_runs::<false>(q, radius, out);
         }
     }
 }

@@ -71,6 +71,21 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
     /// and inside the domain; callers that cannot promise this use the checked fills.
     fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, visit: F);
 
+    /// Whether [`NeighborSearch::for_each_within_radius`] currently visits indices in
+    /// ascending order, so CSR fills can skip sorting each row. Returning `true` wrongly
+    /// yields unsorted rows (the `sph-tests` suite catches it).
+    fn visits_in_ascending_order(&self) -> bool {
+        false
+    }
+
+    /// Appends to `out` every indexed point within `radius` of `q`, in the order
+    /// [`NeighborSearch::for_each_within_radius`] visits them. Finders override it where
+    /// writing in bulk is faster than one call per neighbour.
+    #[inline]
+    fn append_within_radius(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
+        self.for_each_within_radius(q, radius, |j| out.push(j));
+    }
+
     /// [`NeighborSearch::for_each_within_radius`] at the built radius.
     #[inline]
     fn for_each_within<F: FnMut(u32)>(&self, q: &Vector<R, D>, visit: F) {
@@ -86,7 +101,9 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
             .check_points(std::slice::from_ref(q), Field::QueryPoint)?;
         out.clear();
         self.for_each_within_radius(q, radius, |j| out.push(j));
-        out.sort_unstable();
+        if !self.visits_in_ascending_order() {
+            out.sort_unstable();
+        }
         Ok(())
     }
 
@@ -149,10 +166,22 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
     }
 }
 
+/// `d . d` summed left to right, `((d0 d0 + d1 d1) + d2 d2)`: spelled out (not nalgebra's
+/// `norm_squared`, whose summation order is its own) so that finders storing coordinates
+/// axis by axis can reproduce it to the bit.
+#[inline(always)]
+pub(crate) fn squared_length<R: Real, const D: usize>(d: &Vector<R, D>) -> R {
+    let mut s = d[0] * d[0];
+    for k in 1..D {
+        s += d[k] * d[k];
+    }
+    s
+}
+
 /// The neighbour rule: squared separation at most the squared radius, in `R`.
 #[inline(always)]
 pub(crate) fn is_neighbor<R: Real, const D: usize>(d: &Vector<R, D>, radius: R) -> bool {
-    d.norm_squared() <= radius * radius
+    squared_length(d) <= radius * radius
 }
 
 /// Queries per parallel task: large enough to amortise scheduling, small enough to balance.
@@ -172,6 +201,7 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
             count: queries.len(),
         });
     }
+    let presorted = finder.visits_in_ascending_order();
     let chunks: Vec<(Vec<u32>, Vec<u32>)> = queries
         .par_chunks(CHUNK)
         .enumerate()
@@ -180,8 +210,10 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
             let mut indices = Vec::with_capacity(chunk.len() * 32);
             for (k, q) in chunk.iter().enumerate() {
                 let start = indices.len();
-                finder.for_each_within_radius(q, radius_of(c * CHUNK + k), |j| indices.push(j));
-                indices[start..].sort_unstable();
+                finder.append_within_radius(q, radius_of(c * CHUNK + k), &mut indices);
+                if !presorted {
+                    indices[start..].sort_unstable();
+                }
                 counts.push((indices.len() - start) as u32);
             }
             (counts, indices)
