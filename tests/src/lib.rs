@@ -36,8 +36,9 @@
 //!     fn df_dq(q: R) -> R { let t = R::one() - q; R::of(-12.0) * q * t * t }
 //! }
 //!
-//! // Support h means h/dx in [1, 2] is a coarse lattice for it: allow 15 % there.
-//! let config = KernelCheckConfig::for_precision::<f64>(0.15, 0.6).with_cases(32);
+//! // Its support is h, not 2h: sample the lattice at h/dx in [2, 4] instead of [1, 2].
+//! let mut config = KernelCheckConfig::for_precision::<f64>(0.03, 0.2).with_cases(32);
+//! config.h_over_dx = (2.0, 4.0);
 //! let report = check_kernel::<f64, Lucy, 2>(Lucy, &config).expect("Lucy passes");
 //! assert!(report.integral_error < 1e-10);
 //! println!("{report}");
@@ -114,3 +115,8 @@ where
             },
         })
 }
+
+/// The README's Rust example, compiled and run as a doctest so it cannot rot.
+#[doc = include_str!("../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeExample;
