@@ -36,20 +36,36 @@ fn jittered_lattice<R: Real, const D: usize>(n: usize) -> Vec<Vector<R, D>> {
 
 const RADIUS: f64 = 2.0 * 1.3;
 
+/// How the benchmark stores the points before building.
+#[derive(Clone, Copy, PartialEq)]
+enum Order {
+    /// Lattice order (axis 0 fastest), as generated.
+    Lattice,
+    /// The cell grid's own cell order: fills need no sort.
+    Cells,
+    /// Z-order of the cells.
+    Morton,
+}
+
 fn bench_finder<R: Real, N: NeighborSearch<R, D>, const D: usize>(
     c: &mut Criterion,
     group_name: &str,
     n: usize,
     mut finder: N,
-    reorder: bool,
+    order: Order,
 ) {
     let mut points = jittered_lattice::<R, D>(n);
     let radius = R::of(RADIUS);
-    if reorder {
+    if order != Order::Lattice {
         let mut grid = CellGrid::<R, D>::new(Domain::unbounded());
         grid.build(&points, radius).expect("grid");
+        let permutation = if order == Order::Cells {
+            grid.cell_order_permutation()
+        } else {
+            grid.morton_permutation()
+        };
         points
-            .permute(&grid.morton_permutation().expect("order"))
+            .permute(&permutation.expect("order"))
             .expect("permute");
     }
     let mut list = NeighborList::new();
@@ -57,8 +73,7 @@ fn bench_finder<R: Real, N: NeighborSearch<R, D>, const D: usize>(
     finder.fill(&points, &mut list).expect("fill");
     let precision = std::any::type_name::<R>();
     println!(
-        "{group_name}/{precision}/{}: {} particles, {:.2} neighbours per particle",
-        points.len(),
+        "{group_name}/{precision}/{}: {:.2} neighbours per particle",
         points.len(),
         list.num_pairs() as f64 / points.len() as f64
     );
@@ -77,87 +92,61 @@ fn bench_finder<R: Real, N: NeighborSearch<R, D>, const D: usize>(
     group.finish();
 }
 
+fn grid<R: Real, const D: usize>() -> CellGrid<R, D> {
+    CellGrid::new(Domain::unbounded())
+}
+
+fn tree<R: Real, const D: usize>() -> KdTree<R, D> {
+    KdTree::new(Domain::unbounded())
+}
+
 fn neighbors(c: &mut Criterion) {
+    use Order::{Cells, Lattice, Morton};
     for n in [10_000, 100_000, 1_000_000] {
-        bench_finder::<f32, _, 3>(
-            c,
-            "cell_grid/3d",
-            n,
-            CellGrid::new(Domain::unbounded()),
-            false,
-        );
-        bench_finder::<f64, _, 3>(
-            c,
-            "cell_grid/3d",
-            n,
-            CellGrid::new(Domain::unbounded()),
-            false,
-        );
-        bench_finder::<f32, _, 3>(c, "kd_tree/3d", n, KdTree::new(Domain::unbounded()), false);
-        bench_finder::<f64, _, 3>(c, "kd_tree/3d", n, KdTree::new(Domain::unbounded()), false);
+        bench_finder(c, "cell_grid/3d", n, grid::<f32, 3>(), Lattice);
+        bench_finder(c, "cell_grid/3d", n, grid::<f64, 3>(), Lattice);
+        bench_finder(c, "cell_grid_cell_order/3d", n, grid::<f32, 3>(), Cells);
+        bench_finder(c, "cell_grid_cell_order/3d", n, grid::<f64, 3>(), Cells);
+        bench_finder(c, "kd_tree/3d", n, tree::<f32, 3>(), Lattice);
+        bench_finder(c, "kd_tree/3d", n, tree::<f64, 3>(), Lattice);
     }
-    bench_finder::<f32, _, 3>(
+    let k1 = || CellGrid::<f64, 3>::with_subdivision(Domain::unbounded(), 1);
+    bench_finder(c, "cell_grid_k1/3d", 1_000_000, k1(), Lattice);
+    bench_finder(c, "cell_grid_k1_cell_order/3d", 1_000_000, k1(), Cells);
+    bench_finder(
         c,
-        "cell_grid_morton/3d",
+        "cell_grid_morton_order/3d",
         1_000_000,
-        CellGrid::new(Domain::unbounded()),
-        true,
+        grid::<f64, 3>(),
+        Morton,
     );
-    bench_finder::<f64, _, 3>(
+    bench_finder(c, "cell_grid/2d", 100_000, grid::<f32, 2>(), Lattice);
+    bench_finder(c, "cell_grid/2d", 100_000, grid::<f64, 2>(), Lattice);
+    bench_finder(
         c,
-        "cell_grid_morton/3d",
-        1_000_000,
-        CellGrid::new(Domain::unbounded()),
-        true,
+        "cell_grid_cell_order/2d",
+        100_000,
+        grid::<f32, 2>(),
+        Cells,
     );
-    for finder in ["cell_grid/2d", "kd_tree/2d"] {
-        for precision in ["f32", "f64"] {
-            match (finder, precision) {
-                ("cell_grid/2d", "f32") => bench_finder::<f32, _, 2>(
-                    c,
-                    finder,
-                    100_000,
-                    CellGrid::new(Domain::unbounded()),
-                    false,
-                ),
-                ("cell_grid/2d", _) => bench_finder::<f64, _, 2>(
-                    c,
-                    finder,
-                    100_000,
-                    CellGrid::new(Domain::unbounded()),
-                    false,
-                ),
-                (_, "f32") => bench_finder::<f32, _, 2>(
-                    c,
-                    finder,
-                    100_000,
-                    KdTree::new(Domain::unbounded()),
-                    false,
-                ),
-                _ => bench_finder::<f64, _, 2>(
-                    c,
-                    finder,
-                    100_000,
-                    KdTree::new(Domain::unbounded()),
-                    false,
-                ),
-            }
-        }
-    }
-    bench_finder::<f32, _, 3>(
+    bench_finder(
+        c,
+        "cell_grid_cell_order/2d",
+        100_000,
+        grid::<f64, 2>(),
+        Cells,
+    );
+    bench_finder(c, "kd_tree/2d", 100_000, tree::<f32, 2>(), Lattice);
+    bench_finder(c, "kd_tree/2d", 100_000, tree::<f64, 2>(), Lattice);
+    let brute = || BruteForce::<f64, 3>::new(Domain::unbounded());
+    bench_finder(
         c,
         "brute_force/3d",
         10_000,
-        BruteForce::new(Domain::unbounded()),
-        false,
+        BruteForce::<f32, 3>::new(Domain::unbounded()),
+        Lattice,
     );
-    bench_finder::<f64, _, 3>(
-        c,
-        "brute_force/3d",
-        10_000,
-        BruteForce::new(Domain::unbounded()),
-        false,
-    );
+    bench_finder(c, "brute_force/3d", 10_000, brute(), Lattice);
 }
 
 criterion_group!(benches, neighbors);

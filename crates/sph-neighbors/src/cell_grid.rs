@@ -357,20 +357,53 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         });
     }
 
-    /// Writes every candidate of a run and advances the end only past the accepted ones:
-    /// no branch on the (unpredictable) outcome of the distance test.
+    /// Tests a run of slots: every candidate is written to a stack buffer and its end
+    /// advanced only past the accepted ones, with no branch on the (unpredictable) outcome
+    /// of the test. The squared distance is `squared_distance`'s arithmetic, inlined.
     #[inline(always)]
     fn append_runs<const PERIODIC: bool>(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
+        const BLOCK: usize = 32;
+        const STAGE: usize = 256;
         let r2 = radius * radius;
+        let mut stage = [0u32; STAGE];
+        let mut staged = 0usize;
         self.for_each_run(q, radius, |start, end| {
-            let mut len = out.len();
-            out.resize(len + (end - start), 0);
-            for slot in start..end {
-                out[len] = self.sorted[slot];
-                len += usize::from(self.squared_distance::<PERIODIC>(q, slot) <= r2);
+            let mut block_start = start;
+            while block_start < end {
+                let block_end = (block_start + BLOCK).min(end);
+                let m = block_end - block_start;
+                if staged + m > STAGE {
+                    out.extend_from_slice(&stage[..staged]);
+                    staged = 0;
+                }
+                let ids = &self.sorted[block_start..block_end];
+                let cs: [&[R]; D] =
+                    std::array::from_fn(|k| &self.coords[k][block_start..block_end]);
+                // A local copy of the count: through the closure's capture it would live in
+                // memory, and every candidate would wait on a store-to-load round trip.
+                let mut w = staged;
+                for (i, &id) in ids.iter().enumerate() {
+                    let component = |k: usize| {
+                        if PERIODIC {
+                            self.domain.separation_component(k, q[k], cs[k][i])
+                        } else {
+                            q[k] - cs[k][i]
+                        }
+                    };
+                    let d0 = component(0);
+                    let mut dist2 = d0 * d0;
+                    for k in 1..D {
+                        let d = component(k);
+                        dist2 += d * d;
+                    }
+                    stage[w] = id;
+                    w += usize::from(dist2 <= r2);
+                }
+                staged = w;
+                block_start = block_end;
             }
-            out.truncate(len);
         });
+        out.extend_from_slice(&stage[..staged]);
     }
 }
 

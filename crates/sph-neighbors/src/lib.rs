@@ -207,10 +207,14 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
         .enumerate()
         .map(|(c, chunk)| {
             let mut counts = Vec::with_capacity(chunk.len());
-            let mut indices = Vec::with_capacity(chunk.len() * 32);
+            let mut indices = Vec::new();
             for (k, q) in chunk.iter().enumerate() {
                 let start = indices.len();
                 finder.append_within_radius(q, radius_of(c * CHUNK + k), &mut indices);
+                if k == 0 {
+                    // Size the chunk's buffer from its first row, so it rarely grows.
+                    indices.reserve((indices.len() + 1) * chunk.len() * 5 / 4);
+                }
                 if !presorted {
                     indices[start..].sort_unstable();
                 }
