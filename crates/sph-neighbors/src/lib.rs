@@ -234,16 +234,27 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
     offsets.clear();
     offsets.reserve(queries.len() + 1);
     offsets.push(0);
-    indices.clear();
-    indices.reserve(total);
     let mut running = 0u32;
-    for (counts, idx) in &chunks {
+    for (counts, _) in &chunks {
         for &c in counts {
             running += c;
             offsets.push(running);
         }
-        indices.extend_from_slice(idx);
     }
+    // Copy the chunks into place in parallel. `resize` only writes the entries beyond the
+    // previous length, so a list refilled every step is not cleared and rewritten twice.
+    indices.resize(total, 0);
+    let mut destinations = Vec::with_capacity(chunks.len());
+    let mut rest = indices.as_mut_slice();
+    for (_, idx) in &chunks {
+        let (head, tail) = rest.split_at_mut(idx.len());
+        destinations.push(head);
+        rest = tail;
+    }
+    destinations
+        .into_par_iter()
+        .zip(chunks.par_iter())
+        .for_each(|(dst, (_, src))| dst.copy_from_slice(src));
     Ok(())
 }
 
