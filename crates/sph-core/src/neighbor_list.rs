@@ -8,11 +8,23 @@ use crate::Error;
 /// each an index into the source point set (the same set for fluid-fluid lists, another
 /// one such as boundary particles for fluid-boundary lists). Indices are `u32`: SPH sums
 /// walk these arrays several times a step, and half-width indices halve that traffic.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct NeighborList {
     offsets: Vec<u32>,
     indices: Vec<u32>,
+    /// Per-chunk row buffers that finders keep between fills, so refilling the list every
+    /// step does not fault in fresh memory. Not part of the list's value.
+    #[serde(skip)]
+    scratch: Vec<Vec<u32>>,
 }
+
+impl PartialEq for NeighborList {
+    fn eq(&self, other: &Self) -> bool {
+        self.offsets == other.offsets && self.indices == other.indices
+    }
+}
+
+impl Eq for NeighborList {}
 
 impl NeighborList {
     /// An empty list (no queries), ready to be filled by a neighbour finder.
@@ -20,6 +32,7 @@ impl NeighborList {
         NeighborList {
             offsets: vec![0],
             indices: Vec::new(),
+            scratch: Vec::new(),
         }
     }
 
@@ -54,7 +67,11 @@ impl NeighborList {
                 return bad(format!("row {i} is not strictly ascending"));
             }
         }
-        Ok(NeighborList { offsets, indices })
+        Ok(NeighborList {
+            offsets,
+            indices,
+            scratch: Vec::new(),
+        })
     }
 
     /// Replaces the contents with already-validated rows (for neighbour finders).
@@ -71,6 +88,15 @@ impl NeighborList {
     /// its allocations. The caller must restore the invariants of [`NeighborList::from_raw`].
     pub fn raw_parts_mut(&mut self) -> (&mut Vec<u32>, &mut Vec<u32>) {
         (&mut self.offsets, &mut self.indices)
+    }
+
+    /// Like [`NeighborList::raw_parts_mut`], with the list's scratch buffers: a finder that
+    /// builds rows in parallel chunks keeps one buffer per chunk here between fills. The
+    /// scratch is not part of the list's value (not compared, not serialised).
+    pub fn raw_parts_with_scratch_mut(
+        &mut self,
+    ) -> (&mut Vec<u32>, &mut Vec<u32>, &mut Vec<Vec<u32>>) {
+        (&mut self.offsets, &mut self.indices, &mut self.scratch)
     }
 
     /// The number of query points (rows).

@@ -108,6 +108,9 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
     }
 
     /// Fills `list` with one sorted row per query point, at the built radius.
+    ///
+    /// Input errors are found before `list` is touched; only an overflow of the `u32`
+    /// pair count (more than 4e9 pairs) is found later, and then leaves `list` empty.
     fn fill(&self, queries: &[Vector<R, D>], list: &mut NeighborList) -> Result<(), Error>
     where
         Self: Sized,
@@ -187,8 +190,9 @@ pub(crate) fn is_neighbor<R: Real, const D: usize>(d: &Vector<R, D>, radius: R) 
 /// Queries per parallel task: large enough to amortise scheduling, small enough to balance.
 const CHUNK: usize = 512;
 
-/// Builds the CSR rows chunk by chunk in parallel, then concatenates them in query order,
-/// so the result does not depend on how rayon schedules the chunks.
+/// Builds the CSR rows chunk by chunk in parallel, each chunk into its own buffer (kept
+/// in the list between fills), then copies the chunks into place in query order, so the
+/// result does not depend on how rayon schedules the chunks.
 fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
     finder: &N,
     queries: &[Vector<R, D>],
@@ -202,59 +206,59 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
         });
     }
     let presorted = finder.visits_in_ascending_order();
-    let chunks: Vec<(Vec<u32>, Vec<u32>)> = queries
+    let (offsets, indices, scratch) = list.raw_parts_with_scratch_mut();
+    let num_chunks = queries.len().div_ceil(CHUNK);
+    scratch.resize_with(num_chunks, Vec::new);
+    offsets.resize(queries.len() + 1, 0);
+    offsets[0] = 0;
+    queries
         .par_chunks(CHUNK)
+        .zip(offsets[1..].par_chunks_mut(CHUNK))
+        .zip(scratch.par_iter_mut())
         .enumerate()
-        .map(|(c, chunk)| {
-            let mut counts = Vec::with_capacity(chunk.len());
-            let mut indices = Vec::new();
-            for (k, q) in chunk.iter().enumerate() {
-                let start = indices.len();
-                finder.append_within_radius(q, radius_of(c * CHUNK + k), &mut indices);
-                if k == 0 {
-                    // Size the chunk's buffer from its first row, so it rarely grows.
-                    indices.reserve((indices.len() + 1) * chunk.len() * 5 / 4);
-                }
+        .for_each(|(c, ((chunk, counts), buffer))| {
+            buffer.clear();
+            for (k, (q, count)) in chunk.iter().zip(counts.iter_mut()).enumerate() {
+                let start = buffer.len();
+                finder.append_within_radius(q, radius_of(c * CHUNK + k), buffer);
                 if !presorted {
-                    indices[start..].sort_unstable();
+                    buffer[start..].sort_unstable();
                 }
-                counts.push((indices.len() - start) as u32);
+                *count = (buffer.len() - start) as u32;
+                if k == 0 && buffer.capacity() < (buffer.len() + 1) * chunk.len() {
+                    // Size a new buffer from its first row, so it rarely grows.
+                    buffer.reserve((buffer.len() + 1) * chunk.len() * 5 / 4);
+                }
             }
-            (counts, indices)
-        })
-        .collect();
-    let total: usize = chunks.iter().map(|(_, idx)| idx.len()).sum();
+        });
+    let total: usize = scratch.iter().map(Vec::len).sum();
     if u32::try_from(total).is_err() {
+        // Leave a valid (empty) list rather than half-written offsets.
+        offsets.clear();
+        offsets.push(0);
+        indices.clear();
         return Err(Error::IndexOverflow {
             what: "neighbour pairs",
             count: total,
         });
     }
-    let (offsets, indices) = list.raw_parts_mut();
-    offsets.clear();
-    offsets.reserve(queries.len() + 1);
-    offsets.push(0);
-    let mut running = 0u32;
-    for (counts, _) in &chunks {
-        for &c in counts {
-            running += c;
-            offsets.push(running);
-        }
+    for i in 1..offsets.len() {
+        offsets[i] += offsets[i - 1];
     }
-    // Copy the chunks into place in parallel. `resize` only writes the entries beyond the
-    // previous length, so a list refilled every step is not cleared and rewritten twice.
+    // `resize` only writes the entries beyond the previous length, so a list refilled
+    // every step is not cleared and rewritten twice.
     indices.resize(total, 0);
-    let mut destinations = Vec::with_capacity(chunks.len());
+    let mut destinations = Vec::with_capacity(scratch.len());
     let mut rest = indices.as_mut_slice();
-    for (_, idx) in &chunks {
-        let (head, tail) = rest.split_at_mut(idx.len());
+    for buffer in scratch.iter() {
+        let (head, tail) = rest.split_at_mut(buffer.len());
         destinations.push(head);
         rest = tail;
     }
     destinations
         .into_par_iter()
-        .zip(chunks.par_iter())
-        .for_each(|(dst, (_, src))| dst.copy_from_slice(src));
+        .zip(scratch.par_iter())
+        .for_each(|(dst, src)| dst.copy_from_slice(src));
     Ok(())
 }
 
