@@ -131,16 +131,36 @@ where
                 Ok(())
             };
 
-            brute
-                .fill(&set.points, &mut expected)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            finder
-                .fill(&set.points, &mut got)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            compare("indexed set", &expected, &got)?;
+            // Fills the list of both finders for the same queries (and per-query radii, if
+            // given) and compares them.
+            let mut both = |what: &str,
+                            brute: &BruteForce<R, D>,
+                            finder: &N,
+                            queries: &[Vector<R, D>],
+                            radii: Option<&[R]>| {
+                let fail = |e: Error| TestCaseError::fail(format!("{what}: {e}"));
+                match radii {
+                    None => {
+                        brute.fill(queries, &mut expected).map_err(fail)?;
+                        finder.fill(queries, &mut got).map_err(fail)?;
+                    }
+                    Some(radii) => {
+                        brute
+                            .fill_with_radii(queries, radii, &mut expected)
+                            .map_err(fail)?;
+                        finder
+                            .fill_with_radii(queries, radii, &mut got)
+                            .map_err(fail)?;
+                    }
+                }
+                compare(what, &expected, &got)?;
+                Ok::<NeighborList, TestCaseError>(expected.clone())
+            };
+
+            let own = both("indexed set", &brute, &finder, &set.points, None)?;
             let r2 = set.radius * set.radius;
-            let at_radius = (0..expected.len())
-                .flat_map(|i| expected.neighbors(i).iter().map(move |&j| (i, j as usize)))
+            let at_radius = (0..own.len())
+                .flat_map(|i| own.neighbors(i).iter().map(move |&j| (i, j as usize)))
                 .filter(|&(i, j)| {
                     set.domain
                         .separation(&set.points[i], &set.points[j])
@@ -155,29 +175,17 @@ where
                 finder
                     .query(q, &mut row)
                     .map_err(|e| TestCaseError::fail(e.to_string()))?;
-                prop_assert_eq!(
-                    &row[..],
-                    expected.neighbors(i),
-                    "single query of point {}",
-                    i
-                );
+                prop_assert_eq!(&row[..], own.neighbors(i), "single query of point {}", i);
             }
 
-            brute
-                .fill(&set.queries, &mut expected)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            finder
-                .fill(&set.queries, &mut got)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            compare("other query set", &expected, &got)?;
-
-            brute
-                .fill_with_radii(&set.points, &set.radii, &mut expected)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            finder
-                .fill_with_radii(&set.points, &set.radii, &mut got)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            compare("per-query radii", &expected, &got)?;
+            both("other query set", &brute, &finder, &set.queries, None)?;
+            both(
+                "per-query radii",
+                &brute,
+                &finder,
+                &set.points,
+                Some(&set.radii),
+            )?;
 
             // Rebuilding the same finder over part of the set must forget the old points.
             let half = &set.points[..set.points.len().div_ceil(2)];
@@ -187,13 +195,7 @@ where
             finder
                 .build(half, set.radius)
                 .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            brute
-                .fill(&set.points, &mut expected)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            finder
-                .fill(&set.points, &mut got)
-                .map_err(|e| TestCaseError::fail(e.to_string()))?;
-            compare("after rebuild", &expected, &got)?;
+            both("after rebuild", &brute, &finder, &set.points, None)?;
 
             report.borrow_mut().cases += 1;
             Ok(())
