@@ -162,3 +162,99 @@ fn morton_permutation_orders_cells_along_the_z_curve() {
         &[0, 1, 4, 5, 2, 3, 6, 7, 8, 9, 12, 13, 10, 11, 14, 15]
     );
 }
+
+fn assert_same_as_brute_force<R: Real, N: NeighborSearch<R, D>, const D: usize>(
+    mut finder: N,
+    points: &[Vector<R, D>],
+    radius: R,
+    what: &str,
+) {
+    let mut brute = BruteForce::new(*finder.domain());
+    brute.build(points, radius).unwrap();
+    finder.build(points, radius).unwrap();
+    let (mut expected, mut got) = (NeighborList::new(), NeighborList::new());
+    brute.fill(points, &mut expected).unwrap();
+    finder.fill(points, &mut got).unwrap();
+    assert_eq!(got, expected, "{what}: differs from brute force");
+    assert!(
+        expected.num_pairs() > points.len(),
+        "{what}: the case has no pairs to compare"
+    );
+}
+
+/// Far from the origin, f32 rounding of the separation is about 1e-4 of the radius: the
+/// rounding slack of the cell layout and of the k-d tree's candidate radius must cover it.
+#[test]
+fn far_from_the_origin_in_f32() {
+    let mut rng = sph_tests::SplitMix64(7);
+    let points: Vec<Vector<f32, 3>> = (0..3000)
+        .map(|_| Vector::<f32, 3>::from_fn(|_, _| 4096.0 + rng.unit() as f32))
+        .collect();
+    let radius = 0.1_f32;
+    assert_same_as_brute_force(
+        CellGrid::new(Domain::unbounded()),
+        &points,
+        radius,
+        "cell grid",
+    );
+    assert_same_as_brute_force(
+        KdTree::new(Domain::unbounded()),
+        &points,
+        radius,
+        "k-d tree",
+    );
+}
+
+/// Two clusters 1e6 radii apart: a dense grid over the bounding box would need 1e12 cells;
+/// the grid widens its cells instead and stays exact.
+#[test]
+fn sparse_clusters_do_not_explode_the_grid() {
+    let mut rng = sph_tests::SplitMix64(11);
+    let points: Vec<Vector<f64, 2>> = (0..2000)
+        .map(|i| {
+            let base = if i % 2 == 0 { 0.0 } else { 1.0e6 };
+            Vector::<f64, 2>::new(base + rng.unit() * 2.0, base + rng.unit() * 2.0)
+        })
+        .collect();
+    let mut grid = CellGrid::new(Domain::unbounded());
+    grid.build(&points, 0.1).unwrap();
+    let cells: usize = grid.dims().iter().product();
+    assert!(
+        cells <= 4 * points.len() + 64,
+        "{cells} cells for {} points",
+        points.len()
+    );
+    assert_same_as_brute_force(grid, &points, 0.1, "sparse clusters");
+}
+
+/// Across a periodic face of a long f32 axis, `x_i - x_j` rounds by up to half an ulp of
+/// the period (1.2e-4 here, 0.1 % of the radius): pairs just beyond `r` are accepted by the
+/// neighbour rule, and the finders must still propose them (the rounding slack).
+#[test]
+fn minimum_image_rounding_on_a_long_periodic_axis() {
+    let period = 4096.0_f32;
+    let domain =
+        Domain::<f32, 1>::periodic(Vector::<f32, 1>::new(0.0), Vector::<f32, 1>::new(period))
+            .unwrap();
+    let mut rng = sph_tests::SplitMix64(3);
+    let points: Vec<Vector<f32, 1>> = (0..4000)
+        .map(|i| {
+            let t = (rng.unit() * 0.15) as f32;
+            Vector::<f32, 1>::new(if i % 2 == 0 { t } else { period - t })
+        })
+        .map(|x| domain.wrap(&x))
+        .collect();
+    // Near 4096 the separations are multiples of 2^-12; a radius on that grid makes the
+    // rule accept pairs whose exact separation exceeds it by up to 2^-13.
+    let radius = 410.0 / 4096.0;
+    for k in [1, 2] {
+        let what = format!("cell grid k={k}");
+        assert_same_as_brute_force(
+            CellGrid::with_subdivision(domain, k),
+            &points,
+            radius,
+            &what,
+        );
+    }
+    assert_same_as_brute_force(KdTree::new(domain), &points, radius, "k-d tree");
+}
