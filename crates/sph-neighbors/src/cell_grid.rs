@@ -220,6 +220,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         if periodic {
             c0 = c0.clamp(0, n as i64 - 1);
         }
+        let mut wrapped = false;
         for o in -span..=span {
             let c = c0 + o;
             let lo = self.origin[k] + c as f64 * self.width[k];
@@ -235,6 +236,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
                 continue;
             }
             let cell = if periodic {
+                wrapped |= c < 0 || c >= n as i64;
                 c.rem_euclid(n as i64) as usize
             } else if c < 0 || c >= n as i64 {
                 continue;
@@ -244,7 +246,9 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
             out.cells[out.len] = (cell, gap * gap);
             out.len += 1;
         }
-        out.cells[..out.len].sort_unstable_by_key(|&(c, _)| c);
+        if wrapped {
+            out.cells[..out.len].sort_unstable_by_key(|&(c, _)| c);
+        }
         out
     }
 
@@ -357,53 +361,74 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         });
     }
 
-    /// Tests a run of slots: every candidate is written to a stack buffer and its end
-    /// advanced only past the accepted ones, with no branch on the (unpredictable) outcome
-    /// of the test. The squared distance is `squared_distance`'s arithmetic, inlined.
+    /// Tests the candidates of `start..end`, writing every one at `out[w]` and advancing
+    /// `w` only past the accepted ones: no branch on the (unpredictable) outcome of the
+    /// test. The squared distance is `squared_distance`'s arithmetic, inlined. `out` must
+    /// have room for `end - start` entries from `w`.
+    #[inline(always)]
+    fn compress_run<const PERIODIC: bool>(
+        &self,
+        q: &Vector<R, D>,
+        r2: R,
+        (start, end): (usize, usize),
+        out: &mut [u32],
+        mut w: usize,
+    ) -> usize {
+        let ids = &self.sorted[start..end];
+        let cs: [&[R]; D] = std::array::from_fn(|k| &self.coords[k][start..end]);
+        for (i, &id) in ids.iter().enumerate() {
+            let component = |k: usize| {
+                if PERIODIC {
+                    self.domain.separation_component(k, q[k], cs[k][i])
+                } else {
+                    q[k] - cs[k][i]
+                }
+            };
+            let d0 = component(0);
+            let mut dist2 = d0 * d0;
+            for k in 1..D {
+                let d = component(k);
+                dist2 += d * d;
+            }
+            out[w] = id;
+            w += usize::from(dist2 <= r2);
+        }
+        w
+    }
+
+    /// Collects the query's runs first, makes room for all their candidates in `out` at
+    /// once, then tests them; a query with more runs than fit the small run buffer (only
+    /// with 3 or 4 cells per radius) makes room run by run instead.
     #[inline(always)]
     fn append_runs<const PERIODIC: bool>(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
-        const BLOCK: usize = 32;
-        const STAGE: usize = 256;
+        const MAX_RUNS: usize = 64;
         let r2 = radius * radius;
-        let mut stage = [0u32; STAGE];
-        let mut staged = 0usize;
+        let mut runs = [(0usize, 0usize); MAX_RUNS];
+        let mut num_runs = 0usize;
+        let mut candidates = 0usize;
         self.for_each_run(q, radius, |start, end| {
-            let mut block_start = start;
-            while block_start < end {
-                let block_end = (block_start + BLOCK).min(end);
-                let m = block_end - block_start;
-                if staged + m > STAGE {
-                    out.extend_from_slice(&stage[..staged]);
-                    staged = 0;
-                }
-                let ids = &self.sorted[block_start..block_end];
-                let cs: [&[R]; D] =
-                    std::array::from_fn(|k| &self.coords[k][block_start..block_end]);
-                // A local copy of the count: through the closure's capture it would live in
-                // memory, and every candidate would wait on a store-to-load round trip.
-                let mut w = staged;
-                for (i, &id) in ids.iter().enumerate() {
-                    let component = |k: usize| {
-                        if PERIODIC {
-                            self.domain.separation_component(k, q[k], cs[k][i])
-                        } else {
-                            q[k] - cs[k][i]
-                        }
-                    };
-                    let d0 = component(0);
-                    let mut dist2 = d0 * d0;
-                    for k in 1..D {
-                        let d = component(k);
-                        dist2 += d * d;
-                    }
-                    stage[w] = id;
-                    w += usize::from(dist2 <= r2);
-                }
-                staged = w;
-                block_start = block_end;
+            if num_runs < MAX_RUNS {
+                runs[num_runs] = (start, end);
             }
+            num_runs += 1;
+            candidates += end - start;
         });
-        out.extend_from_slice(&stage[..staged]);
+        if num_runs <= MAX_RUNS {
+            let old = out.len();
+            out.resize(old + candidates, 0);
+            let mut w = old;
+            for &run in &runs[..num_runs] {
+                w = self.compress_run::<PERIODIC>(q, r2, run, out, w);
+            }
+            out.truncate(w);
+        } else {
+            self.for_each_run(q, radius, |start, end| {
+                let old = out.len();
+                out.resize(old + (end - start), 0);
+                let w = self.compress_run::<PERIODIC>(q, r2, (start, end), out, old);
+                out.truncate(w);
+            });
+        }
     }
 }
 
