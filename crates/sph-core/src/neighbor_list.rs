@@ -74,16 +74,6 @@ impl NeighborList {
         })
     }
 
-    /// Replaces the contents with already-validated rows (for neighbour finders).
-    ///
-    /// `offsets` and `indices` must satisfy the invariants of [`NeighborList::from_raw`];
-    /// debug builds check them.
-    pub fn set_unchecked(&mut self, offsets: Vec<u32>, indices: Vec<u32>) {
-        debug_assert!(Self::from_raw(offsets.clone(), indices.clone(), usize::MAX).is_ok());
-        self.offsets = offsets;
-        self.indices = indices;
-    }
-
     /// Mutable access to both arrays, for finders that refill the list in place and keep
     /// its allocations. The caller must restore the invariants of [`NeighborList::from_raw`].
     pub fn raw_parts_mut(&mut self) -> (&mut Vec<u32>, &mut Vec<u32>) {

@@ -108,20 +108,32 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for KdTree<R, D> {
     }
 
     fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, mut visit: F) {
+        if self.domain.has_periodic_axis() {
+            // Single queries only: CSR fills go through `append_within_radius`, which
+            // needs no buffer of its own.
+            let mut found = Vec::new();
+            self.append_within_radius(q, radius, &mut found);
+            found.into_iter().for_each(visit);
+            return;
+        }
+        if let Some(tree) = &self.tree {
+            let qf: [f64; D] = std::array::from_fn(|k| q[k].to_f64());
+            self.candidates(tree, qf, radius.to_f64(), &mut |j| {
+                if is_neighbor(&self.domain.separation(q, &self.points[j as usize]), radius) {
+                    visit(j);
+                }
+            });
+        }
+    }
+
+    fn append_within_radius(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
         let Some(tree) = &self.tree else {
             return;
         };
+        let start = out.len();
         let qf: [f64; D] = std::array::from_fn(|k| q[k].to_f64());
-        let mut accept = |j: u32| {
-            if is_neighbor(&self.domain.separation(q, &self.points[j as usize]), radius) {
-                visit(j);
-            }
-        };
-        if !self.domain.has_periodic_axis() {
-            self.candidates(tree, qf, radius.to_f64(), &mut accept);
-            return;
-        }
-        // Images of q shifted by one period towards each face it is within reach of.
+        // Images of q shifted by one period towards each face it is within reach of (just
+        // q itself without periodic axes).
         let reach = radius.to_f64() + self.slack;
         let mut shifts = [[0.0_f64; 3]; D];
         let mut counts = [1usize; D];
@@ -138,9 +150,6 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for KdTree<R, D> {
                 }
             }
         }
-        // Two images can propose the same point when r is close to L/2: collect, then
-        // deduplicate before the exact test.
-        let mut found: Vec<u32> = Vec::new();
         let total: usize = counts.iter().product();
         for t in 0..total {
             let mut rest = t;
@@ -149,12 +158,30 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for KdTree<R, D> {
                 rest /= counts[k];
                 qf[k] + s
             });
-            self.candidates(tree, image, radius.to_f64(), &mut |j| found.push(j));
+            self.candidates(tree, image, radius.to_f64(), &mut |j| out.push(j));
         }
-        found.sort_unstable();
-        found.dedup();
-        for j in found {
-            accept(j);
+        if total > 1 {
+            // Two images can propose the same point when r is close to L/2.
+            out[start..].sort_unstable();
+            let mut kept = start;
+            for i in start..out.len() {
+                if i == start || out[i] != out[kept - 1] {
+                    out[kept] = out[i];
+                    kept += 1;
+                }
+            }
+            out.truncate(kept);
         }
+        // The exact rule decides, in place.
+        let mut kept = start;
+        for i in start..out.len() {
+            let j = out[i];
+            out[kept] = j;
+            kept += usize::from(is_neighbor(
+                &self.domain.separation(q, &self.points[j as usize]),
+                radius,
+            ));
+        }
+        out.truncate(kept);
     }
 }
