@@ -130,10 +130,13 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for KdTree<R, D> {
         let Some(tree) = &self.tree else {
             return;
         };
+        if !self.domain.has_periodic_axis() {
+            self.for_each_within_radius(q, radius, |j| out.push(j));
+            return;
+        }
         let start = out.len();
         let qf: [f64; D] = std::array::from_fn(|k| q[k].to_f64());
-        // Images of q shifted by one period towards each face it is within reach of (just
-        // q itself without periodic axes).
+        // Images of q shifted by one period towards each face it is within reach of.
         let reach = radius.to_f64() + self.slack;
         let mut shifts = [[0.0_f64; 3]; D];
         let mut counts = [1usize; D];
