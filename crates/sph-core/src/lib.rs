@@ -1,6 +1,9 @@
 //! Core types of the sph workspace: the [`Real`] scalar trait, dimension checks, the
 //! structure-of-arrays [`Particles`] store, the CSR [`NeighborList`], the simulation
-//! [`Domain`] (bounded, unbounded or periodic per axis) and the one [`Error`] type.
+//! [`Domain`] (bounded, unbounded or periodic per axis) and the one [`Error`] type; the
+//! [`Kernel`] trait, the [`EquationOfState`], the discrete-operator layer
+//! ([`operators`]) and the boundary-contributor interface ([`boundary`]) that every
+//! formulation and boundary model meets through.
 //!
 //! Everything here is plain data with validating constructors; the numerical
 //! components (kernels, neighbour finders, schemes, boundary models) live in their own
@@ -26,19 +29,26 @@
 //! # Ok::<(), sph_core::Error>(())
 //! ```
 
+pub mod boundary;
 mod dim;
 mod domain;
+mod eos;
 mod error;
+mod kernel;
 mod neighbor_list;
+pub mod operators;
 mod particles;
 mod permutation;
 mod real;
 
-pub use dim::{assert_supported_dim, unit_ball_volume};
+pub use boundary::{BoundaryModel, IntegralNeglect};
+pub use dim::{assert_supported_dim, determinant, try_inverse, unit_ball_volume};
 pub use domain::{Axis, Domain};
+pub use eos::{EquationOfState, sound_speed_for_max_velocity};
 pub use error::{Error, Field};
+pub use kernel::Kernel;
 pub use neighbor_list::NeighborList;
-pub use particles::{ParticleFields, Particles, SmoothingLength};
+pub use particles::{FieldsMut, ParticleFields, Particles, SmoothingLength};
 pub use permutation::{Permutation, Permute};
 pub use real::Real;
 

@@ -122,6 +122,38 @@ impl NeighborList {
         self.indices.len()
     }
 
+    /// Writes the transpose into `out`: row `j` of `out` lists the rows of `self` that
+    /// contain `j`, ascending, for `j < num_sources`. Turns "fluid near each wall particle"
+    /// into "wall particles near each fluid particle" without a second search, so both
+    /// lists hold exactly the same pairs. `out`'s storage is reused.
+    pub fn transpose_into(&self, num_sources: usize, out: &mut NeighborList) {
+        let (offsets, indices) = out.raw_parts_mut();
+        offsets.clear();
+        offsets.resize(num_sources + 1, 0);
+        for &j in &self.indices {
+            offsets[j as usize + 1] += 1;
+        }
+        for k in 0..num_sources {
+            offsets[k + 1] += offsets[k];
+        }
+        indices.clear();
+        indices.resize(self.indices.len(), 0);
+        // Rows of `self` are visited in ascending order, so each transposed row fills in
+        // ascending order too. offsets[j] serves as row j's cursor, ending at the start
+        // of row j + 1; one shift restores the starts (no scratch allocation).
+        for (i, row) in self.rows().enumerate() {
+            for &j in row {
+                let slot = &mut offsets[j as usize];
+                indices[*slot as usize] = i as u32;
+                *slot += 1;
+            }
+        }
+        for k in (1..=num_sources).rev() {
+            offsets[k] = offsets[k - 1];
+        }
+        offsets[0] = 0;
+    }
+
     /// Iterates over the rows.
     pub fn rows(&self) -> impl ExactSizeIterator<Item = &[u32]> + '_ {
         self.offsets
@@ -133,6 +165,18 @@ impl NeighborList {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn transpose_lists_the_rows_containing_each_source() {
+        let l = NeighborList::from_raw(vec![0, 2, 2, 5], vec![0, 3, 1, 3, 4], 5).unwrap();
+        let mut t = NeighborList::new();
+        l.transpose_into(5, &mut t);
+        let expected = NeighborList::from_raw(vec![0, 1, 2, 2, 4, 5], vec![0, 2, 0, 2, 2], 3);
+        assert_eq!(t, expected.unwrap());
+        let mut back = NeighborList::new();
+        t.transpose_into(3, &mut back);
+        assert_eq!(back, l);
+    }
 
     #[test]
     fn rows_are_read_back() {

@@ -12,6 +12,21 @@ pub enum SmoothingLength<R> {
     PerParticle(Vec<R>),
 }
 
+/// Disjoint borrows of the fields of [`Particles`] (from [`Particles::fields_mut`]).
+#[derive(Debug)]
+pub struct FieldsMut<'a, R: Real, const D: usize> {
+    /// Positions.
+    pub x: &'a mut [Vector<R, D>],
+    /// Velocities.
+    pub v: &'a mut [Vector<R, D>],
+    /// Masses (fixed).
+    pub m: &'a [R],
+    /// Densities.
+    pub rho: &'a mut [R],
+    /// Pressures.
+    pub p: &'a mut [R],
+}
+
 /// Fluid particles in structure-of-arrays form: positions `x`, velocities `v`, masses
 /// `m`, densities `rho`, pressures `p` and smoothing lengths `h`.
 ///
@@ -252,6 +267,18 @@ impl<R: Real, const D: usize> Particles<R, D> {
     #[inline]
     pub fn smoothing_length(&self) -> &SmoothingLength<R> {
         &self.h
+    }
+
+    /// Every field at once, the evolving ones mutable: integrators update positions from
+    /// velocities and pressures from densities in one pass.
+    pub fn fields_mut(&mut self) -> FieldsMut<'_, R, D> {
+        FieldsMut {
+            x: &mut self.x,
+            v: &mut self.v,
+            m: &self.m,
+            rho: &mut self.rho,
+            p: &mut self.p,
+        }
     }
 
     /// The smoothing length of particle `i`.

@@ -10,7 +10,9 @@
 //! grad_i W_ij  = dW/dr (r_ij) r_ij / |r_ij|,   r_ij = x_i - x_j,   0 at r_ij = 0
 //! ```
 //!
-//! so the `r -> 0` guard and the support cut-off are written once. Kernels provided:
+//! so the `r -> 0` guard and the support cut-off are written once. The trait itself is
+//! defined in `sph-core` (the discrete operators there are generic over it) and re-exported
+//! here. Kernels provided:
 //! [`CubicSpline`] (M4), [`QuinticSpline`] (M6), [`WendlandC2`], [`WendlandC4`],
 //! [`WendlandC6`] and [`TruncatedGaussian`].
 //!
@@ -38,78 +40,7 @@ pub use lattice::{LatticeSums, lattice_sums};
 pub use quintic_spline::QuinticSpline;
 pub use wendland::{WendlandC2, WendlandC4, WendlandC6};
 
-use sph_core::{Real, Vector};
-
-/// A radially symmetric smoothing kernel `W(r, h) = sigma_D / h^D f(r / h)` in `D`
-/// dimensions.
-///
-/// Implementors provide the shape (`f`, `df_dq`, `sigma`, [`Kernel::SUPPORT`],
-/// [`Kernel::NAME`]); the evaluation methods are derived and should not be overridden.
-/// `f` and `df_dq` are only called for `0 <= q <= SUPPORT` (`q` can round up to
-/// `SUPPORT` just inside the support radius).
-pub trait Kernel<R: Real, const D: usize>:
-    Copy + Default + std::fmt::Debug + Send + Sync + 'static
-{
-    /// A short name for tables and errors.
-    const NAME: &'static str;
-
-    /// The support radius in units of `h`: `W = 0` for `r >= SUPPORT h`.
-    const SUPPORT: f64;
-
-    /// The normalisation `sigma_D` making the integral of `W` over its support 1.
-    fn sigma() -> f64;
-
-    /// The dimensionless profile `f(q)`, for `0 <= q <= SUPPORT`.
-    fn f(q: R) -> R;
-
-    /// Its derivative `df/dq`, for `0 <= q <= SUPPORT`.
-    fn df_dq(q: R) -> R;
-
-    /// The support radius in units of `h`, as a value of `R`.
-    #[inline(always)]
-    fn support(&self) -> R {
-        R::of(Self::SUPPORT)
-    }
-
-    /// The support radius `SUPPORT * h` for a given `h`.
-    #[inline(always)]
-    fn support_radius(&self, h: R) -> R {
-        R::of(Self::SUPPORT) * h
-    }
-
-    /// `W(r, h)`.
-    #[inline(always)]
-    fn w(&self, r: R, h: R) -> R {
-        // Compared in r, not q = r / h: r = SUPPORT * h must give 0 even where r / h
-        // rounds to just below SUPPORT.
-        if r >= R::of(Self::SUPPORT) * h {
-            return R::zero();
-        }
-        R::of(Self::sigma()) / h.powi(D as i32) * Self::f(r / h)
-    }
-
-    /// `dW/dr(r, h)`, non-positive for the kernels provided.
-    #[inline(always)]
-    fn dw_dr(&self, r: R, h: R) -> R {
-        if r >= R::of(Self::SUPPORT) * h {
-            return R::zero();
-        }
-        R::of(Self::sigma()) / h.powi(D as i32 + 1) * Self::df_dq(r / h)
-    }
-
-    /// `grad_i W(x_i - x_j, h) = dW/dr r_ij / r` with `r_ij = x_i - x_j` and `r = |r_ij|`
-    /// passed in (callers have it from the neighbour test).
-    ///
-    /// Zero for `r <= epsilon h`, where the direction is undefined; antisymmetric in `r_ij`
-    /// to the last bit.
-    #[inline(always)]
-    fn grad(&self, r_ij: &Vector<R, D>, r: R, h: R) -> Vector<R, D> {
-        if r <= R::EPSILON * h {
-            return Vector::<R, D>::zeros();
-        }
-        r_ij * (self.dw_dr(r, h) / r)
-    }
-}
+pub use sph_core::Kernel;
 
 /// Picks a per-dimension constant, rejecting other dimensions at compile time.
 #[inline(always)]
@@ -125,6 +56,7 @@ pub(crate) const fn per_dim<const D: usize>(d1: f64, d2: f64, d3: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sph_core::Vector;
 
     #[test]
     fn gradient_is_zero_at_the_origin_and_antisymmetric() {

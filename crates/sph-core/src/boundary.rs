@@ -1,0 +1,160 @@
+//! The interface through which boundary models contribute to the fluid's pair sums.
+//!
+//! A boundary model (integral neglect, mirrored or fixed ghost particles, the boundary
+//! integral) never reaches into a scheme. Each step it places its **contributors**, the
+//! driver finds which fluid particles are near which contributor, the model sets the
+//! contributors' states from the fluid ([`BoundaryModel::prepare`]), and the discrete
+//! operators ([`crate::operators`]) then sum over fluid neighbours and contributors with the
+//! same code. A contributor `b` carries a state `(v_b, rho_b, p_b)` and enters the sums of
+//! fluid particle `i` with a weight:
+//!
+//! ```text
+//! volume contributor (particle models):  V_b grad_i W_ib    and   V_b W_ib
+//! surface contributor (boundary integral): S_b W_ib n_b     and   0
+//! ```
+//!
+//! with `n_b` the unit normal of the wall element pointing out of the fluid (into the wall),
+//! so that for a particle whose support the wall cuts,
+//! `sum_fluid V_j grad W_ij + sum_b S_b W_ib n_b ~ 0`, the same closure a full support gives.
+//! A model may also supply a per-particle renormalisation `gamma_i` (the kernel's volume
+//! fraction inside the fluid, Ferrand et al. 2013), by which the gradient, divergence and
+//! density sums are divided; particle models leave it at 1.
+
+use crate::{EquationOfState, Error, Kernel, NeighborList, Particles, Real, Vector};
+
+/// How a set of contributors enters the pair sums.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContributorKind {
+    /// Particles with a volume: weight `V_b grad W_ib` (and `V_b W_ib` in kernel sums).
+    Volume,
+    /// Wall elements with an area `S_b` and outward normal: weight `S_b W_ib n_b`.
+    Surface,
+}
+
+/// The boundary contributors of one step, as the operators read them.
+///
+/// All slices have one entry per contributor, except `normal`, which is empty for
+/// [`ContributorKind::Volume`].
+#[derive(Clone, Copy, Debug)]
+pub struct Contributors<'a, R: Real, const D: usize> {
+    /// How the contributors are weighted.
+    pub kind: ContributorKind,
+    /// Positions (particle centres or element centroids).
+    pub x: &'a [Vector<R, D>],
+    /// Velocities used in the sums (a no-slip model puts its extrapolated velocity here).
+    pub v: &'a [Vector<R, D>],
+    /// Densities.
+    pub rho: &'a [R],
+    /// Pressures.
+    pub p: &'a [R],
+    /// Volumes `V_b` (volume kind) or areas `S_b` (surface kind; lengths in 2D).
+    pub measure: &'a [R],
+    /// Unit normals pointing out of the fluid (surface kind only).
+    pub normal: &'a [Vector<R, D>],
+}
+
+impl<R: Real, const D: usize> Contributors<'_, R, D> {
+    /// No contributors at all (integral neglect).
+    pub fn none() -> Self {
+        Contributors {
+            kind: ContributorKind::Volume,
+            x: &[],
+            v: &[],
+            rho: &[],
+            p: &[],
+            measure: &[],
+            normal: &[],
+        }
+    }
+
+    /// The number of contributors.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
+/// What a boundary model is given to set its contributors' states for a step.
+#[derive(Clone, Copy, Debug)]
+pub struct BoundaryContext<'a, R: Real, const D: usize, K> {
+    /// The simulation's kernel.
+    pub kernel: K,
+    /// The fluid particles at the current stage.
+    pub fluid: &'a Particles<R, D>,
+    /// Row `b`: the fluid particles within the kernel support of contributor `b`.
+    pub fluid_near_contributor: &'a NeighborList,
+    /// Row `i`: the contributors within the kernel support of fluid particle `i`.
+    pub contributors_near_fluid: &'a NeighborList,
+    /// The equation of state (to turn extrapolated pressures into densities).
+    pub eos: &'a EquationOfState<R>,
+    /// The body force (gravity) per unit mass at this time.
+    pub body_force: Vector<R, D>,
+    /// The simulated time.
+    pub time: R,
+}
+
+/// A boundary model: places contributors, sets their states, exposes them to the operators.
+///
+/// The driver calls, once per rate evaluation, [`BoundaryModel::place`], then fills the
+/// neighbour lists between fluid and [`BoundaryModel::positions`], then
+/// [`BoundaryModel::prepare`]; the operators read [`BoundaryModel::contributors`] and
+/// [`BoundaryModel::renormalisation`]. No scheme has a special case for any model.
+pub trait BoundaryModel<R: Real, const D: usize>: Send + Sync {
+    /// A short name for tables and errors.
+    const NAME: &'static str;
+
+    /// Places the contributors for the fluid state at `time` (regenerates mirrored
+    /// ghosts, moves walls with a prescribed motion).
+    fn place(&mut self, fluid: &Particles<R, D>, time: R) -> Result<(), Error>;
+
+    /// Contributor positions after [`BoundaryModel::place`].
+    fn positions(&self) -> &[Vector<R, D>];
+
+    /// Sets the contributors' states (and `gamma_i`, if the model has one) from the fluid.
+    fn prepare<K: Kernel<R, D>>(
+        &mut self,
+        context: &BoundaryContext<'_, R, D, K>,
+    ) -> Result<(), Error>;
+
+    /// The contributors with their states, for the operators.
+    fn contributors(&self) -> Contributors<'_, R, D>;
+
+    /// The renormalisation `gamma_i` per fluid particle, or `None` for 1 everywhere.
+    fn renormalisation(&self) -> Option<&[R]> {
+        None
+    }
+}
+
+/// Integral neglect: no boundary term at all, the free-surface default.
+///
+/// The kernel support is simply truncated where there is no fluid, which is exactly the
+/// free-surface condition of SPH (Colagrossi, Antuono & Le Touzé 2009).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct IntegralNeglect;
+
+impl<R: Real, const D: usize> BoundaryModel<R, D> for IntegralNeglect {
+    const NAME: &'static str = "integral neglect";
+
+    fn place(&mut self, _fluid: &Particles<R, D>, _time: R) -> Result<(), Error> {
+        Ok(())
+    }
+
+    fn positions(&self) -> &[Vector<R, D>] {
+        &[]
+    }
+
+    fn prepare<K: Kernel<R, D>>(
+        &mut self,
+        _context: &BoundaryContext<'_, R, D, K>,
+    ) -> Result<(), Error> {
+        Ok(())
+    }
+
+    fn contributors(&self) -> Contributors<'_, R, D> {
+        Contributors::none()
+    }
+}

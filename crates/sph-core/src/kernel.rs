@@ -1,0 +1,75 @@
+//! The smoothing-kernel trait. Kernels themselves live in `sph-kernels`; the trait is here
+//! so that the discrete operators and boundary models of this crate can be generic over it.
+
+use crate::{Real, Vector};
+
+/// A radially symmetric smoothing kernel `W(r, h) = sigma_D / h^D f(r / h)` in `D`
+/// dimensions.
+///
+/// Implementors provide the shape (`f`, `df_dq`, `sigma`, [`Kernel::SUPPORT`],
+/// [`Kernel::NAME`]); the evaluation methods are derived and should not be overridden.
+/// `f` and `df_dq` are only called for `0 <= q <= SUPPORT` (`q` can round up to
+/// `SUPPORT` just inside the support radius).
+pub trait Kernel<R: Real, const D: usize>:
+    Copy + Default + std::fmt::Debug + Send + Sync + 'static
+{
+    /// A short name for tables and errors.
+    const NAME: &'static str;
+
+    /// The support radius in units of `h`: `W = 0` for `r >= SUPPORT h`.
+    const SUPPORT: f64;
+
+    /// The normalisation `sigma_D` making the integral of `W` over its support 1.
+    fn sigma() -> f64;
+
+    /// The dimensionless profile `f(q)`, for `0 <= q <= SUPPORT`.
+    fn f(q: R) -> R;
+
+    /// Its derivative `df/dq`, for `0 <= q <= SUPPORT`.
+    fn df_dq(q: R) -> R;
+
+    /// The support radius in units of `h`, as a value of `R`.
+    #[inline(always)]
+    fn support(&self) -> R {
+        R::of(Self::SUPPORT)
+    }
+
+    /// The support radius `SUPPORT * h` for a given `h`.
+    #[inline(always)]
+    fn support_radius(&self, h: R) -> R {
+        R::of(Self::SUPPORT) * h
+    }
+
+    /// `W(r, h)`.
+    #[inline(always)]
+    fn w(&self, r: R, h: R) -> R {
+        // Compared in r, not q = r / h: r = SUPPORT * h must give 0 even where r / h
+        // rounds to just below SUPPORT.
+        if r >= R::of(Self::SUPPORT) * h {
+            return R::zero();
+        }
+        R::of(Self::sigma()) / h.powi(D as i32) * Self::f(r / h)
+    }
+
+    /// `dW/dr(r, h)`, non-positive for the kernels provided.
+    #[inline(always)]
+    fn dw_dr(&self, r: R, h: R) -> R {
+        if r >= R::of(Self::SUPPORT) * h {
+            return R::zero();
+        }
+        R::of(Self::sigma()) / h.powi(D as i32 + 1) * Self::df_dq(r / h)
+    }
+
+    /// `grad_i W(x_i - x_j, h) = dW/dr r_ij / r` with `r_ij = x_i - x_j` and `r = |r_ij|`
+    /// passed in (callers have it from the neighbour test).
+    ///
+    /// Zero for `r <= epsilon h`, where the direction is undefined; antisymmetric in `r_ij`
+    /// to the last bit.
+    #[inline(always)]
+    fn grad(&self, r_ij: &Vector<R, D>, r: R, h: R) -> Vector<R, D> {
+        if r <= R::EPSILON * h {
+            return Vector::<R, D>::zeros();
+        }
+        r_ij * (self.dw_dr(r, h) / r)
+    }
+}

@@ -1,0 +1,446 @@
+//! The discrete-operator layer: SPH sums over fluid neighbours and boundary contributors,
+//! written once and shared by every formulation.
+//!
+//! [`Interactions`] bundles what a sum over the partners of particle `i` needs (kernel,
+//! domain, fluid fields, CSR lists, boundary contributors, `gamma_i`) and walks them with
+//! [`Interactions::for_each_pair`], which hands each partner to the caller as a [`Pair`]:
+//! fluid neighbours first, then boundary contributors, with the same fields. A pair's
+//! vector weight is `weight * grad_w` (`V_j grad_i W_ij` for particles, `S_b W_ib n_b` for
+//! wall elements, see [`crate::boundary`]) and its mass weight `mass * grad_w`; every
+//! operator below is written in those weights only, so it works on both kinds of partner.
+//!
+//! With `r_ij = x_i - x_j`, `v_ij = v_i - v_j`, `V_j = m_j / rho_j`, `gamma_i` the
+//! boundary renormalisation (1 without a boundary integral):
+//!
+//! ```text
+//! summation density       rho_i   = (m_i W_ii + sum_j m_j W_ij) / gamma_i
+//! divergence              D_i{v}  = -1 / (gamma_i rho_i) sum_j m_j v_ij . grad W_ij
+//! symmetric gradient      G_i{A}  = rho_i / gamma_i sum_j m_j (A_i / rho_i^2 + A_j / rho_j^2) grad W_ij
+//! difference gradient     G-_i{A} = 1 / gamma_i sum_j V_j (A_j - A_i) grad W_ij
+//! correction matrix       L_i     = (sum_j V_j (x_j - x_i) (x) grad W_ij)^-1
+//! renormalised gradient   GL_i{A} = L_i^T sum_j V_j (A_j - A_i) grad W_ij
+//! Morris viscous term     a_i     = sum_j m_j (mu_i + mu_j) (r_ij . grad W_ij)
+//!                                   / (rho_i rho_j (r_ij^2 + eta^2)) v_ij
+//! artificial viscosity    a_i     = -sum_j m_j Pi_ij grad W_ij
+//! ```
+//!
+//! The symmetric gradient and the divergence are skew-adjoint,
+//! `sum_i V_i v_i . G_i{p} = -sum_i V_i p_i D_i{v}`, which is what makes the pressure
+//! work of a WCSPH step equal the change of internal energy; the renormalised gradient
+//! (Randles & Libersky 1996; Bonet & Lok 1999) is exact for linear fields. References:
+//! Monaghan (1992, 1994, 2005); Morris, Fox & Zhu (1997); Monaghan & Gingold (1983).
+
+use crate::boundary::{ContributorKind, Contributors};
+use crate::{
+    Domain, EquationOfState, Kernel, Matrix, NeighborList, Real, SmoothingLength, Vector,
+    try_inverse,
+};
+
+/// The fluid fields the operators read, one entry per particle.
+#[derive(Clone, Copy, Debug)]
+pub struct FluidFields<'a, R: Real, const D: usize> {
+    /// Positions.
+    pub x: &'a [Vector<R, D>],
+    /// Velocities.
+    pub v: &'a [Vector<R, D>],
+    /// Masses.
+    pub m: &'a [R],
+    /// Densities.
+    pub rho: &'a [R],
+    /// Pressures.
+    pub p: &'a [R],
+    /// Volumes `m / rho` (kept by the caller so no pair divides).
+    pub volume: &'a [R],
+    /// Local sound speeds `c(rho)` (likewise precomputed).
+    pub c: &'a [R],
+    /// Smoothing lengths.
+    pub h: &'a SmoothingLength<R>,
+}
+
+/// Where a pair's partner comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Partner {
+    /// Fluid particle `j`.
+    Fluid(u32),
+    /// Boundary contributor `b`.
+    Boundary(u32),
+}
+
+/// One partner `j` of particle `i` in a pair sum.
+#[derive(Clone, Copy, Debug)]
+pub struct Pair<R: Real, const D: usize> {
+    /// Who the partner is.
+    pub partner: Partner,
+    /// `r_ij = x_i - x_j` (minimum image on periodic axes).
+    pub r_ij: Vector<R, D>,
+    /// `|r_ij|`.
+    pub r: R,
+    /// The pair's smoothing length (`(h_i + h_j) / 2`, or `h_i` for boundary partners).
+    pub h: R,
+    /// `W_ij` (0 for surface contributors).
+    pub w: R,
+    /// `grad_i W_ij`, or `W_ib n_b` for a surface contributor.
+    pub grad_w: Vector<R, D>,
+    /// `V_j` (or `S_b` for a surface contributor).
+    pub weight: R,
+    /// `m_j` (`rho_b V_b` or `rho_b S_b` for contributors).
+    pub mass: R,
+    /// The partner's velocity.
+    pub v: Vector<R, D>,
+    /// The partner's density.
+    pub rho: R,
+    /// The partner's pressure.
+    pub p: R,
+    /// The partner's sound speed.
+    pub c: R,
+}
+
+impl<R: Real, const D: usize> Pair<R, D> {
+    /// The volume-weighted kernel gradient `V_j grad W_ij` (or `S_b W_ib n_b`).
+    #[inline(always)]
+    pub fn volume_gradient(&self) -> Vector<R, D> {
+        self.grad_w * self.weight
+    }
+
+    /// The mass-weighted kernel gradient `m_j grad W_ij`.
+    #[inline(always)]
+    pub fn mass_gradient(&self) -> Vector<R, D> {
+        self.grad_w * self.mass
+    }
+}
+
+/// Everything a pair sum over the partners of a fluid particle needs.
+#[derive(Clone, Copy, Debug)]
+pub struct Interactions<'a, R: Real, const D: usize, K> {
+    /// The kernel.
+    pub kernel: K,
+    /// The domain (for minimum-image separations).
+    pub domain: &'a Domain<R, D>,
+    /// The equation of state (sound speed of boundary contributors).
+    pub eos: &'a EquationOfState<R>,
+    /// The fluid.
+    pub fluid: FluidFields<'a, R, D>,
+    /// Row `i`: the fluid neighbours of particle `i` (it may include `i`; it is skipped).
+    pub fluid_pairs: &'a NeighborList,
+    /// The boundary contributors.
+    pub boundary: Contributors<'a, R, D>,
+    /// Row `i`: the contributors near particle `i` (may be empty when there are none).
+    pub boundary_pairs: &'a NeighborList,
+    /// `gamma_i` per fluid particle, or `None` for 1.
+    pub gamma: Option<&'a [R]>,
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
+    /// The number of fluid particles.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.fluid.x.len()
+    }
+
+    /// Whether there are no fluid particles.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.fluid.x.is_empty()
+    }
+
+    /// The smoothing length of fluid particle `i`.
+    #[inline(always)]
+    pub fn h(&self, i: usize) -> R {
+        match self.fluid.h {
+            SmoothingLength::Uniform(h) => *h,
+            SmoothingLength::PerParticle(h) => h[i],
+        }
+    }
+
+    /// `gamma_i` (1 without a renormalising boundary).
+    #[inline(always)]
+    pub fn gamma(&self, i: usize) -> R {
+        self.gamma.map_or(R::one(), |g| g[i])
+    }
+
+    /// Calls `visit` for every partner of fluid particle `i` except `i` itself: its fluid
+    /// neighbours in list order, then its boundary contributors.
+    #[inline(always)]
+    pub fn for_each_pair<F: FnMut(&Pair<R, D>)>(&self, i: usize, mut visit: F) {
+        let f = &self.fluid;
+        let xi = f.x[i];
+        let hi = self.h(i);
+        for &j in self.fluid_pairs.neighbors(i) {
+            let ju = j as usize;
+            if ju == i {
+                continue;
+            }
+            let h = match f.h {
+                SmoothingLength::Uniform(h) => *h,
+                SmoothingLength::PerParticle(hs) => (hi + hs[ju]) * R::of(0.5),
+            };
+            let r_ij = self.domain.separation(&xi, &f.x[ju]);
+            let r = r_ij.norm();
+            visit(&Pair {
+                partner: Partner::Fluid(j),
+                r_ij,
+                r,
+                h,
+                w: self.kernel.w(r, h),
+                grad_w: self.kernel.grad(&r_ij, r, h),
+                weight: f.volume[ju],
+                mass: f.m[ju],
+                v: f.v[ju],
+                rho: f.rho[ju],
+                p: f.p[ju],
+                c: f.c[ju],
+            });
+        }
+        let b = &self.boundary;
+        if b.is_empty() {
+            return;
+        }
+        for &k in self.boundary_pairs.neighbors(i) {
+            let ku = k as usize;
+            let r_ij = self.domain.separation(&xi, &b.x[ku]);
+            let r = r_ij.norm();
+            let rho = b.rho[ku];
+            let (w, grad_w) = match b.kind {
+                ContributorKind::Volume => (self.kernel.w(r, hi), self.kernel.grad(&r_ij, r, hi)),
+                ContributorKind::Surface => (R::zero(), b.normal[ku] * self.kernel.w(r, hi)),
+            };
+            visit(&Pair {
+                partner: Partner::Boundary(k),
+                r_ij,
+                r,
+                h: hi,
+                w,
+                grad_w,
+                weight: b.measure[ku],
+                mass: rho * b.measure[ku],
+                v: b.v[ku],
+                rho,
+                p: b.p[ku],
+                c: self.eos.sound_speed(rho),
+            });
+        }
+    }
+
+    /// Summation density `rho_i = (m_i W_ii + sum_j m_j W_ij) / gamma_i`.
+    pub fn summation_density(&self, i: usize) -> R {
+        let hi = self.h(i);
+        let mut rho = self.fluid.m[i] * self.kernel.w(R::zero(), hi);
+        self.for_each_pair(i, |pair| rho += pair.mass * pair.w);
+        rho / self.gamma(i)
+    }
+
+    /// The Shepard sum `(V_i W_ii + sum_j V_j W_ij) / gamma_i`, 1 for a full support.
+    pub fn shepard_sum(&self, i: usize) -> R {
+        let hi = self.h(i);
+        let mut s = self.fluid.volume[i] * self.kernel.w(R::zero(), hi);
+        self.for_each_pair(i, |pair| s += pair.weight * pair.w);
+        s / self.gamma(i)
+    }
+
+    /// The divergence `D_i{v} = -1 / (gamma_i rho_i) sum_j m_j (v_i - v_j) . grad W_ij`;
+    /// the continuity equation reads `drho_i/dt = -rho_i D_i{v}`.
+    pub fn divergence(&self, i: usize) -> R {
+        let vi = self.fluid.v[i];
+        let mut s = R::zero();
+        self.for_each_pair(i, |pair| s += continuity_term(pair, &vi));
+        -s / (self.gamma(i) * self.fluid.rho[i])
+    }
+
+    /// The symmetric gradient
+    /// `G_i{A} = rho_i / gamma_i sum_j m_j (A_i / rho_i^2 + A_j / rho_j^2) grad W_ij`
+    /// of the field whose value at the partner is `a(pair)` (and `a_i` at `i`).
+    pub fn symmetric_gradient<A: Fn(&Pair<R, D>) -> R>(
+        &self,
+        i: usize,
+        a_i: R,
+        a: A,
+    ) -> Vector<R, D> {
+        let rho_i = self.fluid.rho[i];
+        let ai = a_i / (rho_i * rho_i);
+        let mut s = Vector::<R, D>::zeros();
+        self.for_each_pair(i, |pair| {
+            s += symmetric_term(pair, ai, a(pair));
+        });
+        s * (rho_i / self.gamma(i))
+    }
+
+    /// The difference gradient `G-_i{A} = 1 / gamma_i sum_j V_j (A_j - A_i) grad W_ij`.
+    pub fn difference_gradient<A: Fn(&Pair<R, D>) -> R>(
+        &self,
+        i: usize,
+        a_i: R,
+        a: A,
+    ) -> Vector<R, D> {
+        let mut s = Vector::<R, D>::zeros();
+        self.for_each_pair(i, |pair| s += pair.volume_gradient() * (a(pair) - a_i));
+        s / self.gamma(i)
+    }
+
+    /// The moment matrix `B_i = sum_j V_j (x_j - x_i) (x) grad W_ij` (the identity for a
+    /// full, regular support).
+    pub fn moment_matrix(&self, i: usize) -> Matrix<R, D> {
+        let mut b = Matrix::<R, D>::zeros();
+        self.for_each_pair(i, |pair| {
+            b -= pair.r_ij * pair.volume_gradient().transpose();
+        });
+        b
+    }
+
+    /// The correction matrix `L_i = B_i^-1` (Randles & Libersky 1996; Bonet & Lok 1999),
+    /// or the identity where `|det B_i| <= sqrt(eps)` (an isolated particle or one on a
+    /// line), the usual fallback that leaves such a particle's gradient uncorrected.
+    pub fn correction_matrix(&self, i: usize) -> Matrix<R, D> {
+        correction_from_moments(&self.moment_matrix(i))
+    }
+
+    /// The renormalised gradient `GL_i{A} = L_i^T sum_j V_j (A_j - A_i) grad W_ij`, exact
+    /// for linear `A` wherever `L_i` exists: with `A_j - A_i = c . (x_j - x_i)` the sum is
+    /// `B_i^T c`.
+    pub fn renormalised_gradient<A: Fn(&Pair<R, D>) -> R>(
+        &self,
+        i: usize,
+        correction: &Matrix<R, D>,
+        a_i: R,
+        a: A,
+    ) -> Vector<R, D> {
+        let mut s = Vector::<R, D>::zeros();
+        self.for_each_pair(i, |pair| s += pair.volume_gradient() * (a(pair) - a_i));
+        correction.tr_mul(&s)
+    }
+
+    /// The Morris, Fox & Zhu (1997) viscous acceleration for a dynamic viscosity `mu`
+    /// (the same for every particle):
+    /// `sum_j m_j 2 mu (r_ij . grad W_ij) / (rho_i rho_j (r_ij^2 + eta^2)) v_ij`.
+    pub fn morris_viscous_acceleration(&self, i: usize, mu: R) -> Vector<R, D> {
+        let (vi, rho_i) = (self.fluid.v[i], self.fluid.rho[i]);
+        let mut a = Vector::<R, D>::zeros();
+        self.for_each_pair(i, |pair| a += morris_term(pair, &vi, rho_i, mu));
+        a
+    }
+
+    /// The artificial-viscosity acceleration `-sum_j m_j Pi_ij grad W_ij`.
+    pub fn artificial_viscous_acceleration(
+        &self,
+        i: usize,
+        viscosity: &ArtificialViscosity<R>,
+    ) -> Vector<R, D> {
+        let (vi, rho_i, ci) = (self.fluid.v[i], self.fluid.rho[i], self.fluid.c[i]);
+        let mut a = Vector::<R, D>::zeros();
+        self.for_each_pair(i, |pair| {
+            a -= pair.mass_gradient() * viscosity.pi(pair, &vi, rho_i, ci);
+        });
+        a
+    }
+}
+
+/// `L = B^-1`, or the identity where `|det B| <= sqrt(eps)`.
+pub fn correction_from_moments<R: Real, const D: usize>(b: &Matrix<R, D>) -> Matrix<R, D> {
+    if crate::determinant(b).abs() <= R::EPSILON.sqrt() {
+        return Matrix::<R, D>::identity();
+    }
+    try_inverse(b).unwrap_or_else(Matrix::<R, D>::identity)
+}
+
+/// One pair's term of the continuity equation, `m_j (v_i - v_j) . grad W_ij`.
+#[inline(always)]
+pub fn continuity_term<R: Real, const D: usize>(pair: &Pair<R, D>, v_i: &Vector<R, D>) -> R {
+    (v_i - pair.v).dot(&pair.mass_gradient())
+}
+
+/// One pair's term of the symmetric gradient, `m_j (A_i / rho_i^2 + A_j / rho_j^2) grad W_ij`,
+/// given `a_i_over_rho2 = A_i / rho_i^2`.
+#[inline(always)]
+pub fn symmetric_term<R: Real, const D: usize>(
+    pair: &Pair<R, D>,
+    a_i_over_rho2: R,
+    a_j: R,
+) -> Vector<R, D> {
+    pair.mass_gradient() * (a_i_over_rho2 + a_j / (pair.rho * pair.rho))
+}
+
+/// `eta^2 = 0.01 h^2`, the regularisation that keeps `1 / r^2` finite in the viscous
+/// terms (Monaghan 1992).
+#[inline(always)]
+pub fn eta_squared<R: Real>(h: R) -> R {
+    R::of(0.01) * h * h
+}
+
+/// One pair's Morris (1997) viscous term for a uniform dynamic viscosity `mu`.
+#[inline(always)]
+pub fn morris_term<R: Real, const D: usize>(
+    pair: &Pair<R, D>,
+    v_i: &Vector<R, D>,
+    rho_i: R,
+    mu: R,
+) -> Vector<R, D> {
+    let s = pair.mass * (mu + mu) * pair.r_ij.dot(&pair.grad_w)
+        / (rho_i * pair.rho * (pair.r * pair.r + eta_squared(pair.h)));
+    (v_i - pair.v) * s
+}
+
+/// Which pairs the artificial viscosity acts on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscositySwitch {
+    /// Only approaching pairs, `v_ij . r_ij < 0` (Monaghan & Gingold 1983): a shock
+    /// viscosity that does not act in expansion.
+    Approaching,
+    /// Every pair: the form that models a physical viscosity (Monaghan 2005, sec. 5.6),
+    /// used with [`ArtificialViscosity::from_kinematic_viscosity`].
+    AllPairs,
+}
+
+/// Monaghan's artificial viscosity (Monaghan & Gingold 1983; Monaghan 1992):
+///
+/// ```text
+/// Pi_ij = (-alpha c_ij mu_ij + beta mu_ij^2) / rho_ij,   mu_ij = h v_ij . r_ij / (r_ij^2 + eta^2)
+/// ```
+///
+/// with `c_ij`, `rho_ij` the pair means and `eta^2 = 0.01 h^2`, applied to approaching pairs
+/// or to all pairs ([`ViscositySwitch`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ArtificialViscosity<R> {
+    /// The linear (bulk) coefficient.
+    pub alpha: R,
+    /// The quadratic (von Neumann-Richtmyer) coefficient.
+    pub beta: R,
+    /// Which pairs it acts on.
+    pub switch: ViscositySwitch,
+}
+
+impl<R: Real> ArtificialViscosity<R> {
+    /// The classic shock viscosity with the given `alpha`, `beta` on approaching pairs.
+    pub fn new(alpha: R, beta: R) -> Self {
+        ArtificialViscosity {
+            alpha,
+            beta,
+            switch: ViscositySwitch::Approaching,
+        }
+    }
+
+    /// The artificial viscosity equivalent to a kinematic viscosity `nu` in `D`
+    /// dimensions: `alpha h c = 2 (D + 2) nu` (Monaghan 2005, eq. 6.12 with the
+    /// dimension-dependent factor), `beta = 0`, acting on all pairs.
+    pub fn from_kinematic_viscosity<const D: usize>(nu: R, h: R, c: R) -> Self {
+        crate::assert_supported_dim::<D>();
+        ArtificialViscosity {
+            alpha: R::of(2.0 * (D as f64 + 2.0)) * nu / (h * c),
+            beta: R::zero(),
+            switch: ViscositySwitch::AllPairs,
+        }
+    }
+
+    /// `Pi_ij` for one pair (0 for receding pairs under [`ViscositySwitch::Approaching`]).
+    #[inline(always)]
+    pub fn pi<const D: usize>(&self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R, c_i: R) -> R {
+        let vr = (v_i - pair.v).dot(&pair.r_ij);
+        if self.switch == ViscositySwitch::Approaching && vr >= R::zero() {
+            return R::zero();
+        }
+        let mu = pair.h * vr / (pair.r * pair.r + eta_squared(pair.h));
+        let half = R::of(0.5);
+        let c = (c_i + pair.c) * half;
+        let rho = (rho_i + pair.rho) * half;
+        (-self.alpha * c * mu + self.beta * mu * mu) / rho
+    }
+}

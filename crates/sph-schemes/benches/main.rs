@@ -1,0 +1,2 @@
+//! Benchmarks of sph-schemes (written below).
+fn main() {}

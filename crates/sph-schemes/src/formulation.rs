@@ -1,0 +1,99 @@
+//! The trait the weakly compressible formulations implement, and the choices they share.
+
+use serde::{Deserialize, Serialize};
+use sph_core::operators::{ArtificialViscosity, Interactions};
+use sph_core::{Kernel, Real, Vector};
+
+/// The time rates of one particle: acceleration (without the body force) and density rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rates<R: Real, const D: usize> {
+    /// `dv_i/dt` from the pair forces.
+    pub acceleration: Vector<R, D>,
+    /// `drho_i/dt` (ignored under [`DensityEvolution::Summation`]).
+    pub density_rate: R,
+}
+
+/// How densities evolve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityEvolution {
+    /// Integrated from the continuity equation `drho_i/dt`.
+    Continuity,
+    /// Recomputed at every evaluation by summation, `rho_i = sum_j m_j W_ij`.
+    Summation,
+}
+
+/// The viscous term of a formulation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Viscosity<R> {
+    /// Inviscid.
+    None,
+    /// Monaghan's artificial viscosity `Pi_ij` (Monaghan & Gingold 1983).
+    Artificial(ArtificialViscosity<R>),
+    /// The Morris, Fox & Zhu (1997) laminar viscous term with dynamic viscosity `mu`
+    /// (uniform).
+    Morris {
+        /// Dynamic viscosity.
+        mu: R,
+    },
+}
+
+impl<R: Real> Viscosity<R> {
+    /// The kinematic viscosity the term represents (for the viscous time-step criterion):
+    /// `mu / rho0` for Morris, `alpha h c0 / (2 (D + 2))` for the artificial form.
+    pub fn kinematic<const D: usize>(&self, rho0: R, h: R, c0: R) -> Option<R> {
+        match *self {
+            Viscosity::None => None,
+            Viscosity::Morris { mu } => Some(mu / rho0),
+            Viscosity::Artificial(av) => Some(av.alpha * h * c0 / R::of(2.0 * (D as f64 + 2.0))),
+        }
+    }
+
+    /// The viscous acceleration of one pair.
+    #[inline(always)]
+    pub fn pair_acceleration<const D: usize>(
+        &self,
+        pair: &sph_core::operators::Pair<R, D>,
+        v_i: &Vector<R, D>,
+        rho_i: R,
+        c_i: R,
+    ) -> Vector<R, D> {
+        match self {
+            Viscosity::None => Vector::<R, D>::zeros(),
+            Viscosity::Artificial(av) => -pair.mass_gradient() * av.pi(pair, v_i, rho_i, c_i),
+            Viscosity::Morris { mu } => sph_core::operators::morris_term(pair, v_i, rho_i, *mu),
+        }
+    }
+}
+
+/// A weakly compressible formulation: the pair sums that give each particle's rates.
+///
+/// The driver ([`crate::Simulation`]) refreshes neighbours, densities (by summation where
+/// asked), pressures from the equation of state, volumes and sound speeds, then calls
+/// [`Formulation::pre_pass`] once and [`Formulation::rates`] for every particle in
+/// parallel. A formulation only reads [`Interactions`], so it works with every kernel,
+/// finder and boundary model; it must not depend on the order in which particles are
+/// visited (the result has to be bit-identical for any thread count).
+pub trait Formulation<R: Real, const D: usize>: Send + Sync {
+    /// A short name for tables and errors.
+    fn name(&self) -> &'static str;
+
+    /// How densities evolve.
+    fn density_evolution(&self) -> DensityEvolution;
+
+    /// The kinematic viscosity the formulation applies (for the time-step criterion), if
+    /// any, given `rho0`, `h` and `c0`.
+    fn kinematic_viscosity(&self, rho0: R, h: R, c0: R) -> Option<R>;
+
+    /// Per-evaluation work over all particles before the rates (delta-SPH computes its
+    /// renormalised density gradients here). Buffers are kept between calls.
+    fn pre_pass<K: Kernel<R, D>>(&mut self, _interactions: &Interactions<'_, R, D, K>) {}
+
+    /// The rates of particle `i`.
+    fn rates<K: Kernel<R, D>>(
+        &self,
+        interactions: &Interactions<'_, R, D, K>,
+        i: usize,
+    ) -> Rates<R, D>;
+}

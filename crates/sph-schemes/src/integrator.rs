@@ -1,0 +1,202 @@
+//! Time integrators and time-step control for the explicit weakly compressible family.
+
+use serde::{Deserialize, Serialize};
+use sph_core::{Real, Vector};
+
+use crate::Error;
+
+/// How a step advances positions `x`, velocities `v` and (continuity) densities `rho` from
+/// the rates `a = dv/dt`, `drho/dt`. `E(.)` is one rate evaluation (neighbours, boundary,
+/// pressures, pair sums) at the state given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Kick-drift-kick leapfrog (velocity Verlet), one evaluation per step:
+    ///
+    /// ```text
+    /// v' = v^n + dt/2 a^n,   rho' = rho^n + dt/2 drho^n,   x^{n+1} = x^n + dt v'
+    /// a^{n+1}, drho^{n+1} = E(x^{n+1}, v', rho')
+    /// v^{n+1} = v' + dt/2 a^{n+1},   rho^{n+1} = rho' + dt/2 drho^{n+1}
+    /// ```
+    ///
+    /// The rates at the end of a step open the next one. Second order, symplectic for the
+    /// inviscid summation-density system.
+    #[default]
+    KickDriftKick,
+    /// Symplectic position Verlet (drift-kick-drift), one evaluation per step:
+    ///
+    /// ```text
+    /// x' = x^n + dt/2 v^n,   rho' = rho^n + dt/2 drho^{n-1/2}
+    /// a, drho = E(x', v^n, rho')
+    /// v^{n+1} = v^n + dt a,   rho^{n+1} = rho^n + dt drho,   x^{n+1} = x' + dt/2 v^{n+1}
+    /// ```
+    ///
+    /// The half-step density uses the previous step's midpoint rate (an `O(dt^2)`
+    /// prediction, which keeps the scheme second order); the first step evaluates at
+    /// `t = 0` for it.
+    PositionVerlet,
+    /// The predictor-corrector in explicit-midpoint form (Monaghan 1989), two evaluations
+    /// per step:
+    ///
+    /// ```text
+    /// a^n, drho^n = E(x^n, v^n, rho^n)
+    /// v* = v^n + dt/2 a^n,   rho* = rho^n + dt/2 drho^n,   x* = x^n + dt/2 v^n
+    /// a*, drho* = E(x*, v*, rho*)
+    /// v^{n+1} = v^n + dt a*,  rho^{n+1} = rho^n + dt drho*,  x^{n+1} = x^n + dt v*
+    /// ```
+    PredictorCorrector,
+}
+
+/// The time-step criteria, with `h` the smallest smoothing length, `c` the largest sound
+/// speed, `|v|`, `|a|` the largest speed and acceleration, `nu` the kinematic viscosity:
+///
+/// ```text
+/// dt = min( C_cfl h / (c + |v|),  C_force sqrt(h / |a|),  C_visc h^2 / nu )
+/// ```
+///
+/// Defaults `C_cfl = 0.25`, `C_force = 0.25` (Monaghan 1992; Adami, Hu & Adams 2012) and
+/// `C_visc = 0.125` (Morris, Fox & Zhu 1997).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveTimeStep<R> {
+    /// The Courant number `C_cfl`.
+    pub cfl: R,
+    /// The force coefficient `C_force`.
+    pub force: R,
+    /// The viscous coefficient `C_visc`.
+    pub viscous: R,
+    /// An upper bound on `dt`, if any.
+    pub max_dt: Option<R>,
+}
+
+impl<R: Real> Default for AdaptiveTimeStep<R> {
+    fn default() -> Self {
+        AdaptiveTimeStep {
+            cfl: R::of(0.25),
+            force: R::of(0.25),
+            viscous: R::of(0.125),
+            max_dt: None,
+        }
+    }
+}
+
+/// How the step size is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeStep<R> {
+    /// A fixed `dt`.
+    Fixed(R),
+    /// The adaptive criteria, evaluated at the start of every step.
+    Adaptive(AdaptiveTimeStep<R>),
+}
+
+impl<R: Real> Default for TimeStep<R> {
+    fn default() -> Self {
+        TimeStep::Adaptive(AdaptiveTimeStep::default())
+    }
+}
+
+/// The quantities the adaptive criteria read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepLimits<R> {
+    /// The smallest smoothing length.
+    pub h_min: R,
+    /// The largest sound speed.
+    pub c_max: R,
+    /// The largest speed.
+    pub v_max: R,
+    /// The largest acceleration.
+    pub a_max: R,
+    /// The kinematic viscosity, if the formulation has one.
+    pub nu: Option<R>,
+}
+
+impl<R: Real> TimeStep<R> {
+    /// Checks the coefficients (all positive and finite).
+    pub fn validate(&self) -> Result<(), Error> {
+        let check = |name: &'static str, value: R| {
+            if value.finite() && value > R::zero() {
+                Ok(())
+            } else {
+                Err(Error::Parameter {
+                    name,
+                    value: value.to_f64(),
+                    expected: "positive and finite",
+                })
+            }
+        };
+        match self {
+            TimeStep::Fixed(dt) => check("dt", *dt),
+            TimeStep::Adaptive(a) => {
+                check("CFL coefficient", a.cfl)?;
+                check("force coefficient", a.force)?;
+                check("viscous coefficient", a.viscous)?;
+                a.max_dt.map_or(Ok(()), |m| check("max dt", m))
+            }
+        }
+    }
+
+    /// The step size for the given limits.
+    pub fn dt(&self, limits: &StepLimits<R>) -> R {
+        match self {
+            TimeStep::Fixed(dt) => *dt,
+            TimeStep::Adaptive(a) => {
+                let h = limits.h_min;
+                let mut dt = a.cfl * h / (limits.c_max + limits.v_max);
+                if limits.a_max > R::zero() {
+                    dt = dt.min(a.force * (h / limits.a_max).sqrt());
+                }
+                if let Some(nu) = limits.nu.filter(|nu| *nu > R::zero()) {
+                    dt = dt.min(a.viscous * h * h / nu);
+                }
+                a.max_dt.map_or(dt, |m| dt.min(m))
+            }
+        }
+    }
+}
+
+/// A body force per unit mass (gravity), constant or ramped in.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BodyForce<R: Real, const D: usize> {
+    /// `g` at all times.
+    Constant(Vector<R, D>),
+    /// `g (sin((t / t_damp - 1/2) pi) + 1) / 2` for `t < t_damp`, then `g`: the damped
+    /// start of Adami, Hu & Adams (2012, sec. 6) that lets a tank settle without a
+    /// pressure wave.
+    Ramped {
+        /// The final value.
+        g: Vector<R, D>,
+        /// The ramp time.
+        t_damp: R,
+    },
+}
+
+impl<R: Real, const D: usize> Default for BodyForce<R, D> {
+    fn default() -> Self {
+        BodyForce::Constant(Vector::<R, D>::zeros())
+    }
+}
+
+impl<R: Real, const D: usize> BodyForce<R, D> {
+    /// The force per unit mass at time `t`.
+    pub fn at(&self, t: R) -> Vector<R, D> {
+        match *self {
+            BodyForce::Constant(g) => g,
+            BodyForce::Ramped { g, t_damp } => {
+                if t >= t_damp {
+                    g
+                } else {
+                    let phase = (t / t_damp - R::of(0.5)) * R::pi();
+                    g * ((phase.sin() + R::one()) * R::of(0.5))
+                }
+            }
+        }
+    }
+
+    /// The largest magnitude it reaches.
+    pub fn max_norm(&self) -> R {
+        match self {
+            BodyForce::Constant(g) | BodyForce::Ramped { g, .. } => g.norm(),
+        }
+    }
+}

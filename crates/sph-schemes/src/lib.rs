@@ -1,0 +1,37 @@
+//! Weakly compressible SPH formulations and the driver that steps them.
+//!
+//! A [`Simulation`] composes, at compile time, a [`Formulation`] (the pair sums giving
+//! `dv/dt` and `drho/dt`), a kernel ([`sph_core::Kernel`]), a neighbour finder
+//! ([`sph_neighbors::NeighborSearch`]) and a boundary model
+//! ([`sph_core::BoundaryModel`]), and advances them with one of the shared
+//! [`Integrator`]s under a [`TimeStep`] control. Formulations, one file per paper:
+//!
+//! - [`Wcsph`]: Monaghan (1994), continuity or summation density, artificial or Morris
+//!   viscosity (`wcsph_monaghan1994.rs`);
+//! - [`DeltaSph`]: Antuono et al. (2010) / Marrone et al. (2011), the diffusive term with
+//!   renormalised density gradients (`delta_sph_antuono2010.rs`);
+//! - [`RiemannSph`]: Zhang, Hu & Adams (2017), the linearised Riemann solver with the
+//!   low-dissipation limiter (`riemann_zhang2017.rs`);
+//!
+//! and the density filters of Colagrossi & Landrini (2003) ([`DensityFilter`]). Every
+//! formulation reads only [`sph_core::operators::Interactions`], so it works with every
+//! kernel, finder and boundary model. Rate evaluations are parallel gathers and all
+//! reductions run in particle order: results are bit-identical for any thread count.
+
+mod delta_sph_antuono2010;
+mod error;
+mod filters_colagrossi2003;
+mod formulation;
+mod integrator;
+mod riemann_zhang2017;
+mod simulation;
+mod wcsph_monaghan1994;
+
+pub use delta_sph_antuono2010::DeltaSph;
+pub use error::{BlowUpCause, Error};
+pub use filters_colagrossi2003::{DensityFilter, FilterSchedule};
+pub use formulation::{DensityEvolution, Formulation, Rates, Viscosity};
+pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
+pub use riemann_zhang2017::RiemannSph;
+pub use simulation::{Simulation, SimulationBuilder, StepStats, global_quantities};
+pub use wcsph_monaghan1994::Wcsph;

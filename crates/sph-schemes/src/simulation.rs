@@ -1,0 +1,828 @@
+//! The driver: a weakly compressible formulation, a kernel, a neighbour finder and a
+//! boundary model composed at compile time, stepped by one of the shared integrators.
+
+use rayon::prelude::*;
+use sph_core::boundary::{BoundaryContext, BoundaryModel};
+use sph_core::operators::{FluidFields, Interactions};
+use sph_core::{
+    Axis, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList, Particles, Permutation,
+    Permute, Real, Vector,
+};
+use sph_kernels::WendlandC2;
+use sph_neighbors::{CellGrid, NeighborSearch};
+
+use crate::filters_colagrossi2003::{DensityFilter, FilterSchedule};
+use crate::formulation::{DensityEvolution, Formulation};
+use crate::integrator::{BodyForce, Integrator, StepLimits, TimeStep};
+use crate::{BlowUpCause, Error};
+
+/// Global quantities after a step, in `f64` whatever the simulation's precision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepStats<const D: usize> {
+    /// Steps taken so far (1 after the first).
+    pub step: u64,
+    /// Simulated time.
+    pub time: f64,
+    /// The step size just used.
+    pub dt: f64,
+    /// `max_i |rho_i / rho0 - 1|`.
+    pub max_density_error: f64,
+    /// `sum_i m_i |v_i|^2 / 2`.
+    pub kinetic_energy: f64,
+    /// `sum_i m_i e(rho_i)`, the equation of state's internal energy
+    /// ([`EquationOfState::internal_energy`]).
+    pub internal_energy: f64,
+    /// `sum_i m_i v_i`.
+    pub linear_momentum: Vector<f64, D>,
+    /// `sum_i m_i x_i x v_i` as `(x, y, z)` components (only `z` in 2D, none in 1D).
+    pub angular_momentum: [f64; 3],
+}
+
+/// The global quantities of a particle set (sums in particle order, so deterministic).
+pub fn global_quantities<R: Real, const D: usize>(
+    particles: &Particles<R, D>,
+    eos: &EquationOfState<R>,
+) -> StepStats<D> {
+    let rho0 = eos.rho0().to_f64();
+    let mut stats = StepStats {
+        step: 0,
+        time: 0.0,
+        dt: 0.0,
+        max_density_error: 0.0,
+        kinetic_energy: 0.0,
+        internal_energy: 0.0,
+        linear_momentum: Vector::<f64, D>::zeros(),
+        angular_momentum: [0.0; 3],
+    };
+    for i in 0..particles.len() {
+        let m = particles.m()[i].to_f64();
+        let v = particles.v()[i].map(|c| c.to_f64());
+        let x = particles.x()[i].map(|c| c.to_f64());
+        let rho = particles.rho()[i].to_f64();
+        stats.max_density_error = stats.max_density_error.max((rho / rho0 - 1.0).abs());
+        stats.kinetic_energy += 0.5 * m * v.norm_squared();
+        stats.internal_energy += m * eos.internal_energy(rho);
+        stats.linear_momentum += v * m;
+        let c3 = |u: &Vector<f64, D>| {
+            [
+                u[0],
+                u.get(1).copied().unwrap_or(0.0),
+                u.get(2).copied().unwrap_or(0.0),
+            ]
+        };
+        let (xs, vs) = (c3(&x), c3(&v));
+        stats.angular_momentum[0] += m * (xs[1] * vs[2] - xs[2] * vs[1]);
+        stats.angular_momentum[1] += m * (xs[2] * vs[0] - xs[0] * vs[2]);
+        stats.angular_momentum[2] += m * (xs[0] * vs[1] - xs[1] * vs[0]);
+    }
+    stats
+}
+
+/// The validating builder of a [`Simulation`]; type parameters change as components are
+/// set (default kernel Wendland C2, cell-grid finder over an unbounded domain, integral
+/// neglect).
+pub struct SimulationBuilder<R: Real, const D: usize, F, K, N, B> {
+    particles: Particles<R, D>,
+    formulation: F,
+    eos: EquationOfState<R>,
+    kernel: K,
+    finder: N,
+    boundary: B,
+    body_force: BodyForce<R, D>,
+    integrator: Integrator,
+    time_step: TimeStep<R>,
+    filter: Option<FilterSchedule>,
+    density_bounds: (R, R),
+}
+
+impl<R: Real, const D: usize, F: Formulation<R, D>>
+    SimulationBuilder<R, D, F, WendlandC2, CellGrid<R, D>, IntegralNeglect>
+{
+    /// Starts a builder from the particles, the formulation and the equation of state.
+    pub fn new(particles: Particles<R, D>, formulation: F, eos: EquationOfState<R>) -> Self {
+        SimulationBuilder {
+            particles,
+            formulation,
+            eos,
+            kernel: WendlandC2,
+            finder: CellGrid::new(sph_core::Domain::unbounded()),
+            boundary: IntegralNeglect,
+            body_force: BodyForce::default(),
+            integrator: Integrator::default(),
+            time_step: TimeStep::default(),
+            filter: None,
+            density_bounds: (R::of(0.5), R::of(2.0)),
+        }
+    }
+}
+
+impl<R: Real, const D: usize, F, K, N, B> SimulationBuilder<R, D, F, K, N, B>
+where
+    F: Formulation<R, D>,
+    K: Kernel<R, D>,
+    N: NeighborSearch<R, D>,
+    B: BoundaryModel<R, D>,
+{
+    /// Sets the kernel.
+    pub fn kernel<K2: Kernel<R, D>>(self, kernel: K2) -> SimulationBuilder<R, D, F, K2, N, B> {
+        SimulationBuilder {
+            particles: self.particles,
+            formulation: self.formulation,
+            eos: self.eos,
+            kernel,
+            finder: self.finder,
+            boundary: self.boundary,
+            body_force: self.body_force,
+            integrator: self.integrator,
+            time_step: self.time_step,
+            filter: self.filter,
+            density_bounds: self.density_bounds,
+        }
+    }
+
+    /// Sets the neighbour finder (and with it the domain: periodic axes are the finder's).
+    pub fn finder<N2: NeighborSearch<R, D>>(
+        self,
+        finder: N2,
+    ) -> SimulationBuilder<R, D, F, K, N2, B> {
+        SimulationBuilder {
+            particles: self.particles,
+            formulation: self.formulation,
+            eos: self.eos,
+            kernel: self.kernel,
+            finder,
+            boundary: self.boundary,
+            body_force: self.body_force,
+            integrator: self.integrator,
+            time_step: self.time_step,
+            filter: self.filter,
+            density_bounds: self.density_bounds,
+        }
+    }
+
+    /// Sets the boundary model.
+    pub fn boundary<B2: BoundaryModel<R, D>>(
+        self,
+        boundary: B2,
+    ) -> SimulationBuilder<R, D, F, K, N, B2> {
+        SimulationBuilder {
+            particles: self.particles,
+            formulation: self.formulation,
+            eos: self.eos,
+            kernel: self.kernel,
+            finder: self.finder,
+            boundary,
+            body_force: self.body_force,
+            integrator: self.integrator,
+            time_step: self.time_step,
+            filter: self.filter,
+            density_bounds: self.density_bounds,
+        }
+    }
+
+    /// Sets the body force (default none).
+    pub fn body_force(mut self, body_force: BodyForce<R, D>) -> Self {
+        self.body_force = body_force;
+        self
+    }
+
+    /// Sets the integrator (default kick-drift-kick).
+    pub fn integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
+        self
+    }
+
+    /// Sets the time-step control (default adaptive with the usual coefficients).
+    pub fn time_step(mut self, time_step: TimeStep<R>) -> Self {
+        self.time_step = time_step;
+        self
+    }
+
+    /// Applies `filter` after every `every`-th step.
+    pub fn density_filter(mut self, filter: DensityFilter, every: u32) -> Self {
+        self.filter = Some(FilterSchedule { filter, every });
+        self
+    }
+
+    /// The band of `rho / rho0` outside which a run is stopped as blown up (default
+    /// `[0.5, 2]`).
+    pub fn density_bounds(mut self, min: R, max: R) -> Self {
+        self.density_bounds = (min, max);
+        self
+    }
+
+    /// Validates the composition and evaluates the rates once (so input errors surface
+    /// here, not as a blow-up at step 1).
+    pub fn build(self) -> Result<Simulation<R, D, F, K, N, B>, Error> {
+        self.time_step.validate()?;
+        if let Some(f) = &self.filter
+            && f.every == 0
+        {
+            return Err(Error::Parameter {
+                name: "filter interval",
+                value: 0.0,
+                expected: "at least 1 step",
+            });
+        }
+        let (lo, hi) = self.density_bounds;
+        if !(lo.finite() && hi.finite() && lo > R::zero() && lo < R::one() && hi > R::one()) {
+            return Err(Error::Parameter {
+                name: "density bounds",
+                value: lo.to_f64(),
+                expected: "0 < min < 1 < max",
+            });
+        }
+        let n = self.particles.len();
+        let mut sim = Simulation {
+            particles: self.particles,
+            formulation: self.formulation,
+            eos: self.eos,
+            kernel: self.kernel,
+            finder: self.finder,
+            boundary: self.boundary,
+            body_force: self.body_force,
+            integrator: self.integrator,
+            time_step: self.time_step,
+            filter: self.filter,
+            density_bounds: self.density_bounds,
+            buffers: Buffers::new(n),
+            rates_valid: false,
+            time: R::zero(),
+            step: 0,
+        };
+        sim.particles.domain_check(sim.finder.domain())?;
+        sim.evaluate()?;
+        Ok(sim)
+    }
+}
+
+/// The arrays the operators read besides the particles: neighbour lists, volumes and
+/// sound speeds, refreshed at every evaluation.
+#[derive(Clone, Debug)]
+struct OperatorInputs<R: Real, const D: usize> {
+    fluid_pairs: NeighborList,
+    fluid_near_contributor: NeighborList,
+    contributors_near_fluid: NeighborList,
+    volume: Vec<R>,
+    c: Vec<R>,
+}
+
+/// Per-step arrays, allocated once.
+#[derive(Clone, Debug)]
+struct Buffers<R: Real, const D: usize> {
+    inputs: OperatorInputs<R, D>,
+    acceleration: Vec<Vector<R, D>>,
+    density_rate: Vec<R>,
+    scratch: Vec<R>,
+    x0: Vec<Vector<R, D>>,
+    v0: Vec<Vector<R, D>>,
+    rho0: Vec<R>,
+}
+
+impl<R: Real, const D: usize> OperatorInputs<R, D> {
+    /// The operators' view of the simulation's parts (a method on the buffers so that
+    /// the borrows of particles, buffers and boundary stay disjoint from the outputs).
+    fn interactions<'a, K: Kernel<R, D>, B: BoundaryModel<R, D>>(
+        &'a self,
+        kernel: K,
+        domain: &'a sph_core::Domain<R, D>,
+        eos: &'a EquationOfState<R>,
+        particles: &'a Particles<R, D>,
+        boundary: &'a B,
+    ) -> Interactions<'a, R, D, K> {
+        Interactions {
+            kernel,
+            domain,
+            eos,
+            fluid: FluidFields {
+                x: particles.x(),
+                v: particles.v(),
+                m: particles.m(),
+                rho: particles.rho(),
+                p: particles.p(),
+                volume: &self.volume,
+                c: &self.c,
+                h: particles.smoothing_length(),
+            },
+            fluid_pairs: &self.fluid_pairs,
+            boundary: boundary.contributors(),
+            boundary_pairs: &self.contributors_near_fluid,
+            gamma: boundary.renormalisation(),
+        }
+    }
+}
+
+impl<R: Real, const D: usize> Buffers<R, D> {
+    fn new(n: usize) -> Self {
+        Buffers {
+            inputs: OperatorInputs {
+                fluid_pairs: NeighborList::new(),
+                fluid_near_contributor: NeighborList::new(),
+                contributors_near_fluid: NeighborList::new(),
+                volume: vec![R::zero(); n],
+                c: vec![R::zero(); n],
+            },
+            acceleration: vec![Vector::<R, D>::zeros(); n],
+            density_rate: vec![R::zero(); n],
+            scratch: vec![R::zero(); n],
+            x0: vec![Vector::<R, D>::zeros(); n],
+            v0: vec![Vector::<R, D>::zeros(); n],
+            rho0: vec![R::zero(); n],
+        }
+    }
+}
+
+/// A weakly compressible simulation: formulation `F`, kernel `K`, neighbour finder `N`,
+/// boundary model `B`, composed at compile time.
+///
+/// ```
+/// use sph_core::{EquationOfState, Particles, SmoothingLength, Vector};
+/// use sph_schemes::{SimulationBuilder, Viscosity, Wcsph};
+///
+/// // A 10 x 10 patch of fluid at rest, no gravity: nothing should move.
+/// let dx = 0.1_f64;
+/// let x: Vec<Vector<f64, 2>> =
+///     (0..100).map(|k| Vector::<f64, 2>::new((k % 10) as f64 * dx, (k / 10) as f64 * dx)).collect();
+/// let particles = Particles::new(
+///     x, vec![Vector::<f64, 2>::zeros(); 100], vec![dx * dx; 100], vec![1.0; 100],
+///     SmoothingLength::Uniform(1.3 * dx),
+/// )?;
+/// let eos = EquationOfState::cole(1.0, 10.0)?;
+/// let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::None), eos).build()?;
+/// let stats = sim.step()?;
+/// assert_eq!(stats.step, 1);
+/// assert!(stats.linear_momentum.norm() < 1e-12);
+/// # Ok::<(), sph_schemes::Error>(())
+/// ```
+pub struct Simulation<
+    R: Real,
+    const D: usize,
+    F,
+    K = WendlandC2,
+    N = CellGrid<R, D>,
+    B = IntegralNeglect,
+> {
+    particles: Particles<R, D>,
+    formulation: F,
+    eos: EquationOfState<R>,
+    kernel: K,
+    finder: N,
+    boundary: B,
+    body_force: BodyForce<R, D>,
+    integrator: Integrator,
+    time_step: TimeStep<R>,
+    filter: Option<FilterSchedule>,
+    density_bounds: (R, R),
+    buffers: Buffers<R, D>,
+    rates_valid: bool,
+    time: R,
+    step: u64,
+}
+
+trait DomainCheck<R: Real, const D: usize> {
+    fn domain_check(&self, domain: &sph_core::Domain<R, D>) -> Result<(), sph_core::Error>;
+}
+
+impl<R: Real, const D: usize> DomainCheck<R, D> for Particles<R, D> {
+    fn domain_check(&self, domain: &sph_core::Domain<R, D>) -> Result<(), sph_core::Error> {
+        domain.check_points(self.x(), Field::Position)
+    }
+}
+
+impl<R: Real, const D: usize, F, K, N, B> Simulation<R, D, F, K, N, B>
+where
+    F: Formulation<R, D>,
+    K: Kernel<R, D>,
+    N: NeighborSearch<R, D>,
+    B: BoundaryModel<R, D>,
+{
+    /// The particles.
+    pub fn particles(&self) -> &Particles<R, D> {
+        &self.particles
+    }
+
+    /// Mutable access to the particles (an initial condition, a restart); the cached rates
+    /// are dropped and re-evaluated at the next step.
+    pub fn particles_mut(&mut self) -> &mut Particles<R, D> {
+        self.rates_valid = false;
+        &mut self.particles
+    }
+
+    /// Reorders the particles (say along the finder's space-filling curve).
+    pub fn permute(&mut self, permutation: &Permutation) -> Result<(), Error> {
+        self.particles.permute(permutation)?;
+        self.rates_valid = false;
+        Ok(())
+    }
+
+    /// The formulation.
+    pub fn formulation(&self) -> &F {
+        &self.formulation
+    }
+
+    /// The boundary model.
+    pub fn boundary(&self) -> &B {
+        &self.boundary
+    }
+
+    /// The equation of state.
+    pub fn eos(&self) -> &EquationOfState<R> {
+        &self.eos
+    }
+
+    /// The fluid-fluid neighbour list of the last evaluation.
+    pub fn neighbor_list(&self) -> &NeighborList {
+        &self.buffers.inputs.fluid_pairs
+    }
+
+    /// The simulated time.
+    pub fn time(&self) -> R {
+        self.time
+    }
+
+    /// The number of steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// The global quantities of the current state.
+    pub fn stats(&self) -> StepStats<D> {
+        let mut s = global_quantities(&self.particles, &self.eos);
+        s.step = self.step;
+        s.time = self.time.to_f64();
+        s
+    }
+
+    /// Evaluates the rates at the current state and returns the accelerations (body force
+    /// included) and density rates.
+    pub fn rates(&mut self) -> Result<(&[Vector<R, D>], &[R]), Error> {
+        self.evaluate()?;
+        Ok((&self.buffers.acceleration, &self.buffers.density_rate))
+    }
+
+    /// Refreshes neighbours, boundary, densities (summation), pressures, volumes and sound
+    /// speeds at the current state.
+    fn refresh(&mut self) -> Result<(), Error> {
+        let radius = self.kernel.support_radius(self.particles.h_max());
+        let b = &mut self.buffers;
+        self.finder.build(self.particles.x(), radius)?;
+        self.finder
+            .fill(self.particles.x(), &mut b.inputs.fluid_pairs)?;
+        self.boundary.place(&self.particles, self.time)?;
+        let positions = self.boundary.positions();
+        if !positions.is_empty() {
+            self.finder
+                .fill(positions, &mut b.inputs.fluid_near_contributor)?;
+            b.inputs
+                .fluid_near_contributor
+                .transpose_into(self.particles.len(), &mut b.inputs.contributors_near_fluid);
+        }
+        let domain = self.finder.domain();
+        if self.formulation.density_evolution() == DensityEvolution::Summation {
+            {
+                let it = b.inputs.interactions(
+                    self.kernel,
+                    domain,
+                    &self.eos,
+                    &self.particles,
+                    &self.boundary,
+                );
+                b.scratch
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(i, rho)| *rho = it.summation_density(i));
+            }
+            self.particles.rho_mut().copy_from_slice(&b.scratch);
+        }
+        self.update_state_functions();
+        let b = &mut self.buffers;
+        let context = BoundaryContext {
+            kernel: self.kernel,
+            fluid: &self.particles,
+            fluid_near_contributor: &b.inputs.fluid_near_contributor,
+            contributors_near_fluid: &b.inputs.contributors_near_fluid,
+            eos: &self.eos,
+            body_force: self.body_force.at(self.time),
+            time: self.time,
+        };
+        self.boundary.prepare(&context)?;
+        Ok(())
+    }
+
+    /// Pressure, sound speed and volume from density.
+    fn update_state_functions(&mut self) {
+        let eos = self.eos;
+        let (rho, m) = (self.particles.rho(), self.particles.m());
+        let b = &mut self.buffers;
+        b.inputs
+            .c
+            .par_iter_mut()
+            .zip(b.inputs.volume.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (c, v))| {
+                *c = eos.sound_speed(rho[i]);
+                *v = m[i] / rho[i];
+            });
+        let f = self.particles.fields_mut();
+        f.p.par_iter_mut()
+            .zip(f.rho.par_iter())
+            .for_each(|(p, &rho)| *p = eos.pressure(rho));
+    }
+
+    /// One rate evaluation at the current state.
+    fn evaluate(&mut self) -> Result<(), Error> {
+        self.refresh()?;
+        let g = self.body_force.at(self.time);
+        let b = &mut self.buffers;
+        let it = b.inputs.interactions(
+            self.kernel,
+            self.finder.domain(),
+            &self.eos,
+            &self.particles,
+            &self.boundary,
+        );
+        self.formulation.pre_pass(&it);
+        let formulation = &self.formulation;
+        b.acceleration
+            .par_iter_mut()
+            .zip(b.density_rate.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (a, drho))| {
+                let r = formulation.rates(&it, i);
+                *a = r.acceleration + g;
+                *drho = r.density_rate;
+            });
+        self.rates_valid = true;
+        Ok(())
+    }
+
+    fn limits(&self) -> StepLimits<R> {
+        let h_min = match self.particles.smoothing_length() {
+            sph_core::SmoothingLength::Uniform(h) => *h,
+            sph_core::SmoothingLength::PerParticle(h) => h
+                .iter()
+                .copied()
+                .fold(R::max_value().unwrap_or(R::one()), R::min),
+        };
+        let fold_max = |it: &mut dyn Iterator<Item = R>| it.fold(R::zero(), R::max);
+        let c_max = fold_max(&mut self.buffers.inputs.c.iter().copied());
+        let v_max = fold_max(&mut self.particles.v().iter().map(|v| v.norm()));
+        let a_max = fold_max(&mut self.buffers.acceleration.iter().map(|a| a.norm()));
+        StepLimits {
+            h_min,
+            c_max: c_max.max(self.eos.c0()),
+            v_max,
+            a_max,
+            nu: self
+                .formulation
+                .kinematic_viscosity(self.eos.rho0(), h_min, self.eos.c0()),
+        }
+    }
+
+    /// The step size the time-step control would choose now.
+    pub fn next_dt(&mut self) -> Result<R, Error> {
+        if !self.rates_valid {
+            self.evaluate()?;
+        }
+        Ok(self.time_step.dt(&self.limits()))
+    }
+
+    /// Advances one step; returns the global quantities after it, or a blow-up error
+    /// naming the step, time and first bad particle (the state is left as the step made
+    /// it, for inspection).
+    pub fn step(&mut self) -> Result<StepStats<D>, Error> {
+        let dt = self.next_dt()?;
+        self.step_with(dt)
+    }
+
+    /// Advances one step of the given size.
+    pub fn step_with(&mut self, dt: R) -> Result<StepStats<D>, Error> {
+        if !(dt.finite() && dt > R::zero()) {
+            return Err(Error::Parameter {
+                name: "dt",
+                value: dt.to_f64(),
+                expected: "positive and finite",
+            });
+        }
+        let t0 = self.time;
+        let continuity = self.formulation.density_evolution() == DensityEvolution::Continuity;
+        let half = dt * R::of(0.5);
+        self.step += 1;
+        match self.integrator {
+            Integrator::KickDriftKick => {
+                if !self.rates_valid {
+                    self.evaluate()?;
+                }
+                self.kick(half, continuity);
+                self.drift(dt);
+                self.time = t0 + dt;
+                self.evaluate()?;
+                self.kick(half, continuity);
+            }
+            Integrator::PositionVerlet => {
+                if !self.rates_valid {
+                    self.evaluate()?;
+                }
+                if continuity {
+                    let (rho, b) = (self.particles.rho_mut(), &mut self.buffers);
+                    b.rho0.copy_from_slice(rho);
+                    rho.par_iter_mut()
+                        .zip(b.density_rate.par_iter())
+                        .for_each(|(r, &d)| *r += half * d);
+                }
+                self.drift(half);
+                self.time = t0 + half;
+                self.evaluate()?;
+                let (v, b) = (self.particles.v_mut(), &self.buffers);
+                v.par_iter_mut()
+                    .zip(b.acceleration.par_iter())
+                    .for_each(|(v, a)| *v += a * dt);
+                if continuity {
+                    let (rho, b) = (self.particles.rho_mut(), &self.buffers);
+                    rho.par_iter_mut()
+                        .zip(b.rho0.par_iter().zip(b.density_rate.par_iter()))
+                        .for_each(|(r, (&r0, &d))| *r = r0 + dt * d);
+                }
+                self.drift(half);
+                self.time = t0 + dt;
+            }
+            Integrator::PredictorCorrector => {
+                self.evaluate()?;
+                {
+                    let b = &mut self.buffers;
+                    b.x0.copy_from_slice(self.particles.x());
+                    b.v0.copy_from_slice(self.particles.v());
+                    b.rho0.copy_from_slice(self.particles.rho());
+                }
+                self.drift(half);
+                self.kick(half, continuity);
+                self.time = t0 + half;
+                self.evaluate()?;
+                let b = &self.buffers;
+                let wrap = self.finder.domain().has_periodic_axis();
+                let domain = *self.finder.domain();
+                let f = self.particles.fields_mut();
+                f.x.par_iter_mut()
+                    .zip(f.v.par_iter_mut())
+                    .enumerate()
+                    .for_each(|(i, (x, v))| {
+                        let new_x = b.x0[i] + *v * dt;
+                        *x = if wrap { domain.wrap(&new_x) } else { new_x };
+                        *v = b.v0[i] + b.acceleration[i] * dt;
+                    });
+                if continuity {
+                    let (rho, b) = (self.particles.rho_mut(), &self.buffers);
+                    rho.par_iter_mut()
+                        .zip(b.rho0.par_iter().zip(b.density_rate.par_iter()))
+                        .for_each(|(r, (&r0, &d))| *r = r0 + dt * d);
+                }
+                self.time = t0 + dt;
+                self.rates_valid = false;
+            }
+        }
+        if let Some(schedule) = self.filter
+            && self.step.is_multiple_of(u64::from(schedule.every))
+        {
+            self.apply_filter(schedule.filter)?;
+        }
+        self.update_state_functions();
+        self.check_blow_up()?;
+        let mut stats = self.stats();
+        stats.dt = dt.to_f64();
+        Ok(stats)
+    }
+
+    /// Runs until `end` (the last step is shortened to land on it), calling `observe`
+    /// after every step; returns the number of steps taken.
+    pub fn run_until<O: FnMut(&StepStats<D>)>(
+        &mut self,
+        end: R,
+        mut observe: O,
+    ) -> Result<u64, Error> {
+        let mut taken = 0;
+        while self.time < end {
+            let dt = self.next_dt()?;
+            let remaining = end - self.time;
+            // Land on `end` instead of leaving a sliver step.
+            let dt = if dt >= remaining || remaining - dt < dt * R::of(1e-3) {
+                remaining
+            } else {
+                dt
+            };
+            let stats = self.step_with(dt)?;
+            observe(&stats);
+            taken += 1;
+        }
+        Ok(taken)
+    }
+
+    fn kick(&mut self, dt: R, continuity: bool) {
+        let (v, b) = (self.particles.v_mut(), &self.buffers);
+        v.par_iter_mut()
+            .zip(b.acceleration.par_iter())
+            .for_each(|(v, a)| *v += a * dt);
+        if continuity {
+            let (rho, b) = (self.particles.rho_mut(), &self.buffers);
+            rho.par_iter_mut()
+                .zip(b.density_rate.par_iter())
+                .for_each(|(r, &d)| *r += d * dt);
+        }
+    }
+
+    fn drift(&mut self, dt: R) {
+        let domain = *self.finder.domain();
+        let wrap = domain.has_periodic_axis();
+        let f = self.particles.fields_mut();
+        f.x.par_iter_mut().zip(f.v.par_iter()).for_each(|(x, v)| {
+            let new_x = *x + v * dt;
+            *x = if wrap { domain.wrap(&new_x) } else { new_x };
+        });
+    }
+
+    fn apply_filter(&mut self, filter: DensityFilter) -> Result<(), Error> {
+        self.refresh()?;
+        {
+            let b = &mut self.buffers;
+            let it = b.inputs.interactions(
+                self.kernel,
+                self.finder.domain(),
+                &self.eos,
+                &self.particles,
+                &self.boundary,
+            );
+            b.scratch
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, rho)| *rho = filter.filtered_density(&it, i));
+        }
+        self.particles
+            .rho_mut()
+            .copy_from_slice(&self.buffers.scratch);
+        self.rates_valid = false;
+        Ok(())
+    }
+
+    fn check_blow_up(&self) -> Result<(), Error> {
+        let blow_up = |particle: usize, cause: BlowUpCause| Error::BlowUp {
+            step: self.step,
+            time: self.time.to_f64(),
+            particle,
+            cause,
+        };
+        let rho0 = self.eos.rho0();
+        let (lo, hi) = self.density_bounds;
+        let axes = self.finder.domain().axes();
+        for i in 0..self.particles.len() {
+            let (x, v, rho) = (
+                self.particles.x()[i],
+                self.particles.v()[i],
+                self.particles.rho()[i],
+            );
+            for (field, vec) in [(Field::Position, x), (Field::Velocity, v)] {
+                if let Some(c) = vec.iter().find(|c| !c.finite()) {
+                    return Err(blow_up(
+                        i,
+                        BlowUpCause::NonFinite {
+                            field,
+                            value: c.to_f64(),
+                        },
+                    ));
+                }
+            }
+            if !rho.finite() {
+                return Err(blow_up(
+                    i,
+                    BlowUpCause::NonFinite {
+                        field: Field::Density,
+                        value: rho.to_f64(),
+                    },
+                ));
+            }
+            let ratio = rho / rho0;
+            if ratio < lo || ratio > hi {
+                return Err(blow_up(
+                    i,
+                    BlowUpCause::DensityRatio {
+                        ratio: ratio.to_f64(),
+                        min: lo.to_f64(),
+                        max: hi.to_f64(),
+                    },
+                ));
+            }
+            for (axis, a) in axes.iter().enumerate() {
+                if let Axis::Bounded { lower, upper } = a
+                    && (x[axis] < *lower || x[axis] > *upper)
+                {
+                    return Err(blow_up(
+                        i,
+                        BlowUpCause::LeftDomain {
+                            axis,
+                            value: x[axis].to_f64(),
+                        },
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,80 @@
+//! Weakly compressible SPH (Monaghan 1994, "Simulating free surface flows with SPH",
+//! J. Comput. Phys. 110, 399-406).
+//!
+//! ```text
+//! drho_i/dt = sum_j m_j (v_i - v_j) . grad_i W_ij                       (continuity)
+//!   or rho_i = sum_j m_j W_ij                                           (summation)
+//! dv_i/dt   = -sum_j m_j (p_i / rho_i^2 + p_j / rho_j^2 + Pi_ij) grad_i W_ij + g
+//!             [+ Morris, Fox & Zhu (1997) viscous term instead of Pi_ij]
+//! p_i       = rho0 c0^2 / 7 ((rho_i / rho0)^7 - 1)                     (Cole)
+//! ```
+//!
+//! `Pi_ij` is Monaghan's artificial viscosity ([`sph_core::operators::ArtificialViscosity`]).
+//! The pressure term is the symmetric gradient, antisymmetric in `i, j`, so linear and
+//! angular momentum are conserved by the pair forces.
+
+use sph_core::operators::{Interactions, continuity_term, symmetric_term};
+use sph_core::{Kernel, Real, Vector};
+
+use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
+
+/// Monaghan's (1994) WCSPH.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wcsph<R> {
+    /// Continuity or summation density.
+    pub density: DensityEvolution,
+    /// The viscous term.
+    pub viscosity: Viscosity<R>,
+}
+
+impl<R: Real> Wcsph<R> {
+    /// WCSPH with continuity density and the given viscous term.
+    pub fn new(viscosity: Viscosity<R>) -> Self {
+        Wcsph {
+            density: DensityEvolution::Continuity,
+            viscosity,
+        }
+    }
+
+    /// The same with summation density.
+    pub fn with_summation_density(mut self) -> Self {
+        self.density = DensityEvolution::Summation;
+        self
+    }
+}
+
+impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
+    fn name(&self) -> &'static str {
+        match self.density {
+            DensityEvolution::Continuity => "WCSPH",
+            DensityEvolution::Summation => "WCSPH (summation density)",
+        }
+    }
+
+    fn density_evolution(&self) -> DensityEvolution {
+        self.density
+    }
+
+    fn kinematic_viscosity(&self, rho0: R, h: R, c0: R) -> Option<R> {
+        self.viscosity.kinematic::<D>(rho0, h, c0)
+    }
+
+    #[inline]
+    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
+        let f = &it.fluid;
+        let (vi, rho_i, ci) = (f.v[i], f.rho[i], f.c[i]);
+        let pi_over_rho2 = f.p[i] / (rho_i * rho_i);
+        let mut drho = R::zero();
+        let mut a = Vector::<R, D>::zeros();
+        it.for_each_pair(i, |pair| {
+            drho += continuity_term(pair, &vi);
+            a -= symmetric_term(pair, pi_over_rho2, pair.p);
+            a += self.viscosity.pair_acceleration(pair, &vi, rho_i, ci);
+        });
+        let gamma = it.gamma(i);
+        Rates {
+            acceleration: a / gamma,
+            density_rate: drho / gamma,
+        }
+    }
+}
