@@ -51,6 +51,7 @@
 mod kernel;
 mod neighbors;
 mod point_sets;
+pub mod validation;
 
 pub use kernel::{KernelCheckConfig, KernelReport, check_kernel};
 pub use neighbors::{NeighborCheckConfig, NeighborReport, check_neighbor_search};

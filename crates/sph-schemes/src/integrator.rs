@@ -14,26 +14,32 @@ pub enum Integrator {
     /// Kick-drift-kick leapfrog (velocity Verlet), one evaluation per step:
     ///
     /// ```text
-    /// v' = v^n + dt/2 a^n,   rho' = rho^n + dt/2 drho^n,   x^{n+1} = x^n + dt v'
-    /// a^{n+1}, drho^{n+1} = E(x^{n+1}, v', rho')
-    /// v^{n+1} = v' + dt/2 a^{n+1},   rho^{n+1} = rho' + dt/2 drho^{n+1}
+    /// v' = v^n + dt/2 a^n,   x^{n+1} = x^n + dt v'
+    /// a^{n+1}, drho^{n+1} = E(x^{n+1}, v^n + dt a^n, rho^n + dt drho^n)
+    /// v^{n+1} = v' + dt/2 a^{n+1},   rho^{n+1} = rho^n + dt/2 (drho^n + drho^{n+1})
     /// ```
     ///
-    /// The rates at the end of a step open the next one. Second order, symplectic for the
-    /// inviscid summation-density system.
+    /// The rates at the end of a step open the next one. The velocity- and density-
+    /// dependent terms (continuity, viscosity) are evaluated at the state predicted to
+    /// `n+1`, the modified velocity Verlet of Groot & Warren (1997) with `lambda = 1`:
+    /// evaluated at the half-kicked `v'` and `rho^n + dt/2 drho^n` instead, the continuity
+    /// equation lags half a step behind the positions, and that delayed coupling feeds the
+    /// acoustic modes (on the elliptical drop the energy grew fourfold in 600 steps).
+    /// Second order; symplectic for the inviscid summation-density system.
     #[default]
     KickDriftKick,
-    /// Symplectic position Verlet (drift-kick-drift), one evaluation per step:
+    /// Position Verlet (drift-kick-drift), one evaluation per step:
     ///
     /// ```text
-    /// x' = x^n + dt/2 v^n,   rho' = rho^n + dt/2 drho^{n-1/2}
-    /// a, drho = E(x', v^n, rho')
+    /// x' = x^n + dt/2 v^n
+    /// a, drho = E(x', v^n + dt/2 a^{n-1/2}, rho^n + dt/2 drho^{n-1/2})
     /// v^{n+1} = v^n + dt a,   rho^{n+1} = rho^n + dt drho,   x^{n+1} = x' + dt/2 v^{n+1}
     /// ```
     ///
-    /// The half-step density uses the previous step's midpoint rate (an `O(dt^2)`
-    /// prediction, which keeps the scheme second order); the first step evaluates at
-    /// `t = 0` for it.
+    /// The midpoint velocity and density are predicted with the previous step's midpoint
+    /// rates (an `O(dt^2)` prediction, which keeps the scheme second order, for the reason
+    /// given under [`Integrator::KickDriftKick`]); the first step evaluates at `t = 0` for
+    /// them. Symplectic for the inviscid summation-density system.
     PositionVerlet,
     /// The predictor-corrector in explicit-midpoint form (Monaghan 1989), two evaluations
     /// per step:

@@ -273,6 +273,7 @@ struct Buffers<R: Real, const D: usize> {
     inputs: OperatorInputs<R, D>,
     acceleration: Vec<Vector<R, D>>,
     density_rate: Vec<R>,
+    density_rate0: Vec<R>,
     scratch: Vec<R>,
     x0: Vec<Vector<R, D>>,
     v0: Vec<Vector<R, D>>,
@@ -324,6 +325,7 @@ impl<R: Real, const D: usize> Buffers<R, D> {
             },
             acceleration: vec![Vector::<R, D>::zeros(); n],
             density_rate: vec![R::zero(); n],
+            density_rate0: vec![R::zero(); n],
             scratch: vec![R::zero(); n],
             x0: vec![Vector::<R, D>::zeros(); n],
             v0: vec![Vector::<R, D>::zeros(); n],
@@ -613,11 +615,44 @@ where
                 if !self.rates_valid {
                     self.evaluate()?;
                 }
-                self.kick(half, continuity);
+                self.kick(half, false);
+                if continuity {
+                    // The density is a configuration variable like x: the forces at x^{n+1}
+                    // need rho at n+1, predicted with the old rate, then corrected with the
+                    // trapezoidal rule. Evaluating at the half-kicked density instead lags
+                    // the pressure by half a step and is unstable (measured on the
+                    // elliptical drop).
+                    let (rho, b) = (self.particles.rho_mut(), &mut self.buffers);
+                    b.rho0.copy_from_slice(rho);
+                    b.density_rate0.copy_from_slice(&b.density_rate);
+                    rho.par_iter_mut()
+                        .zip(b.density_rate.par_iter())
+                        .for_each(|(r, &d)| *r += dt * d);
+                }
                 self.drift(dt);
                 self.time = t0 + dt;
+                // The rates at n+1 see the velocity predicted to n+1, v' + dt/2 a^n:
+                // evaluated with v' the continuity equation lags half a step behind the
+                // positions, a delayed coupling that feeds the acoustic modes.
+                {
+                    let (v, b) = (self.particles.v_mut(), &mut self.buffers);
+                    b.v0.copy_from_slice(v);
+                    v.par_iter_mut()
+                        .zip(b.acceleration.par_iter())
+                        .for_each(|(v, a)| *v += a * half);
+                }
                 self.evaluate()?;
-                self.kick(half, continuity);
+                {
+                    let (v, b) = (self.particles.v_mut(), &self.buffers);
+                    v.copy_from_slice(&b.v0);
+                }
+                self.kick(half, false);
+                if continuity {
+                    let (rho, b) = (self.particles.rho_mut(), &self.buffers);
+                    rho.par_iter_mut().enumerate().for_each(|(i, r)| {
+                        *r = b.rho0[i] + half * (b.density_rate0[i] + b.density_rate[i]);
+                    });
+                }
             }
             Integrator::PositionVerlet => {
                 if !self.rates_valid {
@@ -632,11 +667,20 @@ where
                 }
                 self.drift(half);
                 self.time = t0 + half;
+                // As for the leapfrog: the midpoint rates see the midpoint velocity,
+                // predicted with the last acceleration.
+                {
+                    let (v, b) = (self.particles.v_mut(), &mut self.buffers);
+                    b.v0.copy_from_slice(v);
+                    v.par_iter_mut()
+                        .zip(b.acceleration.par_iter())
+                        .for_each(|(v, a)| *v += a * half);
+                }
                 self.evaluate()?;
                 let (v, b) = (self.particles.v_mut(), &self.buffers);
                 v.par_iter_mut()
-                    .zip(b.acceleration.par_iter())
-                    .for_each(|(v, a)| *v += a * dt);
+                    .zip(b.v0.par_iter().zip(b.acceleration.par_iter()))
+                    .for_each(|(v, (v0, a))| *v = v0 + a * dt);
                 if continuity {
                     let (rho, b) = (self.particles.rho_mut(), &self.buffers);
                     rho.par_iter_mut()

@@ -1,0 +1,233 @@
+//! Validation cases with published reference data, as library functions any formulation
+//! can be run through.
+
+use std::path::PathBuf;
+
+use sph_core::{EquationOfState, Kernel, Particles, SmoothingLength, Vector};
+use sph_schemes::{Formulation, Integrator, SimulationBuilder};
+
+/// Where the published reference tables live: `$SPH_REFERENCE_DIR` if set, else the
+/// workspace's sibling `shared/reference` folder.
+pub fn reference_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("SPH_REFERENCE_DIR") {
+        return PathBuf::from(dir);
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/reference")
+}
+
+/// A reference table: the `#` header lines, the column names and the rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceTable {
+    /// The `#` lines (source and conventions).
+    pub header: Vec<String>,
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Rows of numbers.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl ReferenceTable {
+    /// Reads `name` from [`reference_dir`].
+    pub fn read(name: &str) -> Result<Self, String> {
+        let path = reference_dir().join(name);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            format!(
+                "cannot read reference table {} ({e}); set SPH_REFERENCE_DIR to the folder holding it",
+                path.display()
+            )
+        })?;
+        let mut header = Vec::new();
+        let mut columns = Vec::new();
+        let mut rows = Vec::new();
+        for (line_no, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() {
+                continue;
+            }
+            if let Some(h) = line.strip_prefix('#') {
+                header.push(h.trim().to_string());
+            } else if columns.is_empty() {
+                columns = line.split(',').map(|c| c.trim().to_string()).collect();
+            } else {
+                let row = line
+                    .split(',')
+                    .map(|c| c.trim().parse::<f64>())
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|e| format!("{}:{}: {e}", path.display(), line_no + 1))?;
+                rows.push(row);
+            }
+        }
+        Ok(ReferenceTable {
+            header,
+            columns,
+            rows,
+        })
+    }
+
+    /// The index of a column.
+    pub fn column(&self, name: &str) -> Result<usize, String> {
+        self.columns
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| format!("no column {name} in {:?}", self.columns))
+    }
+
+    /// Linear interpolation of column `y` against column `x` at `at`.
+    pub fn interpolate(&self, x: &str, y: &str, at: f64) -> Result<f64, String> {
+        let (cx, cy) = (self.column(x)?, self.column(y)?);
+        for w in self.rows.windows(2) {
+            let (x0, x1) = (w[0][cx], w[1][cx]);
+            if (x0..=x1).contains(&at) {
+                let s = if x1 > x0 { (at - x0) / (x1 - x0) } else { 0.0 };
+                return Ok(w[0][cy] + s * (w[1][cy] - w[0][cy]));
+            }
+        }
+        Err(format!("{at} outside the table's {x} range"))
+    }
+}
+
+/// The evolving elliptical drop of Monaghan (1994): a unit-radius circular patch of
+/// inviscid fluid, `rho = 1`, initial velocity `(-100 x, 100 y)`, free surface, no gravity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EllipticalDropConfig {
+    /// Particle spacing (square lattice, particles with `|x| <= 1`).
+    pub dx: f64,
+    /// `h / dx`.
+    pub h_over_dx: f64,
+    /// Reference sound speed (Monaghan used 1400: `10 v_max` with `v_max` about 140).
+    pub c0: f64,
+    /// End time (the reference table runs to 0.0076).
+    pub end_time: f64,
+    /// The integrator.
+    pub integrator: Integrator,
+}
+
+impl Default for EllipticalDropConfig {
+    fn default() -> Self {
+        EllipticalDropConfig {
+            dx: 0.025,
+            h_over_dx: 1.3,
+            c0: 1400.0,
+            end_time: 0.0076,
+            integrator: Integrator::KickDriftKick,
+        }
+    }
+}
+
+/// What the elliptical-drop run measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EllipticalDropReport {
+    /// The formulation's name.
+    pub formulation: String,
+    /// The number of particles.
+    pub particles: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// The major semi-axis `max |y|` at the end.
+    pub major: f64,
+    /// The minor semi-axis `max |x|` at the end.
+    pub minor: f64,
+    /// The reference major semi-axis `1/a` from the ODE.
+    pub major_reference: f64,
+    /// The reference minor semi-axis `a`.
+    pub minor_reference: f64,
+    /// `|major / major_reference - 1|`.
+    pub major_error: f64,
+    /// `|minor / minor_reference - 1|`.
+    pub minor_error: f64,
+    /// The largest `|rho / rho0 - 1|` seen over the run.
+    pub max_density_error: f64,
+}
+
+impl std::fmt::Display for EllipticalDropReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} particles, {} steps: major {:.5} (ref {:.5}, error {:.3} %), minor {:.5} (ref {:.5}, error {:.3} %), max density error {:.3} %",
+            self.formulation,
+            self.particles,
+            self.steps,
+            self.major,
+            self.major_reference,
+            100.0 * self.major_error,
+            self.minor,
+            self.minor_reference,
+            100.0 * self.minor_error,
+            100.0 * self.max_density_error
+        )
+    }
+}
+
+/// The drop's particles: a square lattice of spacing `dx` clipped to the unit disc, at
+/// rest density 1 with the exact initial pressure `p = A0^2 / 2 (1 - r^2)` (`A0 = 100`)
+/// turned into density through `eos`, and masses `rho dx^2`.
+pub fn elliptical_drop_particles(
+    dx: f64,
+    h_over_dx: f64,
+    eos: &EquationOfState<f64>,
+) -> Result<Particles<f64, 2>, sph_core::Error> {
+    let n = (1.0 / dx).round() as i64;
+    let mut x = Vec::new();
+    for iy in -n..=n {
+        for ix in -n..=n {
+            let p = Vector::<f64, 2>::new(ix as f64 * dx, iy as f64 * dx);
+            if p.norm_squared() <= 1.0 + 1e-12 {
+                x.push(p);
+            }
+        }
+    }
+    let v: Vec<_> = x
+        .iter()
+        .map(|p| Vector::<f64, 2>::new(-100.0 * p[0], 100.0 * p[1]))
+        .collect();
+    let p0: Vec<f64> = x
+        .iter()
+        .map(|p| 5000.0 * (1.0 - p.norm_squared()))
+        .collect();
+    let rho: Vec<f64> = p0.iter().map(|&p| eos.density(p)).collect();
+    let m: Vec<f64> = rho.iter().map(|r| r * dx * dx).collect();
+    Particles::new(x, v, m, rho, SmoothingLength::Uniform(h_over_dx * dx))?.with_pressure(p0)
+}
+
+/// Runs the elliptical drop with `formulation` and `kernel` (Cole EOS, `rho0 = 1`) and
+/// compares the semi-axes with the ODE solution in `elliptical_drop_monaghan1994.csv`.
+pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
+    formulation: F,
+    kernel: K,
+    config: &EllipticalDropConfig,
+) -> Result<EllipticalDropReport, String> {
+    let table = ReferenceTable::read("elliptical_drop_monaghan1994.csv")?;
+    let minor_reference = table.interpolate("t", "semi_axis_x_a", config.end_time)?;
+    let major_reference = table.interpolate("t", "semi_axis_y_1_over_a", config.end_time)?;
+    let eos = EquationOfState::cole(1.0, config.c0).map_err(|e| e.to_string())?;
+    let particles =
+        elliptical_drop_particles(config.dx, config.h_over_dx, &eos).map_err(|e| e.to_string())?;
+    let n = particles.len();
+    let name = formulation.name().to_string();
+    let mut sim = SimulationBuilder::new(particles, formulation, eos)
+        .kernel(kernel)
+        .integrator(config.integrator)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let mut max_density_error = 0.0_f64;
+    let steps = sim
+        .run_until(config.end_time, |s| {
+            max_density_error = max_density_error.max(s.max_density_error)
+        })
+        .map_err(|e| e.to_string())?;
+    let x = sim.particles().x();
+    let minor = x.iter().map(|p| p[0].abs()).fold(0.0, f64::max);
+    let major = x.iter().map(|p| p[1].abs()).fold(0.0, f64::max);
+    Ok(EllipticalDropReport {
+        formulation: name,
+        particles: n,
+        steps,
+        major,
+        minor,
+        major_reference,
+        minor_reference,
+        major_error: (major / major_reference - 1.0).abs(),
+        minor_error: (minor / minor_reference - 1.0).abs(),
+        max_density_error,
+    })
+}
