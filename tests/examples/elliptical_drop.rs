@@ -11,21 +11,32 @@ fn main() -> Result<(), String> {
         config.dx = dx.parse().map_err(|e| format!("dx: {e}"))?;
     }
     println!(
-        "dx = {}, h = {} dx, c0 = {}",
-        config.dx, config.h_over_dx, config.c0
+        "dx = {}, h = {} dx, c0 = {}, {:?}",
+        config.dx, config.h_over_dx, config.c0, config.integrator
     );
-    let reports = [
-        run_elliptical_drop(Wcsph::new(Viscosity::None), WendlandC2, &config)?,
-        run_elliptical_drop(Wcsph::new(Viscosity::None), QuinticSpline, &config)?,
-        run_elliptical_drop(
-            DeltaSph::new(0.0).map_err(|e| e.to_string())?,
-            WendlandC2,
-            &config,
-        )?,
-        run_elliptical_drop(RiemannSph::new(), WendlandC2, &config)?,
-    ];
-    for r in reports {
-        println!("{r}");
-    }
+    let delta = DeltaSph::new(0.0).map_err(|e| e.to_string())?;
+    let t = std::time::Instant::now();
+    println!(
+        "{}",
+        run_elliptical_drop(Wcsph::new(Viscosity::None), QuinticSpline, &config)?
+    );
+    println!(
+        "{}",
+        run_elliptical_drop(Wcsph::new(Viscosity::None), WendlandC2, &config)?
+    );
+    println!(
+        "{}",
+        run_elliptical_drop(delta.clone(), QuinticSpline, &config)?
+    );
+    println!("{}", run_elliptical_drop(delta, WendlandC2, &config)?);
+    println!(
+        "{}",
+        run_elliptical_drop(RiemannSph::new(), QuinticSpline, &config)?
+    );
+    println!(
+        "{}",
+        run_elliptical_drop(RiemannSph::new(), WendlandC2, &config)?
+    );
+    println!("wall time {:.1} s", t.elapsed().as_secs_f64());
     Ok(())
 }

@@ -51,11 +51,16 @@
 mod kernel;
 mod neighbors;
 mod point_sets;
+mod scheme;
 pub mod validation;
 
 pub use kernel::{KernelCheckConfig, KernelReport, check_kernel};
 pub use neighbors::{NeighborCheckConfig, NeighborReport, check_neighbor_search};
 pub use point_sets::{PointSet, PointSetKind, SplitMix64};
+pub use scheme::{
+    CloudSpec, OperatorFixture, OperatorReport, SchemeCheckConfig, SchemeReport, check_operators,
+    check_scheme_conservation,
+};
 
 use proptest::test_runner::{Config, RngAlgorithm, TestError, TestRng, TestRunner};
 

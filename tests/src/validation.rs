@@ -135,6 +135,10 @@ pub struct EllipticalDropReport {
     pub major_error: f64,
     /// `|minor / minor_reference - 1|`.
     pub minor_error: f64,
+    /// The semi-axes from second moments, `a = sqrt(<x^2>(t) / <x^2>(0))` and
+    /// `1/a = sqrt(<y^2>(t) / <y^2>(0))`: exact for an affine motion of all particles,
+    /// so insensitive to one stray surface particle. Their errors against the reference.
+    pub moment_errors: (f64, f64),
     /// The largest `|rho / rho0 - 1|` seen over the run.
     pub max_density_error: f64,
 }
@@ -154,11 +158,17 @@ impl std::fmt::Display for EllipticalDropReport {
             self.minor_reference,
             100.0 * self.minor_error,
             100.0 * self.max_density_error
+        )?;
+        write!(
+            f,
+            "; from second moments: major error {:.3} %, minor error {:.3} %",
+            100.0 * self.moment_errors.0,
+            100.0 * self.moment_errors.1
         )
     }
 }
 
-/// The drop's particles: a square lattice of spacing `dx` clipped to the unit disc, at
+/// The drop's particles: a square lattice of spacing `1 / round(1 / dx)` clipped to the unit disc, at
 /// rest density 1 with the exact initial pressure `p = A0^2 / 2 (1 - r^2)` (`A0 = 100`)
 /// turned into density through `eos`, and masses `rho dx^2`.
 pub fn elliptical_drop_particles(
@@ -166,7 +176,10 @@ pub fn elliptical_drop_particles(
     h_over_dx: f64,
     eos: &EquationOfState<f64>,
 ) -> Result<Particles<f64, 2>, sph_core::Error> {
-    let n = (1.0 / dx).round() as i64;
+    // The spacing is rounded to 1/n so that particles sit on the axes' ends (0, +-1) and
+    // (+-1, 0): the tips whose positions are measured as the semi-axes.
+    let n = (1.0 / dx).round().max(1.0) as i64;
+    let dx = 1.0 / n as f64;
     let mut x = Vec::new();
     for iy in -n..=n {
         for ix in -n..=n {
@@ -204,6 +217,14 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
         elliptical_drop_particles(config.dx, config.h_over_dx, &eos).map_err(|e| e.to_string())?;
     let n = particles.len();
     let name = formulation.name().to_string();
+    let second_moments = |x: &[Vector<f64, 2>]| {
+        let k = x.len() as f64;
+        (
+            x.iter().map(|p| p[0] * p[0]).sum::<f64>() / k,
+            x.iter().map(|p| p[1] * p[1]).sum::<f64>() / k,
+        )
+    };
+    let moments0 = second_moments(particles.x());
     let mut sim = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
         .integrator(config.integrator)
@@ -218,6 +239,9 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
     let x = sim.particles().x();
     let minor = x.iter().map(|p| p[0].abs()).fold(0.0, f64::max);
     let major = x.iter().map(|p| p[1].abs()).fold(0.0, f64::max);
+    let moments = second_moments(x);
+    let moment_minor = (moments.0 / moments0.0).sqrt();
+    let moment_major = (moments.1 / moments0.1).sqrt();
     Ok(EllipticalDropReport {
         formulation: name,
         particles: n,
@@ -228,6 +252,10 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
         minor_reference,
         major_error: (major / major_reference - 1.0).abs(),
         minor_error: (minor / minor_reference - 1.0).abs(),
+        moment_errors: (
+            (moment_major / major_reference - 1.0).abs(),
+            (moment_minor / minor_reference - 1.0).abs(),
+        ),
         max_density_error,
     })
 }

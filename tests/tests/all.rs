@@ -3,3 +3,4 @@
 
 mod kernels;
 mod neighbors;
+mod schemes;

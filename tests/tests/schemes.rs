@@ -1,0 +1,510 @@
+//! The operator layer and the weakly compressible formulations through the reusable
+//! suites, the filters, the boundary-contributor interface, energy, determinism, blow-up
+//! errors and the elliptical-drop validation.
+
+use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
+use sph_core::operators::{ArtificialViscosity, Interactions};
+use sph_core::{EquationOfState, Error as CoreError, Kernel, Particles, SmoothingLength, Vector};
+use sph_kernels::{QuinticSpline, WendlandC2};
+use sph_schemes::{
+    DeltaSph, DensityEvolution, DensityFilter, Error, Formulation, Integrator, Rates, RiemannSph,
+    SimulationBuilder, TimeStep, Viscosity, Wcsph,
+};
+use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
+use sph_tests::{
+    CloudSpec, OperatorFixture, SchemeCheckConfig, check_operators, check_scheme_conservation,
+};
+
+fn av() -> Viscosity<f64> {
+    Viscosity::Artificial(ArtificialViscosity::new(0.1, 0.2))
+}
+
+fn config_3d() -> SchemeCheckConfig {
+    SchemeCheckConfig {
+        n_side: 6,
+        cases: 12,
+        ..SchemeCheckConfig::default()
+    }
+}
+
+#[test]
+fn operators_are_consistent_and_skew_adjoint() {
+    let c = SchemeCheckConfig::default();
+    println!("{}", check_operators::<_, 2>(WendlandC2, &c).unwrap());
+    println!("{}", check_operators::<_, 2>(QuinticSpline, &c).unwrap());
+    println!(
+        "{}",
+        check_operators::<_, 3>(WendlandC2, &config_3d()).unwrap()
+    );
+    println!(
+        "{}",
+        check_operators::<_, 3>(QuinticSpline, &config_3d()).unwrap()
+    );
+}
+
+#[test]
+fn wcsph_conserves_momentum_and_is_galilean_invariant() {
+    let c = SchemeCheckConfig::default();
+    for report in [
+        check_scheme_conservation::<_, _, 2>(|| Wcsph::new(av()), WendlandC2, &c),
+        check_scheme_conservation::<_, _, 2>(|| Wcsph::new(av()), QuinticSpline, &c),
+        check_scheme_conservation::<_, _, 2>(
+            || Wcsph::new(av()).with_summation_density(),
+            WendlandC2,
+            &c,
+        ),
+        check_scheme_conservation::<_, _, 3>(|| Wcsph::new(av()), WendlandC2, &config_3d()),
+    ] {
+        println!("{}", report.unwrap());
+    }
+    // The Morris term is not central: angular momentum is not claimed for it.
+    let morris = SchemeCheckConfig {
+        central_forces: false,
+        ..c
+    };
+    let report = check_scheme_conservation::<_, _, 2>(
+        || Wcsph::new(Viscosity::Morris { mu: 1.0 }),
+        QuinticSpline,
+        &morris,
+    );
+    println!("{}", report.unwrap());
+}
+
+#[test]
+fn delta_sph_conserves_momentum_and_is_galilean_invariant() {
+    let c = SchemeCheckConfig::default();
+    let make2 = || DeltaSph::<f64, 2>::new(0.02).unwrap();
+    println!(
+        "{}",
+        check_scheme_conservation::<_, _, 2>(make2, WendlandC2, &c).unwrap()
+    );
+    println!(
+        "{}",
+        check_scheme_conservation::<_, _, 2>(make2, QuinticSpline, &c).unwrap()
+    );
+    let make3 = || DeltaSph::<f64, 3>::new(0.02).unwrap();
+    println!(
+        "{}",
+        check_scheme_conservation::<_, _, 3>(make3, WendlandC2, &config_3d()).unwrap()
+    );
+}
+
+#[test]
+fn riemann_sph_conserves_momentum_and_is_galilean_invariant() {
+    let c = SchemeCheckConfig::default();
+    let make = RiemannSph::<f64>::new;
+    println!(
+        "{}",
+        check_scheme_conservation::<_, _, 2>(make, WendlandC2, &c).unwrap()
+    );
+    println!(
+        "{}",
+        check_scheme_conservation::<_, _, 2>(make, QuinticSpline, &c).unwrap()
+    );
+    println!(
+        "{}",
+        check_scheme_conservation::<_, _, 3>(make, QuinticSpline, &config_3d()).unwrap()
+    );
+}
+
+/// WCSPH with the non-symmetric pressure term `-sum_j m_j 2 p_i / rho_i^2 grad W_ij`: its
+/// pair forces are not antisymmetric, so the suite must reject it.
+#[derive(Clone, Copy, Debug)]
+struct AsymmetricPressure;
+
+impl Formulation<f64, 2> for AsymmetricPressure {
+    fn name(&self) -> &'static str {
+        "asymmetric pressure"
+    }
+    fn density_evolution(&self) -> DensityEvolution {
+        DensityEvolution::Continuity
+    }
+    fn kinematic_viscosity(&self, _: f64, _: f64, _: f64) -> Option<f64> {
+        None
+    }
+    fn rates<K: Kernel<f64, 2>>(
+        &self,
+        it: &Interactions<'_, f64, 2, K>,
+        i: usize,
+    ) -> Rates<f64, 2> {
+        let (rho, p) = (it.fluid.rho[i], it.fluid.p[i]);
+        let mut a = Vector::<f64, 2>::zeros();
+        it.for_each_pair(i, |pair| {
+            a -= pair.mass_gradient() * (2.0 * p / (rho * rho))
+        });
+        Rates {
+            acceleration: a,
+            density_rate: -rho * it.divergence(i),
+        }
+    }
+}
+
+#[test]
+fn the_suite_rejects_a_non_conservative_formulation() {
+    let failure = check_scheme_conservation::<_, _, 2>(
+        || AsymmetricPressure,
+        WendlandC2,
+        &SchemeCheckConfig {
+            cases: 4,
+            ..SchemeCheckConfig::default()
+        },
+    )
+    .unwrap_err();
+    println!("{failure}");
+    assert_eq!(
+        failure.property,
+        "momentum and mass are conserved over a step"
+    );
+}
+
+fn cloud_fixture(seed: u64, jitter: f64) -> OperatorFixture<2> {
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let spec = CloudSpec {
+        n_side: 12,
+        dx: 0.1,
+        jitter,
+        h_over_dx: 1.3,
+        speed: 1.0,
+        density_noise: 0.0,
+    };
+    let mut cloud = spec.generate::<2>(seed, &eos);
+    // A linear density field, with volumes kept at dx^2 so the masses carry it.
+    let x = cloud.x().to_vec();
+    let rho: Vec<f64> = x
+        .iter()
+        .map(|p| 1000.0 + 30.0 * p[0] - 20.0 * p[1])
+        .collect();
+    let m = rho.iter().map(|r| r * 0.01).collect();
+    cloud = Particles::new(
+        x,
+        cloud.v().to_vec(),
+        m,
+        rho,
+        SmoothingLength::Uniform(0.13),
+    )
+    .unwrap();
+    OperatorFixture::new(cloud, QuinticSpline, eos)
+}
+
+#[test]
+fn mls_filter_reproduces_linear_density_and_shepard_constant_density() {
+    let mut worst_mls = 0.0_f64;
+    let mut worst_shepard_linear = 0.0_f64;
+    for seed in 0..4 {
+        let f = cloud_fixture(seed, 0.3);
+        let it = f.interactions(QuinticSpline);
+        for i in 0..it.len() {
+            let exact = f.particles.rho()[i];
+            let mls = DensityFilter::Mls.filtered_density(&it, i);
+            worst_mls = worst_mls.max((mls - exact).abs() / exact);
+            let shepard = DensityFilter::Shepard.filtered_density(&it, i);
+            worst_shepard_linear = worst_shepard_linear.max((shepard - exact).abs() / exact);
+        }
+    }
+    println!(
+        "MLS filter on a linear density field: relative error {worst_mls:.2e}; Shepard: {worst_shepard_linear:.2e}"
+    );
+    assert!(worst_mls < 1e-12, "MLS error {worst_mls:e}");
+    // Shepard is zeroth order: near the cloud's edge the linear field is visibly smoothed.
+    assert!(
+        worst_shepard_linear > 1e-4,
+        "Shepard unexpectedly exact ({worst_shepard_linear:e})"
+    );
+    // ... but it reproduces a constant field.
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let spec = CloudSpec {
+        n_side: 12,
+        dx: 0.1,
+        jitter: 0.3,
+        h_over_dx: 1.3,
+        speed: 1.0,
+        density_noise: 0.0,
+    };
+    let f = OperatorFixture::new(spec.generate::<2>(7, &eos), QuinticSpline, eos);
+    let it = f.interactions(QuinticSpline);
+    for i in 0..it.len() {
+        let s = DensityFilter::Shepard.filtered_density(&it, i);
+        assert!(
+            (s / 1000.0 - 1.0).abs() < 1e-13,
+            "Shepard of a constant field: {s}"
+        );
+    }
+}
+
+/// Particles frozen in place with given states: the simplest volume-contributor model.
+struct FrozenParticles {
+    x: Vec<Vector<f64, 2>>,
+    v: Vec<Vector<f64, 2>>,
+    rho: Vec<f64>,
+    p: Vec<f64>,
+    volume: Vec<f64>,
+}
+
+impl BoundaryModel<f64, 2> for FrozenParticles {
+    const NAME: &'static str = "frozen particles";
+    fn place(&mut self, _: &Particles<f64, 2>, _: f64) -> Result<(), CoreError> {
+        Ok(())
+    }
+    fn positions(&self) -> &[Vector<f64, 2>] {
+        &self.x
+    }
+    fn prepare<K: Kernel<f64, 2>>(
+        &mut self,
+        _: &BoundaryContext<'_, f64, 2, K>,
+    ) -> Result<(), CoreError> {
+        Ok(())
+    }
+    fn contributors(&self) -> Contributors<'_, f64, 2> {
+        Contributors {
+            kind: ContributorKind::Volume,
+            x: &self.x,
+            v: &self.v,
+            rho: &self.rho,
+            p: &self.p,
+            measure: &self.volume,
+            normal: &[],
+        }
+    }
+}
+
+fn split_rates<F: Formulation<f64, 2> + Clone>(formulation: F) -> f64 {
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let spec = CloudSpec {
+        n_side: 14,
+        dx: 0.1,
+        jitter: 0.25,
+        h_over_dx: 1.3,
+        speed: 1.0,
+        density_noise: 0.01,
+    };
+    let all = spec.generate::<2>(11, &eos);
+    let n = all.len();
+    // Fluid: the left half; contributors: the right half with the same states.
+    let (fluid_idx, wall_idx): (Vec<usize>, Vec<usize>) =
+        (0..n).partition(|&i| all.x()[i][0] < 0.7);
+    let pick_v =
+        |idx: &[usize], f: &[Vector<f64, 2>]| idx.iter().map(|&i| f[i]).collect::<Vec<_>>();
+    let pick = |idx: &[usize], f: &[f64]| idx.iter().map(|&i| f[i]).collect::<Vec<_>>();
+    let fluid = Particles::new(
+        pick_v(&fluid_idx, all.x()),
+        pick_v(&fluid_idx, all.v()),
+        pick(&fluid_idx, all.m()),
+        pick(&fluid_idx, all.rho()),
+        SmoothingLength::Uniform(0.13),
+    )
+    .unwrap();
+    let volumes: Vec<f64> = all.volumes().collect();
+    let wall = FrozenParticles {
+        x: pick_v(&wall_idx, all.x()),
+        v: pick_v(&wall_idx, all.v()),
+        rho: pick(&wall_idx, all.rho()),
+        p: pick(&wall_idx, all.p()),
+        volume: pick(&wall_idx, &volumes),
+    };
+    let mut whole = SimulationBuilder::new(all, formulation.clone(), eos)
+        .kernel(QuinticSpline)
+        .build()
+        .unwrap();
+    let mut split = SimulationBuilder::new(fluid, formulation, eos)
+        .kernel(QuinticSpline)
+        .boundary(wall)
+        .build()
+        .unwrap();
+    let (a_whole, d_whole) = whole.rates().unwrap();
+    let (a_whole, d_whole) = (a_whole.to_vec(), d_whole.to_vec());
+    let (a_split, d_split) = split.rates().unwrap();
+    let scale_a = a_whole.iter().map(|a| a.norm()).fold(0.0, f64::max);
+    let scale_d = d_whole.iter().map(|d| d.abs()).fold(0.0, f64::max);
+    let mut worst = 0.0_f64;
+    for (k, &i) in fluid_idx.iter().enumerate() {
+        worst = worst.max((a_split[k] - a_whole[i]).norm() / scale_a);
+        worst = worst.max((d_split[k] - d_whole[i]).abs() / scale_d);
+    }
+    worst
+}
+
+#[test]
+fn boundary_contributors_enter_the_sums_like_fluid_particles() {
+    for (name, worst) in [
+        ("WCSPH", split_rates(Wcsph::new(av()))),
+        (
+            "WCSPH + Morris",
+            split_rates(Wcsph::new(Viscosity::Morris { mu: 0.5 })),
+        ),
+        ("Riemann-SPH", split_rates(RiemannSph::new())),
+    ] {
+        println!(
+            "{name}: fluid + frozen contributors vs all fluid, relative rate difference {worst:.2e}"
+        );
+        assert!(worst < 1e-12, "{name}: {worst:e}");
+    }
+}
+
+/// A free square patch with a smooth vortical velocity field (`U = 1`, `c0 = 20`).
+fn free_patch(n_side: usize) -> (Particles<f64, 2>, EquationOfState<f64>) {
+    let eos = EquationOfState::cole(1.0, 20.0).unwrap();
+    let dx = 1.0 / n_side as f64;
+    let mut x = Vec::new();
+    let mut v = Vec::new();
+    for j in 0..n_side {
+        for i in 0..n_side {
+            let p = Vector::<f64, 2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+            let (s, c) = (std::f64::consts::PI * p[0], std::f64::consts::PI * p[1]);
+            v.push(Vector::<f64, 2>::new(s.sin() * c.cos(), -s.cos() * c.sin()));
+            x.push(p);
+        }
+    }
+    let n = x.len();
+    let particles = Particles::new(
+        x,
+        v,
+        vec![dx * dx; n],
+        vec![1.0; n],
+        SmoothingLength::Uniform(1.3 * dx),
+    )
+    .unwrap();
+    (particles, eos)
+}
+
+#[test]
+fn inviscid_wcsph_leapfrog_conserves_energy_on_a_free_patch() {
+    let (particles, eos) = free_patch(30);
+    let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::None), eos)
+        .kernel(QuinticSpline)
+        .integrator(Integrator::KickDriftKick)
+        .build()
+        .unwrap();
+    let e0 = {
+        let s = sim.stats();
+        s.kinetic_energy + s.internal_energy
+    };
+    let mut worst = 0.0_f64;
+    for _ in 0..1000 {
+        let s = sim.step().unwrap();
+        worst = worst.max(((s.kinetic_energy + s.internal_energy) / e0 - 1.0).abs());
+    }
+    println!(
+        "inviscid WCSPH, kick-drift-kick, 900 particles, 1000 steps to t = {:.4}: max |E/E0 - 1| = {worst:.2e}",
+        sim.time()
+    );
+    assert!(worst < 1e-3, "energy drift {worst:e}");
+}
+
+fn run_threads<F: Formulation<f64, 2> + Clone>(
+    formulation: F,
+    threads: usize,
+    filter: bool,
+) -> Vec<u64> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let eos = EquationOfState::cole(1.0, 1400.0).unwrap();
+        let particles = sph_tests::validation::elliptical_drop_particles(0.05, 1.3, &eos).unwrap();
+        let mut b = SimulationBuilder::new(particles, formulation, eos).kernel(WendlandC2);
+        if filter {
+            b = b.density_filter(DensityFilter::Mls, 10);
+        }
+        let mut sim = b.build().unwrap();
+        for _ in 0..60 {
+            sim.step().unwrap();
+        }
+        let p = sim.particles();
+        p.x()
+            .iter()
+            .chain(p.v())
+            .flat_map(|v| v.iter().map(|c| c.to_bits()))
+            .chain(p.rho().iter().map(|r| r.to_bits()))
+            .collect()
+    })
+}
+
+#[test]
+fn results_are_bit_identical_for_1_2_and_4_threads() {
+    fn check<F: Formulation<f64, 2> + Clone>(name: &str, f: F, filter: bool) {
+        let one = run_threads(f.clone(), 1, filter);
+        assert_eq!(
+            one,
+            run_threads(f.clone(), 2, filter),
+            "{name}: 1 vs 2 threads"
+        );
+        assert_eq!(one, run_threads(f, 4, filter), "{name}: 1 vs 4 threads");
+    }
+    check("WCSPH", Wcsph::new(av()), true);
+    check("delta-SPH", DeltaSph::new(0.0).unwrap(), false);
+    check("Riemann-SPH", RiemannSph::new(), false);
+}
+
+#[test]
+fn a_blow_up_is_an_error_naming_step_time_and_particle() {
+    let (particles, eos) = free_patch(10);
+    let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::None), eos)
+        .time_step(TimeStep::Fixed(0.05))
+        .build()
+        .unwrap();
+    let mut result = Ok(());
+    for _ in 0..50 {
+        if let Err(e) = sim.step() {
+            result = Err(e);
+            break;
+        }
+    }
+    let err = result.expect_err("a step 20 times the CFL limit must blow up");
+    println!("{err}");
+    match err {
+        Error::BlowUp {
+            step,
+            time,
+            particle,
+            ..
+        } => {
+            assert!(
+                step >= 1 && time > 0.0 && particle < 100,
+                "{step} {time} {particle}"
+            );
+        }
+        other => panic!("expected a blow-up, got {other}"),
+    }
+    assert!(
+        SimulationBuilder::new(free_patch(4).0, Wcsph::new(Viscosity::None), eos)
+            .time_step(TimeStep::Fixed(-1.0))
+            .build()
+            .is_err()
+    );
+}
+
+#[test]
+fn elliptical_drop_semi_axes_match_the_ode_solution() {
+    let config = EllipticalDropConfig::default();
+    println!(
+        "elliptical drop, dx = {}, h = {} dx, c0 = {}, quintic spline, {:?}",
+        config.dx, config.h_over_dx, config.c0, config.integrator
+    );
+    let reports = [
+        run_elliptical_drop(Wcsph::new(Viscosity::None), QuinticSpline, &config).unwrap(),
+        run_elliptical_drop(DeltaSph::new(0.0).unwrap(), QuinticSpline, &config).unwrap(),
+        run_elliptical_drop(RiemannSph::new(), QuinticSpline, &config).unwrap(),
+    ];
+    for r in &reports {
+        println!("{r}");
+    }
+    // Bounds from the runs at this resolution (5025 particles): the major semi-axis
+    // (the tip particle's |y|) within 0.5 % (measured 0.22-0.39 %: the surface particles
+    // overshoot the affine motion slightly); from second moments, which average over all
+    // particles, within 0.3 % (measured 0.01-0.1 %). The minor axis is compressed to
+    // x-spacing 0.013 against y-spacing 0.049 at the end, an anisotropy of 3.8 that an
+    // isotropic kernel of h = 0.0325 does not follow: 1.5 % (measured 1.0-1.1 % from
+    // moments; 0.1-0.6 % at dx = 1/60).
+    for r in &reports {
+        assert!(r.major_error < 5e-3, "major semi-axis: {r}");
+        assert!(
+            r.moment_errors.0 < 3e-3,
+            "major semi-axis from moments: {r}"
+        );
+        assert!(
+            r.moment_errors.1 < 1.5e-2,
+            "minor semi-axis from moments: {r}"
+        );
+    }
+}
