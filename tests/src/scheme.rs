@@ -226,8 +226,8 @@ impl std::fmt::Display for OperatorReport {
     }
 }
 
-/// Checks the discrete operators with `kernel` on random clouds: the divergence of a
-/// constant field is exactly zero; `sum_i V_i v_i . G_i{p} = -sum_i V_i p_i D_i{v}` to
+/// Checks the discrete operators with `kernel` on random clouds: the divergence and the
+/// difference gradient of a constant field are exactly zero; `sum_i V_i v_i . G_i{p} = -sum_i V_i p_i D_i{v}` to
 /// round-off for random `v`, `p`; the renormalised gradient is exact for linear fields.
 pub fn check_operators<K: Kernel<f64, D>, const D: usize>(
     kernel: K,
@@ -243,7 +243,7 @@ pub fn check_operators<K: Kernel<f64, D>, const D: usize>(
     let name = format!("operators ({}, {D}D)", K::NAME);
     run_property(
         &name,
-        "divergence of a constant field is zero",
+        "divergence and difference gradient of a constant field are zero",
         config.cases,
         cloud_strategy(),
         |(seed, jitter, hdx)| {
@@ -258,6 +258,14 @@ pub fn check_operators<K: Kernel<f64, D>, const D: usize>(
             let mut r = report.borrow_mut();
             r.constant_divergence = r.constant_divergence.max(worst);
             prop_assert!(worst == 0.0, "max |D_i{{U}}| = {worst:e}");
+            let p0 = fixture.particles.p()[0];
+            let worst_gradient = (0..it.len())
+                .map(|i| it.difference_gradient(i, p0, |_| p0).norm())
+                .fold(0.0, f64::max);
+            prop_assert!(
+                worst_gradient == 0.0,
+                "max |G-_i{{const}}| = {worst_gradient:e}"
+            );
             Ok(())
         },
     )?;

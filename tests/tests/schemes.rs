@@ -508,3 +508,76 @@ fn elliptical_drop_semi_axes_match_the_ode_solution() {
         );
     }
 }
+
+/// The amplitude decay rate of a periodic shear wave `u = U sin(k y)`, which decays as
+/// `exp(-nu k^2 t)`, measured by projecting the velocity on `sin(k y)`.
+fn shear_wave_decay<F: Formulation<f64, 2>>(formulation: F, n: usize, end: f64) -> f64 {
+    use sph_core::Domain;
+    use sph_neighbors::CellGrid;
+    let dx = 1.0 / n as f64;
+    let k = 2.0 * std::f64::consts::PI;
+    let mut x = Vec::new();
+    let mut v = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let p = Vector::<f64, 2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+            v.push(Vector::<f64, 2>::new((k * p[1]).sin(), 0.0));
+            x.push(p);
+        }
+    }
+    let m = vec![dx * dx; n * n];
+    let particles = Particles::new(
+        x,
+        v,
+        m,
+        vec![1.0; n * n],
+        SmoothingLength::Uniform(1.3 * dx),
+    )
+    .unwrap();
+    let domain =
+        Domain::periodic(Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(1.0, 1.0)).unwrap();
+    let eos = EquationOfState::cole(1.0, 10.0).unwrap();
+    let mut sim = SimulationBuilder::new(particles, formulation, eos)
+        .kernel(QuinticSpline)
+        .finder(CellGrid::new(domain))
+        .build()
+        .unwrap();
+    let amplitude = |p: &Particles<f64, 2>| {
+        2.0 * p
+            .x()
+            .iter()
+            .zip(p.v())
+            .map(|(x, v)| v[0] * (k * x[1]).sin())
+            .sum::<f64>()
+            / p.len() as f64
+    };
+    let a0 = amplitude(sim.particles());
+    sim.run_until(end, |_| {}).unwrap();
+    let a1 = amplitude(sim.particles());
+    -(a1 / a0).ln() / (sim.time() * k * k)
+}
+
+#[test]
+fn viscous_terms_decay_a_shear_wave_at_the_physical_rate() {
+    // nu = 0.01, k = 2 pi: the amplitude falls by 8 % by t = 0.2. The measured rate is
+    // reported as an effective viscosity.
+    let nu = 0.01;
+    let (n, end) = (40, 0.2);
+    let h = 1.3 / n as f64;
+    let morris = shear_wave_decay(Wcsph::new(Viscosity::Morris { mu: nu }), n, end);
+    let av = ArtificialViscosity::from_kinematic_viscosity::<2>(nu, h, 10.0);
+    let artificial = shear_wave_decay(Wcsph::new(Viscosity::Artificial(av)), n, end);
+    let inviscid = shear_wave_decay(Wcsph::new(Viscosity::None), n, end);
+    println!(
+        "shear wave, 40^2 particles, nu = {nu}: effective viscosity Morris {morris:.5} ({:+.2} %), artificial with alpha = {:.4} {artificial:.5} ({:+.2} %), inviscid {inviscid:.2e}",
+        100.0 * (morris / nu - 1.0),
+        av.alpha,
+        100.0 * (artificial / nu - 1.0)
+    );
+    assert!((morris / nu - 1.0).abs() < 0.05, "Morris: {morris}");
+    assert!(
+        (artificial / nu - 1.0).abs() < 0.10,
+        "artificial: {artificial}"
+    );
+    assert!(inviscid.abs() < 0.05 * nu, "inviscid: {inviscid}");
+}
