@@ -1,42 +1,51 @@
 //! The evolving elliptical drop (Monaghan 1994) through every weakly compressible
-//! formulation: `cargo run --release -p sph-tests --example elliptical_drop [dx]`.
+//! formulation, compared with the ODE solution in `shared/reference/`:
+//!
+//! `cargo run --release -p sph-tests --example elliptical_drop [dx] [wendland]`
+//!
+//! `dx` defaults to 0.025 (5025 particles); `wendland` swaps the quintic spline for
+//! Wendland C2.
 
+use sph_core::Kernel;
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{DeltaSph, RiemannSph, Viscosity, Wcsph};
 use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
 
-fn main() -> Result<(), String> {
-    let mut config = EllipticalDropConfig::default();
-    if let Some(dx) = std::env::args().nth(1) {
-        config.dx = dx.parse().map_err(|e| format!("dx: {e}"))?;
-    }
+fn run<K: Kernel<f64, 2>>(kernel: K, config: &EllipticalDropConfig) -> Result<(), String> {
     println!(
-        "dx = {}, h = {} dx, c0 = {}, {:?}",
-        config.dx, config.h_over_dx, config.c0, config.integrator
+        "elliptical drop: dx = {}, h = {} dx, c0 = {}, {}, {:?}, t = {}",
+        config.dx,
+        config.h_over_dx,
+        config.c0,
+        K::NAME,
+        config.integrator,
+        config.end_time
     );
     let delta = DeltaSph::new(0.0).map_err(|e| e.to_string())?;
-    let t = std::time::Instant::now();
     println!(
         "{}",
-        run_elliptical_drop(Wcsph::new(Viscosity::None), QuinticSpline, &config)?
+        run_elliptical_drop(Wcsph::new(Viscosity::None), kernel, config)?
     );
+    println!("{}", run_elliptical_drop(delta, kernel, config)?);
     println!(
         "{}",
-        run_elliptical_drop(Wcsph::new(Viscosity::None), WendlandC2, &config)?
+        run_elliptical_drop(RiemannSph::new(), kernel, config)?
     );
-    println!(
-        "{}",
-        run_elliptical_drop(delta.clone(), QuinticSpline, &config)?
-    );
-    println!("{}", run_elliptical_drop(delta, WendlandC2, &config)?);
-    println!(
-        "{}",
-        run_elliptical_drop(RiemannSph::new(), QuinticSpline, &config)?
-    );
-    println!(
-        "{}",
-        run_elliptical_drop(RiemannSph::new(), WendlandC2, &config)?
-    );
-    println!("wall time {:.1} s", t.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn main() -> Result<(), String> {
+    let mut config = EllipticalDropConfig::default();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(dx) = args.iter().find(|a| a.parse::<f64>().is_ok()) {
+        config.dx = dx.parse().map_err(|e| format!("dx: {e}"))?;
+    }
+    let start = std::time::Instant::now();
+    if args.iter().any(|a| a == "wendland") {
+        run(WendlandC2, &config)?;
+    } else {
+        run(QuinticSpline, &config)?;
+    }
+    println!("wall time {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }

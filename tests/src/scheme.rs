@@ -424,7 +424,15 @@ where
             let mut sim = build(cloud)?;
             let before = sim.stats();
             let p = sim.particles();
-            let mass0: f64 = p.m().iter().sum();
+            // Particles may be reordered: compare the masses as a sorted multiset, then the
+            // totals summed in that order, bit for bit.
+            let sorted = |m: &[f64]| {
+                let mut b: Vec<u64> = m.iter().map(|x| x.to_bits()).collect();
+                b.sort_unstable();
+                b
+            };
+            let masses0 = sorted(p.m());
+            let mass0: f64 = masses0.iter().map(|&b| f64::from_bits(b)).sum();
             let scale_p: f64 = p.m().iter().zip(p.v()).map(|(m, v)| m * v.norm()).sum();
             let scale_l: f64 = p
                 .m()
@@ -434,9 +442,10 @@ where
                 .map(|((m, v), x)| m * v.norm() * x.norm())
                 .sum();
             let after = sim.step().map_err(|e| TestCaseError::fail(e.to_string()))?;
-            let mass1: f64 = sim.particles().m().iter().sum();
+            let masses1 = sorted(sim.particles().m());
+            let mass1: f64 = masses1.iter().map(|&b| f64::from_bits(b)).sum();
             prop_assert!(
-                mass0.to_bits() == mass1.to_bits(),
+                masses0 == masses1 && mass0.to_bits() == mass1.to_bits(),
                 "total mass changed from {mass0} to {mass1}"
             );
             let dp = (after.linear_momentum - before.linear_momentum).norm() / scale_p;

@@ -310,15 +310,27 @@ fn split_rates<F: Formulation<f64, 2> + Clone>(formulation: F) -> f64 {
         .boundary(wall)
         .build()
         .unwrap();
-    let (a_whole, d_whole) = whole.rates().unwrap();
-    let (a_whole, d_whole) = (a_whole.to_vec(), d_whole.to_vec());
-    let (a_split, d_split) = split.rates().unwrap();
+    // Both simulations reorder their particles for locality: compare through the
+    // original indices.
+    let (a, d) = whole
+        .rates()
+        .map(|(a, d)| (a.to_vec(), d.to_vec()))
+        .unwrap();
+    let mut a_whole = vec![Vector::<f64, 2>::zeros(); n];
+    let mut d_whole = vec![0.0; n];
+    for (k, &orig) in whole.original_indices().iter().enumerate() {
+        a_whole[orig as usize] = a[k];
+        d_whole[orig as usize] = d[k];
+    }
+    let (a, d) = split.rates().unwrap();
+    let (a, d) = (a.to_vec(), d.to_vec());
     let scale_a = a_whole.iter().map(|a| a.norm()).fold(0.0, f64::max);
     let scale_d = d_whole.iter().map(|d| d.abs()).fold(0.0, f64::max);
     let mut worst = 0.0_f64;
-    for (k, &i) in fluid_idx.iter().enumerate() {
-        worst = worst.max((a_split[k] - a_whole[i]).norm() / scale_a);
-        worst = worst.max((d_split[k] - d_whole[i]).abs() / scale_d);
+    for (k, &orig) in split.original_indices().iter().enumerate() {
+        let i = fluid_idx[orig as usize];
+        worst = worst.max((a[k] - a_whole[i]).norm() / scale_a);
+        worst = worst.max((d[k] - d_whole[i]).abs() / scale_d);
     }
     worst
 }

@@ -72,4 +72,24 @@ pub trait Kernel<R: Real, const D: usize>:
         }
         r_ij * (self.dw_dr(r, h) / r)
     }
+
+    /// `(W, grad_i W)` together, sharing `q = r / h` and the normalisation `sigma_D / h^D`:
+    /// what a pair sum needs, at one division instead of several. Same conventions as
+    /// [`Kernel::w`] and [`Kernel::grad`] (zero at and beyond the support, zero gradient
+    /// for `r <= epsilon h`, antisymmetric to the last bit); the values may differ from
+    /// theirs in the last bit.
+    #[inline(always)]
+    fn w_and_grad(&self, r_ij: &Vector<R, D>, r: R, h: R) -> (R, Vector<R, D>) {
+        if r >= R::of(Self::SUPPORT) * h {
+            return (R::zero(), Vector::<R, D>::zeros());
+        }
+        let inv_h = R::one() / h;
+        let q = r * inv_h;
+        let norm = R::of(Self::sigma()) * inv_h.powi(D as i32);
+        let w = norm * Self::f(q);
+        if r <= R::EPSILON * h {
+            return (w, Vector::<R, D>::zeros());
+        }
+        (w, r_ij * (norm * inv_h * Self::df_dq(q) / r))
+    }
 }

@@ -176,13 +176,14 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
             };
             let r_ij = self.domain.separation(&xi, &f.x[ju]);
             let r = r_ij.norm();
+            let (w, grad_w) = self.kernel.w_and_grad(&r_ij, r, h);
             visit(&Pair {
                 partner: Partner::Fluid(j),
                 r_ij,
                 r,
                 h,
-                w: self.kernel.w(r, h),
-                grad_w: self.kernel.grad(&r_ij, r, h),
+                w,
+                grad_w,
                 weight: f.volume[ju],
                 mass: f.m[ju],
                 v: f.v[ju],
@@ -201,7 +202,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
             let r = r_ij.norm();
             let rho = b.rho[ku];
             let (w, grad_w) = match b.kind {
-                ContributorKind::Volume => (self.kernel.w(r, hi), self.kernel.grad(&r_ij, r, hi)),
+                ContributorKind::Volume => self.kernel.w_and_grad(&r_ij, r, hi),
                 ContributorKind::Surface => (R::zero(), b.normal[ku] * self.kernel.w(r, hi)),
             };
             visit(&Pair {

@@ -70,4 +70,41 @@ mod tests {
         assert_eq!(g, -gm);
         assert!(g.dot(&r) < 0.0, "gradient points away from the centre");
     }
+
+    fn pair_matches<K: Kernel<f64, D>, const D: usize>(k: K) {
+        let h = 0.37;
+        for step in 0..=200 {
+            let r = K::SUPPORT * h * step as f64 / 200.0;
+            let r_ij = Vector::<f64, D>::from_fn(|a, _| if a == 0 { r } else { 0.0 });
+            let (w, g) = k.w_and_grad(&r_ij, r, h);
+            let (w0, g0) = (k.w(r, h), k.grad(&r_ij, r, h));
+            let scale = k.w(0.0, h);
+            assert!(
+                (w - w0).abs() <= 1e-14 * scale,
+                "{} {D}D r = {r}: {w} vs {w0}",
+                K::NAME
+            );
+            assert!(
+                (g - g0).norm() <= 1e-14 * scale / h,
+                "{} {D}D r = {r}",
+                K::NAME
+            );
+            assert_eq!(k.w_and_grad(&-r_ij, r, h).1, -g, "antisymmetry");
+        }
+    }
+
+    #[test]
+    fn w_and_grad_agree_with_w_and_grad() {
+        fn all<const D: usize>() {
+            pair_matches::<_, D>(CubicSpline);
+            pair_matches::<_, D>(QuinticSpline);
+            pair_matches::<_, D>(WendlandC2);
+            pair_matches::<_, D>(WendlandC4);
+            pair_matches::<_, D>(WendlandC6);
+            pair_matches::<_, D>(TruncatedGaussian);
+        }
+        all::<1>();
+        all::<2>();
+        all::<3>();
+    }
 }

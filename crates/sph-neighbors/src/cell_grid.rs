@@ -511,6 +511,14 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
         self.in_cell_order
     }
 
+    fn locality_order(&self) -> Result<Option<Permutation>, Error> {
+        if self.in_cell_order {
+            Ok(None)
+        } else {
+            self.cell_order_permutation().map(Some)
+        }
+    }
+
     #[inline]
     fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, visit: F) {
         if self.sorted.is_empty() {

@@ -78,6 +78,14 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
         false
     }
 
+    /// A permutation that would store the indexed points in the order this finder queries
+    /// fastest, or `None` when they are in that order already or the finder has no
+    /// preferred order (the default). A driver applies it to every per-particle array and
+    /// rebuilds. [`CellGrid`] returns its cell order, after which fills skip the row sort.
+    fn locality_order(&self) -> Result<Option<Permutation>, Error> {
+        Ok(None)
+    }
+
     /// Appends to `out` every indexed point within `radius` of `q`, in the order
     /// [`NeighborSearch::for_each_within_radius`] visits them. Finders override it where
     /// writing in bulk is faster than one call per neighbour.

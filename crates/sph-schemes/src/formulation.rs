@@ -74,7 +74,9 @@ impl<R: Real> Viscosity<R> {
 /// [`Formulation::pre_pass`] once and [`Formulation::rates`] for every particle in
 /// parallel. A formulation only reads [`Interactions`], so it works with every kernel,
 /// finder and boundary model; it must not depend on the order in which particles are
-/// visited (the result has to be bit-identical for any thread count).
+/// visited (the result has to be bit-identical for any thread count). The driver may
+/// reorder the particles between evaluations (for locality), so per-particle state a
+/// formulation keeps must be recomputed in `pre_pass`, not carried over.
 pub trait Formulation<R: Real, const D: usize>: Send + Sync {
     /// A short name for tables and errors.
     fn name(&self) -> &'static str;

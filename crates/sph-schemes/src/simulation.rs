@@ -93,6 +93,7 @@ pub struct SimulationBuilder<R: Real, const D: usize, F, K, N, B> {
     time_step: TimeStep<R>,
     filter: Option<FilterSchedule>,
     density_bounds: (R, R),
+    reorder_interval: Option<u32>,
 }
 
 impl<R: Real, const D: usize, F: Formulation<R, D>>
@@ -112,6 +113,7 @@ impl<R: Real, const D: usize, F: Formulation<R, D>>
             time_step: TimeStep::default(),
             filter: None,
             density_bounds: (R::of(0.5), R::of(2.0)),
+            reorder_interval: Some(25),
         }
     }
 }
@@ -137,6 +139,7 @@ where
             time_step: self.time_step,
             filter: self.filter,
             density_bounds: self.density_bounds,
+            reorder_interval: self.reorder_interval,
         }
     }
 
@@ -157,6 +160,7 @@ where
             time_step: self.time_step,
             filter: self.filter,
             density_bounds: self.density_bounds,
+            reorder_interval: self.reorder_interval,
         }
     }
 
@@ -177,6 +181,7 @@ where
             time_step: self.time_step,
             filter: self.filter,
             density_bounds: self.density_bounds,
+            reorder_interval: self.reorder_interval,
         }
     }
 
@@ -208,6 +213,18 @@ where
     /// `[0.5, 2]`).
     pub fn density_bounds(mut self, min: R, max: R) -> Self {
         self.density_bounds = (min, max);
+        self
+    }
+
+    /// How often the particles are put back into the finder's preferred order: at most
+    /// every `interval` rate evaluations, when the finder reports that the order has
+    /// decayed ([`NeighborSearch::locality_order`]), every per-particle array is permuted
+    /// and the index rebuilt; `None` never reorders. Default `Some(25)`: reordering costs
+    /// about a neighbour-index build plus a copy of every array, more than the row sorts
+    /// it saves if done at every evaluation (measured on the 3D benchmark block).
+    /// [`Simulation::original_indices`] maps particles back to their input order.
+    pub fn reorder_interval(mut self, interval: Option<u32>) -> Self {
+        self.reorder_interval = interval.filter(|&k| k > 0);
         self
     }
 
@@ -245,6 +262,9 @@ where
             time_step: self.time_step,
             filter: self.filter,
             density_bounds: self.density_bounds,
+            reorder_interval: self.reorder_interval,
+            evaluations_since_reorder: u32::MAX,
+            original_index: (0..n as u32).collect(),
             buffers: Buffers::new(n),
             rates_valid: false,
             time: R::zero(),
@@ -314,6 +334,20 @@ impl<R: Real, const D: usize> OperatorInputs<R, D> {
 }
 
 impl<R: Real, const D: usize> Buffers<R, D> {
+    /// Permutes every per-particle array (neighbour lists are rebuilt after a permutation
+    /// and need none).
+    fn permute(&mut self, order: &Permutation) -> Result<(), sph_core::Error> {
+        self.inputs.volume.permute(order)?;
+        self.inputs.c.permute(order)?;
+        self.acceleration.permute(order)?;
+        self.density_rate.permute(order)?;
+        self.density_rate0.permute(order)?;
+        self.scratch.permute(order)?;
+        self.x0.permute(order)?;
+        self.v0.permute(order)?;
+        self.rho0.permute(order)
+    }
+
     fn new(n: usize) -> Self {
         Buffers {
             inputs: OperatorInputs {
@@ -375,6 +409,9 @@ pub struct Simulation<
     time_step: TimeStep<R>,
     filter: Option<FilterSchedule>,
     density_bounds: (R, R),
+    reorder_interval: Option<u32>,
+    evaluations_since_reorder: u32,
+    original_index: Vec<u32>,
     buffers: Buffers<R, D>,
     rates_valid: bool,
     time: R,
@@ -413,8 +450,16 @@ where
     /// Reorders the particles (say along the finder's space-filling curve).
     pub fn permute(&mut self, permutation: &Permutation) -> Result<(), Error> {
         self.particles.permute(permutation)?;
-        self.rates_valid = false;
+        self.original_index.permute(permutation)?;
+        self.buffers.permute(permutation)?;
         Ok(())
+    }
+
+    /// For each particle, its index in the particle set the simulation was built with
+    /// (particles are reordered for locality, see
+    /// [`SimulationBuilder::reorder_interval`]).
+    pub fn original_indices(&self) -> &[u32] {
+        &self.original_index
     }
 
     /// The formulation.
@@ -468,6 +513,19 @@ where
         let radius = self.kernel.support_radius(self.particles.h_max());
         let b = &mut self.buffers;
         self.finder.build(self.particles.x(), radius)?;
+        self.evaluations_since_reorder = self.evaluations_since_reorder.saturating_add(1);
+        if let Some(interval) = self.reorder_interval
+            && self.evaluations_since_reorder >= interval
+            && let Some(order) = self.finder.locality_order()?
+        {
+            self.evaluations_since_reorder = 0;
+            // Every per-particle array moves together, mid-step ones included, so the
+            // integrator's saved states stay aligned.
+            self.particles.permute(&order)?;
+            self.original_index.permute(&order)?;
+            b.permute(&order)?;
+            self.finder.build(self.particles.x(), radius)?;
+        }
         self.finder
             .fill(self.particles.x(), &mut b.inputs.fluid_pairs)?;
         self.boundary.place(&self.particles, self.time)?;
