@@ -593,3 +593,46 @@ fn viscous_terms_decay_a_shear_wave_at_the_physical_rate() {
     );
     assert!(inviscid.abs() < 0.05 * nu, "inviscid: {inviscid}");
 }
+
+/// Positions after `steps` fixed steps of `dt` on the free patch, in input order.
+fn patch_positions(integrator: Integrator, dt: f64, steps: usize) -> Vec<Vector<f64, 2>> {
+    let (particles, eos) = free_patch(16);
+    let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::None), eos)
+        .kernel(QuinticSpline)
+        .integrator(integrator)
+        .time_step(TimeStep::Fixed(dt))
+        .reorder_interval(None)
+        .build()
+        .unwrap();
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+    sim.particles().x().to_vec()
+}
+
+#[test]
+fn every_integrator_converges_at_second_order() {
+    // dt0 is a quarter of the CFL limit h / c0 = 0.0041; the patch runs to t = 0.05.
+    let dt0 = 0.05 / 48.0;
+    for integrator in [
+        Integrator::KickDriftKick,
+        Integrator::PositionVerlet,
+        Integrator::PredictorCorrector,
+    ] {
+        let x1 = patch_positions(integrator, dt0, 48);
+        let x2 = patch_positions(integrator, dt0 / 2.0, 96);
+        let x4 = patch_positions(integrator, dt0 / 4.0, 192);
+        let diff = |a: &[Vector<f64, 2>], b: &[Vector<f64, 2>]| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| (p - q).norm())
+                .fold(0.0, f64::max)
+        };
+        let (e1, e2) = (diff(&x1, &x2), diff(&x2, &x4));
+        let order = (e1 / e2).log2();
+        println!(
+            "{integrator:?}: |x(dt) - x(dt/2)| = {e1:.3e}, |x(dt/2) - x(dt/4)| = {e2:.3e}, observed order {order:.2}"
+        );
+        assert!((order - 2.0).abs() < 0.3, "{integrator:?}: order {order}");
+    }
+}

@@ -206,3 +206,40 @@ impl<R: Real, const D: usize> BodyForce<R, D> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adaptive_step_takes_the_smallest_criterion() {
+        let control = TimeStep::Adaptive(AdaptiveTimeStep::<f64>::default());
+        let mut limits = StepLimits {
+            h_min: 0.01,
+            c_max: 9.0,
+            v_max: 1.0,
+            a_max: 0.0,
+            nu: None,
+        };
+        // CFL: 0.25 * 0.01 / 10.
+        assert_eq!(control.dt(&limits), 0.25 * 0.01 / 10.0);
+        // Force: 0.25 sqrt(0.01 / 1e4) = 2.5e-4 is smaller.
+        limits.a_max = 1e4;
+        assert!((control.dt(&limits) - 2.5e-4).abs() < 1e-18);
+        // Viscous: 0.125 * 1e-4 / 1 = 1.25e-5 is smaller still.
+        limits.nu = Some(1.0);
+        assert!((control.dt(&limits) - 1.25e-5).abs() < 1e-18);
+        assert_eq!(TimeStep::Fixed(0.1).dt(&limits), 0.1);
+        assert!(TimeStep::Fixed(0.0).validate().is_err());
+    }
+
+    #[test]
+    fn the_ramp_starts_at_zero_and_ends_at_g() {
+        let g = Vector::<f64, 2>::new(0.0, -9.81);
+        let ramp = BodyForce::Ramped { g, t_damp: 1.0 };
+        assert!(ramp.at(0.0).norm() < 1e-15);
+        assert!((ramp.at(0.5) - g * 0.5).norm() < 1e-12);
+        assert_eq!(ramp.at(1.0), g);
+        assert_eq!(ramp.at(3.0), g);
+    }
+}
