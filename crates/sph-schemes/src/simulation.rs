@@ -270,7 +270,9 @@ where
             time: R::zero(),
             step: 0,
         };
-        sim.particles.domain_check(sim.finder.domain())?;
+        sim.finder
+            .domain()
+            .check_points(sim.particles.x(), Field::Position)?;
         sim.evaluate()?;
         Ok(sim)
     }
@@ -418,16 +420,6 @@ pub struct Simulation<
     step: u64,
 }
 
-trait DomainCheck<R: Real, const D: usize> {
-    fn domain_check(&self, domain: &sph_core::Domain<R, D>) -> Result<(), sph_core::Error>;
-}
-
-impl<R: Real, const D: usize> DomainCheck<R, D> for Particles<R, D> {
-    fn domain_check(&self, domain: &sph_core::Domain<R, D>) -> Result<(), sph_core::Error> {
-        domain.check_points(self.x(), Field::Position)
-    }
-}
-
 impl<R: Real, const D: usize, F, K, N, B> Simulation<R, D, F, K, N, B>
 where
     F: Formulation<R, D>,
@@ -555,6 +547,8 @@ where
             self.particles.rho_mut().copy_from_slice(&b.scratch);
         }
         self.update_state_functions();
+        // Contributors are prepared from the fluid's new state; a summation density above
+        // used their previous one (the usual one-evaluation lag of wall densities).
         let b = &mut self.buffers;
         let context = BoundaryContext {
             kernel: self.kernel,
@@ -673,38 +667,25 @@ where
                 if !self.rates_valid {
                     self.evaluate()?;
                 }
-                self.kick(half, false);
+                self.kick(half);
                 if continuity {
                     // The density is a configuration variable like x: the forces at x^{n+1}
                     // need rho at n+1, predicted with the old rate, then corrected with the
                     // trapezoidal rule. Evaluating at the half-kicked density instead lags
                     // the pressure by half a step and is unstable (measured on the
                     // elliptical drop).
-                    let (rho, b) = (self.particles.rho_mut(), &mut self.buffers);
-                    b.rho0.copy_from_slice(rho);
-                    b.density_rate0.copy_from_slice(&b.density_rate);
-                    rho.par_iter_mut()
-                        .zip(b.density_rate.par_iter())
-                        .for_each(|(r, &d)| *r += dt * d);
+                    self.save_density();
+                    self.advance_density(dt);
                 }
                 self.drift(dt);
                 self.time = t0 + dt;
                 // The rates at n+1 see the velocity predicted to n+1, v' + dt/2 a^n:
                 // evaluated with v' the continuity equation lags half a step behind the
                 // positions, a delayed coupling that feeds the acoustic modes.
-                {
-                    let (v, b) = (self.particles.v_mut(), &mut self.buffers);
-                    b.v0.copy_from_slice(v);
-                    v.par_iter_mut()
-                        .zip(b.acceleration.par_iter())
-                        .for_each(|(v, a)| *v += a * half);
-                }
+                self.save_velocity();
+                self.kick(half);
                 self.evaluate()?;
-                {
-                    let (v, b) = (self.particles.v_mut(), &self.buffers);
-                    v.copy_from_slice(&b.v0);
-                }
-                self.kick(half, false);
+                self.velocity_from_saved(half);
                 if continuity {
                     let (rho, b) = (self.particles.rho_mut(), &self.buffers);
                     rho.par_iter_mut().enumerate().for_each(|(i, r)| {
@@ -717,66 +698,50 @@ where
                     self.evaluate()?;
                 }
                 if continuity {
-                    let (rho, b) = (self.particles.rho_mut(), &mut self.buffers);
-                    b.rho0.copy_from_slice(rho);
-                    rho.par_iter_mut()
-                        .zip(b.density_rate.par_iter())
-                        .for_each(|(r, &d)| *r += half * d);
+                    self.save_density();
+                    self.advance_density(half);
                 }
                 self.drift(half);
                 self.time = t0 + half;
                 // As for the leapfrog: the midpoint rates see the midpoint velocity,
                 // predicted with the last acceleration.
-                {
-                    let (v, b) = (self.particles.v_mut(), &mut self.buffers);
-                    b.v0.copy_from_slice(v);
-                    v.par_iter_mut()
-                        .zip(b.acceleration.par_iter())
-                        .for_each(|(v, a)| *v += a * half);
-                }
+                self.save_velocity();
+                self.kick(half);
                 self.evaluate()?;
-                let (v, b) = (self.particles.v_mut(), &self.buffers);
-                v.par_iter_mut()
-                    .zip(b.v0.par_iter().zip(b.acceleration.par_iter()))
-                    .for_each(|(v, (v0, a))| *v = v0 + a * dt);
+                self.velocity_from_saved(dt);
                 if continuity {
-                    let (rho, b) = (self.particles.rho_mut(), &self.buffers);
-                    rho.par_iter_mut()
-                        .zip(b.rho0.par_iter().zip(b.density_rate.par_iter()))
-                        .for_each(|(r, (&r0, &d))| *r = r0 + dt * d);
+                    self.density_from_saved(dt);
                 }
                 self.drift(half);
                 self.time = t0 + dt;
             }
             Integrator::PredictorCorrector => {
                 self.evaluate()?;
-                {
-                    let b = &mut self.buffers;
-                    b.x0.copy_from_slice(self.particles.x());
-                    b.v0.copy_from_slice(self.particles.v());
-                    b.rho0.copy_from_slice(self.particles.rho());
-                }
+                self.buffers.x0.copy_from_slice(self.particles.x());
+                self.save_velocity();
+                self.save_density();
                 self.drift(half);
-                self.kick(half, continuity);
+                self.kick(half);
+                if continuity {
+                    self.advance_density(half);
+                }
                 self.time = t0 + half;
                 self.evaluate()?;
+                // x^{n+1} = x^n + dt v*, with v* still in the particles.
                 let b = &self.buffers;
-                let wrap = self.finder.domain().has_periodic_axis();
                 let domain = *self.finder.domain();
+                let wrap = domain.has_periodic_axis();
                 let f = self.particles.fields_mut();
                 f.x.par_iter_mut()
-                    .zip(f.v.par_iter_mut())
+                    .zip(f.v.par_iter())
                     .enumerate()
                     .for_each(|(i, (x, v))| {
-                        let new_x = b.x0[i] + *v * dt;
+                        let new_x = b.x0[i] + v * dt;
                         *x = if wrap { domain.wrap(&new_x) } else { new_x };
-                        *v = b.v0[i] + b.acceleration[i] * dt;
                     });
+                self.velocity_from_saved(dt);
                 if continuity {
-                    let (rho, b) = (self.particles.rho_mut(), &self.buffers);
-                    rho.par_iter_mut()
-                        .zip(b.rho0.par_iter().zip(b.density_rate.par_iter()))
-                        .for_each(|(r, (&r0, &d))| *r = r0 + dt * d);
+                    self.density_from_saved(dt);
                 }
                 self.time = t0 + dt;
                 self.rates_valid = false;
@@ -818,17 +783,47 @@ where
         Ok(taken)
     }
 
-    fn kick(&mut self, dt: R, continuity: bool) {
+    /// `v += dt a`.
+    fn kick(&mut self, dt: R) {
         let (v, b) = (self.particles.v_mut(), &self.buffers);
         v.par_iter_mut()
             .zip(b.acceleration.par_iter())
             .for_each(|(v, a)| *v += a * dt);
-        if continuity {
-            let (rho, b) = (self.particles.rho_mut(), &self.buffers);
-            rho.par_iter_mut()
-                .zip(b.density_rate.par_iter())
-                .for_each(|(r, &d)| *r += d * dt);
-        }
+    }
+
+    /// `v = v0 + dt a` from the velocity saved by [`Self::save_velocity`].
+    fn velocity_from_saved(&mut self, dt: R) {
+        let (v, b) = (self.particles.v_mut(), &self.buffers);
+        v.par_iter_mut()
+            .zip(b.v0.par_iter().zip(b.acceleration.par_iter()))
+            .for_each(|(v, (v0, a))| *v = v0 + a * dt);
+    }
+
+    fn save_velocity(&mut self) {
+        self.buffers.v0.copy_from_slice(self.particles.v());
+    }
+
+    /// Saves the density and its rate (for the corrector).
+    fn save_density(&mut self) {
+        let b = &mut self.buffers;
+        b.rho0.copy_from_slice(self.particles.rho());
+        b.density_rate0.copy_from_slice(&b.density_rate);
+    }
+
+    /// `rho += dt drho`.
+    fn advance_density(&mut self, dt: R) {
+        let (rho, b) = (self.particles.rho_mut(), &self.buffers);
+        rho.par_iter_mut()
+            .zip(b.density_rate.par_iter())
+            .for_each(|(r, &d)| *r += d * dt);
+    }
+
+    /// `rho = rho0 + dt drho` from the density saved by [`Self::save_density`].
+    fn density_from_saved(&mut self, dt: R) {
+        let (rho, b) = (self.particles.rho_mut(), &self.buffers);
+        rho.par_iter_mut()
+            .zip(b.rho0.par_iter().zip(b.density_rate.par_iter()))
+            .for_each(|(r, (&r0, &d))| *r = r0 + dt * d);
     }
 
     fn drift(&mut self, dt: R) {
