@@ -6,13 +6,20 @@ use std::path::PathBuf;
 use sph_core::{EquationOfState, Kernel, Particles, SmoothingLength, Vector};
 use sph_schemes::{Formulation, Integrator, SimulationBuilder};
 
-/// Where the published reference tables live: `$SPH_REFERENCE_DIR` if set, else the
-/// workspace's sibling `shared/reference` folder.
+/// Where the published reference tables live: `$SPH_REFERENCE_DIR` if set; else the first
+/// `shared/reference` folder found beside the workspace or beside any folder above it (the
+/// workspace's sibling `../shared/reference` in the usual layout); else
+/// `/work/shared/reference`, the project machine's copy.
 pub fn reference_dir() -> PathBuf {
     if let Some(dir) = std::env::var_os("SPH_REFERENCE_DIR") {
         return PathBuf::from(dir);
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/reference")
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    manifest
+        .ancestors()
+        .map(|a| a.join("shared/reference"))
+        .find(|candidate| candidate.is_dir())
+        .unwrap_or_else(|| PathBuf::from("/work/shared/reference"))
 }
 
 /// A reference table: the `#` header lines, the column names and the rows.
