@@ -46,6 +46,8 @@ pub struct CellGrid<R: Real, const D: usize> {
     coords: [Vec<R>; D],
     /// Linear cell of each point, by original index.
     cell_of: Vec<u32>,
+    /// Scratch for the counting sort's insertion cursors, kept between builds.
+    cursor: Vec<u32>,
     /// Whether `sorted` is the identity (points already in cell order).
     in_cell_order: bool,
 }
@@ -88,6 +90,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
             sorted: Vec::new(),
             coords: std::array::from_fn(|_| Vec::new()),
             cell_of: Vec::new(),
+            cursor: Vec::new(),
             in_cell_order: false,
         }
     }
@@ -450,10 +453,15 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
             return Ok(());
         }
         self.layout(points, radius);
+        // Taken out and put back so the parallel fill can read the layout from `self`
+        // while writing into the kept allocation.
+        let mut cell_of = std::mem::take(&mut self.cell_of);
+        cell_of.resize(points.len(), 0);
         let this = &*self;
-        let cell_of: Vec<u32> = points
-            .par_iter()
-            .map(|x| {
+        cell_of
+            .par_iter_mut()
+            .zip(points.par_iter())
+            .for_each(|(cell, x)| {
                 let mut linear = 0usize;
                 for k in (0..D).rev() {
                     let c = this
@@ -461,9 +469,8 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
                         .clamp(0, this.dims[k] as i64 - 1);
                     linear = linear * this.dims[k] + c as usize;
                 }
-                linear as u32
-            })
-            .collect();
+                *cell = linear as u32;
+            });
         self.cell_of = cell_of;
         let num_cells: usize = self.dims.iter().product();
         self.cell_start.resize(num_cells + 1, 0);
@@ -473,7 +480,9 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
         for c in 0..num_cells {
             self.cell_start[c + 1] += self.cell_start[c];
         }
-        let mut cursor = self.cell_start.clone();
+        let mut cursor = std::mem::take(&mut self.cursor);
+        cursor.clear();
+        cursor.extend_from_slice(&self.cell_start);
         self.sorted.resize(points.len(), 0);
         for c in &mut self.coords {
             c.resize(points.len(), R::zero());
@@ -486,6 +495,7 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
                 coords[slot] = points[i][axis];
             }
         }
+        self.cursor = cursor;
         self.in_cell_order = self
             .sorted
             .iter()

@@ -256,18 +256,26 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
     // `resize` only writes the entries beyond the previous length, so a list refilled
     // every step is not cleared and rewritten twice.
     indices.resize(total, 0);
-    let mut destinations = Vec::with_capacity(scratch.len());
-    let mut rest = indices.as_mut_slice();
-    for buffer in scratch.iter() {
-        let (head, tail) = rest.split_at_mut(buffer.len());
-        destinations.push(head);
-        rest = tail;
-    }
-    destinations
-        .into_par_iter()
-        .zip(scratch.par_iter())
-        .for_each(|(dst, src)| dst.copy_from_slice(src));
+    copy_chunks(indices.as_mut_slice(), scratch);
     Ok(())
+}
+
+/// Copies the chunk buffers one after another into `dst`, in parallel by recursive halving
+/// (no allocation, unlike collecting the destination slices first).
+fn copy_chunks(dst: &mut [u32], src: &[Vec<u32>]) {
+    match src {
+        [] => {}
+        [one] => dst.copy_from_slice(one),
+        _ => {
+            let (left, right) = src.split_at(src.len() / 2);
+            let split = left.iter().map(Vec::len).sum();
+            let (dst_left, dst_right) = dst.split_at_mut(split);
+            rayon::join(
+                || copy_chunks(dst_left, left),
+                || copy_chunks(dst_right, right),
+            );
+        }
+    }
 }
 
 /// Checks the inputs of a build; shared by every finder so their errors agree.
