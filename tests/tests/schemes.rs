@@ -636,3 +636,33 @@ fn every_integrator_converges_at_second_order() {
         assert!((order - 2.0).abs() < 0.3, "{integrator:?}: order {order}");
     }
 }
+
+#[test]
+fn a_free_patch_falls_with_the_body_force() {
+    use sph_schemes::BodyForce;
+    // No walls: the pair forces cancel in the sum, so the centre of mass accelerates at g
+    // exactly, whatever the patch does inside; with the ramp it follows the ramp's integral.
+    let g = Vector::<f64, 2>::new(0.0, -9.81);
+    for (name, force, expected_velocity) in [
+        ("constant", BodyForce::Constant(g), g * 0.2),
+        // int_0^T g (sin((t/T - 1/2) pi) + 1) / 2 dt = g T / 2 for the full ramp.
+        ("ramped", BodyForce::Ramped { g, t_damp: 0.2 }, g * 0.1),
+    ] {
+        let (particles, eos) = free_patch(12);
+        let mass: f64 = particles.m().iter().sum();
+        let mut sim = SimulationBuilder::new(particles, Wcsph::new(av()), eos)
+            .body_force(force)
+            .build()
+            .unwrap();
+        let before = sim.stats().linear_momentum / mass;
+        sim.run_until(0.2, |_| {}).unwrap();
+        let after = sim.stats().linear_momentum / mass;
+        let error = (after - before - expected_velocity).norm() / expected_velocity.norm();
+        println!(
+            "{name} body force: centre-of-mass velocity change {:?}, relative error {error:.2e}",
+            after - before
+        );
+        let tolerance = if name == "constant" { 1e-12 } else { 1e-5 };
+        assert!(error < tolerance, "{name}: relative error {error:e}");
+    }
+}
