@@ -666,3 +666,70 @@ fn a_free_patch_falls_with_the_body_force() {
         assert!(error < tolerance, "{name}: relative error {error:e}");
     }
 }
+
+#[test]
+fn per_particle_smoothing_lengths_keep_the_pair_forces_antisymmetric() {
+    // h_ij = (h_i + h_j) / 2 is symmetric, so momentum is still conserved when h varies.
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let spec = CloudSpec {
+        n_side: 12,
+        dx: 0.1,
+        jitter: 0.3,
+        h_over_dx: 1.3,
+        speed: 1.0,
+        density_noise: 0.01,
+    };
+    let cloud = spec.generate::<2>(5, &eos);
+    let mut rng = sph_tests::SplitMix64(99);
+    let h: Vec<f64> = (0..cloud.len())
+        .map(|_| 0.13 * (0.9 + 0.2 * rng.unit()))
+        .collect();
+    let varied = Particles::new(
+        cloud.x().to_vec(),
+        cloud.v().to_vec(),
+        cloud.m().to_vec(),
+        cloud.rho().to_vec(),
+        SmoothingLength::PerParticle(h),
+    )
+    .unwrap();
+    for (name, worst) in [
+        (
+            "WCSPH",
+            momentum_change(Wcsph::new(av()), varied.clone(), eos),
+        ),
+        (
+            "delta-SPH",
+            momentum_change(DeltaSph::new(0.02).unwrap(), varied.clone(), eos),
+        ),
+        (
+            "Riemann-SPH",
+            momentum_change(RiemannSph::new(), varied, eos),
+        ),
+    ] {
+        println!(
+            "{name} with per-particle h (+-10 %): relative momentum change over a step {worst:.2e}"
+        );
+        assert!(worst < 1e-12, "{name}: {worst:e}");
+    }
+}
+
+fn momentum_change<F: Formulation<f64, 2>>(
+    f: F,
+    particles: Particles<f64, 2>,
+    eos: EquationOfState<f64>,
+) -> f64 {
+    let scale: f64 = particles
+        .m()
+        .iter()
+        .zip(particles.v())
+        .map(|(m, v)| m * v.norm())
+        .sum();
+    let mut sim = SimulationBuilder::new(particles, f, eos)
+        .kernel(QuinticSpline)
+        .density_bounds(0.05, 20.0)
+        .build()
+        .unwrap();
+    let before = sim.stats().linear_momentum;
+    let after = sim.step().unwrap().linear_momentum;
+    (after - before).norm() / scale
+}

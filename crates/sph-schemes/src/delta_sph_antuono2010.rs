@@ -15,7 +15,9 @@
 //! ```
 //!
 //! `delta = 0.1` (Antuono et al. 2010); `alpha` is the artificial viscosity of Marrone et
-//! al. 2011 (0 gives the inviscid scheme). The density gradients are computed in
+//! al. 2011 (0 gives the inviscid scheme). With per-particle smoothing lengths `h` is taken
+//! inside the sums as the pair's `h_ij = (h_i + h_j) / 2`, which keeps the viscous pair
+//! force antisymmetric (the papers use one `h`). The density gradients are computed in
 //! [`Formulation::pre_pass`] with the correction matrix `L_i` of every particle; where `L_i`
 //! does not exist (a particle with too few neighbours) the uncorrected gradient is used.
 
@@ -103,7 +105,6 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
         let f = &it.fluid;
         let (vi, rho_i, pi) = (f.v[i], f.rho[i], f.p[i]);
         let gi = self.density_gradient[i];
-        let hi = it.h(i);
         let c0 = it.eos.c0();
         let two = R::of(2.0);
         let mut div = R::zero();
@@ -124,17 +125,19 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
                     sph_core::operators::Partner::Boundary(_) => gi,
                 };
                 let psi = -pair.r_ij * (two * (pair.rho - rho_i) / r2) - (gi + gj);
-                diffusion += psi.dot(&vg);
-                viscous += vg * (v_ji.dot(&-pair.r_ij) / r2);
+                // h enters per pair as the symmetric h_ij: with per-particle smoothing
+                // lengths a factor h_i outside the sum would break the antisymmetry of the
+                // viscous pair force (and momentum conservation).
+                diffusion += psi.dot(&vg) * pair.h;
+                viscous += vg * (pair.h * v_ji.dot(&-pair.r_ij) / r2);
             }
         });
         let gamma = it.gamma(i);
         let rho0 = it.eos.rho0();
-        let acceleration =
-            (-pressure / rho_i + viscous * (self.alpha * hi * c0 * rho0 / rho_i)) / gamma;
+        let acceleration = (-pressure / rho_i + viscous * (self.alpha * c0 * rho0 / rho_i)) / gamma;
         Rates {
             acceleration,
-            density_rate: (-rho_i * div + self.delta * hi * c0 * diffusion) / gamma,
+            density_rate: (-rho_i * div + self.delta * c0 * diffusion) / gamma,
         }
     }
 }
