@@ -733,3 +733,74 @@ fn momentum_change<F: Formulation<f64, 2>>(
     let after = sim.step().unwrap().linear_momentum;
     (after - before).norm() / scale
 }
+
+/// Relative momentum change and final energy ratio E/E0 after 300 steps of the free patch.
+fn precision_run<R: sph_core::Real, F: Formulation<R, 2>>(f: F) -> (f64, f64) {
+    let (p64, _) = free_patch(20);
+    let conv = |v: &[Vector<f64, 2>]| v.iter().map(|p| p.map(R::of)).collect::<Vec<_>>();
+    let particles = Particles::new(
+        conv(p64.x()),
+        conv(p64.v()),
+        p64.m().iter().map(|&m| R::of(m)).collect(),
+        vec![R::one(); p64.len()],
+        SmoothingLength::Uniform(R::of(1.3 / 20.0)),
+    )
+    .unwrap();
+    let eos = EquationOfState::cole(R::one(), R::of(20.0)).unwrap();
+    let mut sim = SimulationBuilder::new(particles, f, eos)
+        .kernel(QuinticSpline)
+        .time_step(TimeStep::Fixed(R::of(5e-4)))
+        .build()
+        .unwrap();
+    let s0 = sim.stats();
+    let p = sim.particles();
+    let scale: f64 = p
+        .m()
+        .iter()
+        .zip(p.v())
+        .map(|(m, v)| m.to_f64() * v.norm().to_f64())
+        .sum();
+    for _ in 0..300 {
+        sim.step().unwrap();
+    }
+    let s = sim.stats();
+    let e = (s.kinetic_energy + s.internal_energy) / (s0.kinetic_energy + s0.internal_energy);
+    ((s.linear_momentum - s0.linear_momentum).norm() / scale, e)
+}
+
+#[test]
+fn single_precision_runs_match_double_precision() {
+    // The free patch (400 particles, 300 fixed steps) in f32 and f64: momentum conserved to
+    // f32 round-off, and the energy history (dissipative for delta-SPH and Riemann-SPH)
+    // the same to single-precision accuracy.
+    for (name, (dp32, e32), (dp64, e64)) in [
+        (
+            "WCSPH",
+            precision_run::<f32, _>(Wcsph::new(Viscosity::None)),
+            precision_run::<f64, _>(Wcsph::new(Viscosity::None)),
+        ),
+        (
+            "delta-SPH",
+            precision_run::<f32, _>(DeltaSph::<f32, 2>::new(0.0).unwrap()),
+            precision_run::<f64, _>(DeltaSph::<f64, 2>::new(0.0).unwrap()),
+        ),
+        (
+            "Riemann-SPH",
+            precision_run::<f32, _>(RiemannSph::<f32>::new()),
+            precision_run::<f64, _>(RiemannSph::<f64>::new()),
+        ),
+    ] {
+        println!(
+            "{name}: momentum change f32 {dp32:.2e} / f64 {dp64:.2e}; E/E0 f32 {e32:.6} / f64 {e64:.6} (difference {:.1e})",
+            (e32 - e64).abs()
+        );
+        assert!(
+            dp32 < 1e-5 && dp64 < 1e-12,
+            "{name}: momentum {dp32:e} / {dp64:e}"
+        );
+        assert!(
+            (e32 - e64).abs() < 1e-5,
+            "{name}: energy ratio {e32} (f32) vs {e64} (f64)"
+        );
+    }
+}
