@@ -266,3 +266,149 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
         max_density_error,
     })
 }
+
+/// The hydrostatic tank of Adami, Hu & Adams (2012, sec. 6): a tank 2 wide (walls at x = 0,
+/// 2, y = 0 and a lid at y = 1), water depth `H = 0.9` on a lattice of `H / dx` rows, `g = 1`
+/// ramped in over `t_damp = 1`, `rho0 = 1000`, `c0 = 10 sqrt(g H)` (Cole EOS), `h = 1.2 dx`,
+/// run to `t = 2`, starting at rest density.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HydrostaticTankConfig {
+    /// Rows of fluid particles over the depth, `H / dx`.
+    pub rows: usize,
+    /// `h / dx`.
+    pub h_over_dx: f64,
+    /// End time.
+    pub end_time: f64,
+}
+
+impl Default for HydrostaticTankConfig {
+    fn default() -> Self {
+        HydrostaticTankConfig {
+            rows: 45,
+            h_over_dx: 1.2,
+            end_time: 2.0,
+        }
+    }
+}
+
+/// What a hydrostatic-tank run measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HydrostaticReport {
+    /// Formulation and boundary model.
+    pub name: String,
+    /// Fluid particles.
+    pub particles: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// `max |p - p_exact| / (rho0 g H)` over the particles within `dx` of `x = 1`, against
+    /// the EOS-consistent Tait profile of `hydrostatic_profiles.csv`.
+    pub linf: f64,
+    /// The root mean square of the same.
+    pub l2: f64,
+    /// `E_k / (M g H)` at the end.
+    pub kinetic_floor: f64,
+    /// The smallest distance of a fluid particle from a wall over the run's end state (a
+    /// negative value is a penetration).
+    pub min_wall_distance: f64,
+}
+
+impl std::fmt::Display for HydrostaticReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} particles, {} steps: pressure at x = 1 against the Tait profile: L-inf {:.3} %, L2 {:.3} % of rho0 g H; E_k/(M g H) = {:.2e}; closest fluid particle {:.4} from a wall",
+            self.name,
+            self.particles,
+            self.steps,
+            100.0 * self.linf,
+            100.0 * self.l2,
+            self.kinetic_floor,
+            self.min_wall_distance
+        )
+    }
+}
+
+/// Runs the hydrostatic tank with `formulation`, `kernel` and the boundary model made by
+/// `boundary(walls, dx)` from the tank's corners and the particle spacing.
+pub fn run_hydrostatic_tank<F, K, B>(
+    formulation: F,
+    kernel: K,
+    boundary: impl FnOnce([Vector<f64, 2>; 2], f64, f64) -> Result<B, sph_core::Error>,
+    config: &HydrostaticTankConfig,
+) -> Result<HydrostaticReport, String>
+where
+    F: Formulation<f64, 2>,
+    K: Kernel<f64, 2>,
+    B: sph_core::BoundaryModel<f64, 2>,
+{
+    let depth = 0.9;
+    let (rho0, g) = (1000.0, 1.0);
+    let dx = depth / config.rows as f64;
+    let h = config.h_over_dx * dx;
+    let nx = (2.0 / dx).round() as usize;
+    let x: Vec<_> = (0..config.rows)
+        .flat_map(|j| {
+            (0..nx)
+                .map(move |i| Vector::<f64, 2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx))
+        })
+        .collect();
+    let n = x.len();
+    let particles = Particles::new(
+        x,
+        vec![Vector::<f64, 2>::zeros(); n],
+        vec![rho0 * dx * dx; n],
+        vec![rho0; n],
+        SmoothingLength::Uniform(h),
+    )
+    .map_err(|e| e.to_string())?;
+    let lid = (1.0 / dx).round() * dx;
+    let walls = boundary(
+        [Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(2.0, lid)],
+        dx,
+        kernel.support_radius(h),
+    )
+    .map_err(|e| e.to_string())?;
+    let eos = EquationOfState::cole(rho0, 10.0 * (g * depth).sqrt()).map_err(|e| e.to_string())?;
+    let name = format!("{} + {}", formulation.name(), B::NAME);
+    let mut sim = SimulationBuilder::new(particles, formulation, eos)
+        .kernel(kernel)
+        .boundary(walls)
+        .body_force(sph_schemes::BodyForce::Ramped {
+            g: Vector::<f64, 2>::new(0.0, -g),
+            t_damp: 1.0,
+        })
+        .build()
+        .map_err(|e| e.to_string())?;
+    let steps = sim
+        .run_until(config.end_time, |_| {})
+        .map_err(|e| e.to_string())?;
+    let table = ReferenceTable::read("hydrostatic_profiles.csv")?;
+    let p = sim.particles();
+    let (mut linf, mut sum2, mut count) = (0.0_f64, 0.0, 0usize);
+    for i in 0..n {
+        let xi = p.x()[i];
+        if (xi[0] - 1.0).abs() >= dx {
+            continue;
+        }
+        let exact = table.interpolate("y_over_H", "p_tait7", (xi[1] / depth).clamp(0.0, 1.0))?;
+        let e = (p.p()[i] / (rho0 * g * depth) - exact).abs();
+        linf = linf.max(e);
+        sum2 += e * e;
+        count += 1;
+    }
+    let mass: f64 = p.m().iter().sum();
+    let min_wall_distance = p
+        .x()
+        .iter()
+        .map(|x| x[0].min(2.0 - x[0]).min(x[1]).min(lid - x[1]))
+        .fold(f64::MAX, f64::min);
+    Ok(HydrostaticReport {
+        name,
+        particles: n,
+        steps,
+        linf,
+        l2: (sum2 / count.max(1) as f64).sqrt(),
+        kinetic_floor: sim.stats().kinetic_energy / (mass * g * depth),
+        min_wall_distance,
+    })
+}

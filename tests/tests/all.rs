@@ -1,6 +1,7 @@
 //! The workspace's own components through the reusable suites, and proof that the suites
 //! reject wrong components.
 
+mod boundaries;
 mod kernels;
 mod neighbors;
 mod schemes;

@@ -83,6 +83,8 @@ impl<R: Real, const D: usize> Contributors<'_, R, D> {
 pub struct BoundaryContext<'a, R: Real, const D: usize, K> {
     /// The simulation's kernel.
     pub kernel: K,
+    /// The domain (minimum-image separations between contributors and fluid).
+    pub domain: &'a crate::Domain<R, D>,
     /// The fluid particles at the current stage.
     pub fluid: &'a Particles<R, D>,
     /// Row `b`: the fluid particles within the kernel support of contributor `b`.

@@ -552,6 +552,7 @@ where
         let b = &mut self.buffers;
         let context = BoundaryContext {
             kernel: self.kernel,
+            domain: self.finder.domain(),
             fluid: &self.particles,
             fluid_near_contributor: &b.inputs.fluid_near_contributor,
             contributors_near_fluid: &b.inputs.contributors_near_fluid,

@@ -1,0 +1,171 @@
+//! Fixed ghost (dummy) particles (Adami, Hu & Adams 2012, "A generalized wall boundary
+//! condition for smoothed particle hydrodynamics", J. Comput. Phys. 231, 7057-7075).
+//!
+//! Wall particles `w` sit on a lattice outside the fluid and move only as the wall does.
+//! Before every rate evaluation their state is extrapolated from the fluid particles `f`
+//! within the kernel support (eqs. 22-28 of the paper):
+//!
+//! ```text
+//! p_w     = (sum_f p_f W_wf + (g - a_w) . sum_f rho_f r_wf W_wf) / sum_f W_wf,   r_wf = x_w - x_f
+//! rho_w   = EOS^-1(p_w)
+//! v~_w    = sum_f v_f W_wf / sum_f W_wf,      v_w(used) = 2 v_wall - v~_w   (no slip)
+//! ```
+//!
+//! with `g` the body force and `a_w` the wall's acceleration (zero for the uniform motions
+//! supported here). A wall particle with no fluid in reach gets `p = 0`, `rho = rho0` and the
+//! wall's velocity. The contributors enter the operators with their volume `V_w` (`dx^D` on a
+//! regular wall lattice), so every formulation sees them as particles. One velocity serves
+//! both the continuity and the viscous terms: the no-slip one, which for the normal component
+//! is the mirror image of the fluid's (Adami et al. use the wall's own velocity in their
+//! summation-density scheme, where continuity does not arise).
+
+use rayon::prelude::*;
+use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
+use sph_core::{Error, Field, Kernel, Particles, Real, Vector};
+
+/// Adami, Hu & Adams (2012) fixed ghost particles, on static or uniformly moving walls.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DummyParticles<R: Real, const D: usize> {
+    x0: Vec<Vector<R, D>>,
+    wall_velocity: Vec<Vector<R, D>>,
+    x: Vec<Vector<R, D>>,
+    volume: Vec<R>,
+    v: Vec<Vector<R, D>>,
+    rho: Vec<R>,
+    p: Vec<R>,
+}
+
+impl<R: Real, const D: usize> DummyParticles<R, D> {
+    /// Static wall particles at `positions`, each of volume `volume`.
+    pub fn fixed(positions: Vec<Vector<R, D>>, volume: R) -> Result<Self, Error> {
+        let n = positions.len();
+        Self::moving(positions, volume, vec![Vector::<R, D>::zeros(); n])
+    }
+
+    /// Wall particles translating with constant velocities (`x(t) = x(0) + u t`): a lid, a
+    /// piston.
+    pub fn moving(
+        positions: Vec<Vector<R, D>>,
+        volume: R,
+        velocity: Vec<Vector<R, D>>,
+    ) -> Result<Self, Error> {
+        if velocity.len() != positions.len() {
+            return Err(Error::LengthMismatch {
+                field: Field::Velocity,
+                expected: positions.len(),
+                found: velocity.len(),
+            });
+        }
+        if !(volume.finite() && volume > R::zero()) {
+            return Err(Error::InvalidParameter {
+                name: "wall particle volume",
+                value: volume.to_f64(),
+            });
+        }
+        for (field, set) in [(Field::Position, &positions), (Field::Velocity, &velocity)] {
+            for (index, p) in set.iter().enumerate() {
+                if let Some((component, c)) = p.iter().enumerate().find(|(_, c)| !c.finite()) {
+                    return Err(Error::NonFinite {
+                        field,
+                        index,
+                        component,
+                        value: c.to_f64(),
+                    });
+                }
+            }
+        }
+        let n = positions.len();
+        Ok(DummyParticles {
+            x: positions.clone(),
+            x0: positions,
+            v: velocity.clone(),
+            wall_velocity: velocity,
+            volume: vec![volume; n],
+            rho: vec![R::one(); n],
+            p: vec![R::zero(); n],
+        })
+    }
+
+    /// The extrapolated pressures of the last preparation.
+    pub fn pressures(&self) -> &[R] {
+        &self.p
+    }
+
+    /// The densities of the last preparation.
+    pub fn densities(&self) -> &[R] {
+        &self.rho
+    }
+}
+
+impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
+    const NAME: &'static str = "fixed ghosts (Adami 2012)";
+
+    fn place(&mut self, _fluid: &Particles<R, D>, time: R) -> Result<(), Error> {
+        self.x
+            .par_iter_mut()
+            .zip(self.x0.par_iter().zip(self.wall_velocity.par_iter()))
+            .for_each(|(x, (x0, u))| *x = x0 + u * time);
+        Ok(())
+    }
+
+    fn positions(&self) -> &[Vector<R, D>] {
+        &self.x
+    }
+
+    fn prepare<K: Kernel<R, D>>(&mut self, c: &BoundaryContext<'_, R, D, K>) -> Result<(), Error> {
+        let fluid = c.fluid;
+        let (fx, fv, frho, fp) = (fluid.x(), fluid.v(), fluid.rho(), fluid.p());
+        let g = c.body_force;
+        let eos = c.eos;
+        let rho0 = eos.rho0();
+        let (x, u) = (&self.x, &self.wall_velocity);
+        self.p
+            .par_iter_mut()
+            .zip(self.rho.par_iter_mut().zip(self.v.par_iter_mut()))
+            .enumerate()
+            .for_each(|(w, (p, (rho, v)))| {
+                let mut sum_w = R::zero();
+                let mut sum_p = R::zero();
+                let mut sum_rho_r = Vector::<R, D>::zeros();
+                let mut sum_v = Vector::<R, D>::zeros();
+                for &f in c.fluid_near_contributor.neighbors(w) {
+                    let f = f as usize;
+                    let r_wf = c.domain.separation(&x[w], &fx[f]);
+                    let weight = c.kernel.w(r_wf.norm(), fluid.h(f));
+                    sum_w += weight;
+                    sum_p += fp[f] * weight;
+                    sum_rho_r += r_wf * (frho[f] * weight);
+                    sum_v += fv[f] * weight;
+                }
+                if sum_w > R::zero() {
+                    *p = (sum_p + g.dot(&sum_rho_r)) / sum_w;
+                    let density = eos.density(*p);
+                    // Below the EOS's minimum pressure there is no density; keep the wall
+                    // at rest density rather than poison the sums.
+                    *rho = if density.finite() && density > R::zero() {
+                        density
+                    } else {
+                        rho0
+                    };
+                    *v = u[w] * R::of(2.0) - sum_v / sum_w;
+                } else {
+                    *p = R::zero();
+                    *rho = rho0;
+                    *v = u[w];
+                }
+            });
+        Ok(())
+    }
+
+    fn contributors(&self) -> Contributors<'_, R, D> {
+        Contributors {
+            kind: ContributorKind::Volume,
+            x: &self.x,
+            v: &self.v,
+            rho: &self.rho,
+            p: &self.p,
+            measure: &self.volume,
+            normal: &[],
+        }
+    }
+}

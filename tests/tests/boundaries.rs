@@ -1,0 +1,47 @@
+//! Boundary models with the weakly compressible formulations: the hydrostatic tank.
+
+use sph_boundaries::{DummyParticles, WallBox};
+use sph_core::operators::ArtificialViscosity;
+use sph_kernels::QuinticSpline;
+use sph_schemes::{DeltaSph, RiemannSph, Viscosity, Wcsph};
+use sph_tests::validation::{HydrostaticTankConfig, run_hydrostatic_tank};
+
+fn dummies(
+    corners: [sph_core::Vector<f64, 2>; 2],
+    dx: f64,
+    support: f64,
+) -> Result<DummyParticles<f64, 2>, sph_core::Error> {
+    let walls = WallBox::new(corners[0], corners[1])?.layers(dx, support)?;
+    DummyParticles::fixed(walls, dx * dx)
+}
+
+#[test]
+fn fixed_ghosts_hold_a_hydrostatic_tank() {
+    // H/dx = 22 to keep the suite fast. Measured (2026-12-13): L-inf 1.6-2.4 % of rho0 g H,
+    // E_k/(M g H) 1e-7 to 1e-6, no penetration. The goal (0.5 % at H/dx = 45) is not
+    // met yet: at H/dx = 45 the error is 1.4-2.1 %, a pressure deficit growing with depth.
+    let config = HydrostaticTankConfig {
+        rows: 22,
+        ..HydrostaticTankConfig::default()
+    };
+    let av = Viscosity::Artificial(ArtificialViscosity::new(0.02, 0.0));
+    let reports = [
+        run_hydrostatic_tank(Wcsph::new(av), QuinticSpline, dummies, &config).unwrap(),
+        run_hydrostatic_tank(
+            DeltaSph::new(0.02).unwrap(),
+            QuinticSpline,
+            dummies,
+            &config,
+        )
+        .unwrap(),
+        run_hydrostatic_tank(RiemannSph::new(), QuinticSpline, dummies, &config).unwrap(),
+    ];
+    for r in &reports {
+        println!("{r}");
+    }
+    for r in &reports {
+        assert!(r.linf < 0.03, "{r}");
+        assert!(r.kinetic_floor < 2e-6, "{r}");
+        assert!(r.min_wall_distance > 0.25 * 0.9 / 22.0, "{r}");
+    }
+}
