@@ -17,9 +17,9 @@ fn dummies(
 
 #[test]
 fn fixed_ghosts_hold_a_hydrostatic_tank() {
-    // H/dx = 22 to keep the suite fast. Measured (2026-12-13): L-inf 1.6-2.4 % of rho0 g H,
-    // E_k/(M g H) 1e-7 to 1e-6, no penetration. The goal (0.5 % at H/dx = 45) is not
-    // met yet: at H/dx = 45 the error is 1.4-2.1 %, a pressure deficit growing with depth.
+    // H/dx = 22 to keep the suite fast. Measured (2026-12-13): L-inf 1.06-2.47 %, L2
+    // 0.68-0.91 % of rho0 g H, E_k/(M g H) 1e-7 to 7e-7, no penetration. The goal
+    // (0.5 % at H/dx = 45) is not met yet.
     let config = HydrostaticTankConfig {
         rows: 22,
         ..HydrostaticTankConfig::default()
@@ -41,6 +41,7 @@ fn fixed_ghosts_hold_a_hydrostatic_tank() {
     }
     for r in &reports {
         assert!(r.linf < 0.03, "{r}");
+        assert!(r.l2 < 0.012, "{r}");
         assert!(r.kinetic_floor < 2e-6, "{r}");
         assert!(r.min_wall_distance > 0.25 * 0.9 / 22.0, "{r}");
     }

@@ -259,6 +259,7 @@ impl BoundaryModel<f64, 2> for FrozenParticles {
             kind: ContributorKind::Volume,
             x: &self.x,
             v: &self.v,
+            v_viscous: &[],
             rho: &self.rho,
             p: &self.p,
             measure: &self.volume,

@@ -8,16 +8,17 @@
 //! ```text
 //! p_w     = (sum_f p_f W_wf + (g - a_w) . sum_f rho_f r_wf W_wf) / sum_f W_wf,   r_wf = x_w - x_f
 //! rho_w   = EOS^-1(p_w)
-//! v~_w    = sum_f v_f W_wf / sum_f W_wf,      v_w(used) = 2 v_wall - v~_w   (no slip)
+//! v~_w    = sum_f v_f W_wf / sum_f W_wf,      v_w(viscous) = 2 v_wall - v~_w   (no slip)
 //! ```
 //!
 //! with `g` the body force and `a_w` the wall's acceleration (zero for the uniform motions
 //! supported here). A wall particle with no fluid in reach gets `p = 0`, `rho = rho0` and the
 //! wall's velocity. The contributors enter the operators with their volume `V_w` (`dx^D` on a
-//! regular wall lattice), so every formulation sees them as particles. One velocity serves
-//! both the continuity and the viscous terms: the no-slip one, which for the normal component
-//! is the mirror image of the fluid's (Adami et al. use the wall's own velocity in their
-//! summation-density scheme, where continuity does not arise).
+//! regular wall lattice), so every formulation sees them as particles: with the wall's own
+//! velocity in the kinematic terms (continuity) and the no-slip velocity in the viscous ones
+//! ([`Contributors::v_viscous`]). Using the no-slip velocity in the continuity equation too
+//! doubles the wall-normal relative velocity there: in the hydrostatic tank that left the
+//! settled pressure 1.2 % low near the bottom (L2 error 1.26 % against 0.64 %).
 
 use rayon::prelude::*;
 use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
@@ -30,7 +31,7 @@ pub struct DummyParticles<R: Real, const D: usize> {
     wall_velocity: Vec<Vector<R, D>>,
     x: Vec<Vector<R, D>>,
     volume: Vec<R>,
-    v: Vec<Vector<R, D>>,
+    v_viscous: Vec<Vector<R, D>>,
     rho: Vec<R>,
     p: Vec<R>,
 }
@@ -78,7 +79,7 @@ impl<R: Real, const D: usize> DummyParticles<R, D> {
         Ok(DummyParticles {
             x: positions.clone(),
             x0: positions,
-            v: velocity.clone(),
+            v_viscous: velocity.clone(),
             wall_velocity: velocity,
             volume: vec![volume; n],
             rho: vec![R::one(); n],
@@ -121,7 +122,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
         let (x, u) = (&self.x, &self.wall_velocity);
         self.p
             .par_iter_mut()
-            .zip(self.rho.par_iter_mut().zip(self.v.par_iter_mut()))
+            .zip(self.rho.par_iter_mut().zip(self.v_viscous.par_iter_mut()))
             .enumerate()
             .for_each(|(w, (p, (rho, v)))| {
                 let mut sum_w = R::zero();
@@ -161,7 +162,8 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
         Contributors {
             kind: ContributorKind::Volume,
             x: &self.x,
-            v: &self.v,
+            v: &self.wall_velocity,
+            v_viscous: &self.v_viscous,
             rho: &self.rho,
             p: &self.p,
             measure: &self.volume,

@@ -34,15 +34,18 @@ pub enum ContributorKind {
 /// The boundary contributors of one step, as the operators read them.
 ///
 /// All slices have one entry per contributor, except `normal`, which is empty for
-/// [`ContributorKind::Volume`].
+/// [`ContributorKind::Volume`], and `v_viscous`, which may be empty.
 #[derive(Clone, Copy, Debug)]
 pub struct Contributors<'a, R: Real, const D: usize> {
     /// How the contributors are weighted.
     pub kind: ContributorKind,
     /// Positions (particle centres or element centroids).
     pub x: &'a [Vector<R, D>],
-    /// Velocities used in the sums (a no-slip model puts its extrapolated velocity here).
+    /// Velocities in the kinematic terms (continuity, Riemann problems): the wall's own.
     pub v: &'a [Vector<R, D>],
+    /// Velocities in the viscous terms (a no-slip model's extrapolated `2 v_wall - v~`), or
+    /// empty to use `v` there too.
+    pub v_viscous: &'a [Vector<R, D>],
     /// Densities.
     pub rho: &'a [R],
     /// Pressures.
@@ -60,6 +63,7 @@ impl<R: Real, const D: usize> Contributors<'_, R, D> {
             kind: ContributorKind::Volume,
             x: &[],
             v: &[],
+            v_viscous: &[],
             rho: &[],
             p: &[],
             measure: &[],

@@ -85,8 +85,11 @@ pub struct Pair<R: Real, const D: usize> {
     pub weight: R,
     /// `m_j` (`rho_b V_b` or `rho_b S_b` for contributors).
     pub mass: R,
-    /// The partner's velocity.
+    /// The partner's velocity (kinematic terms: continuity, Riemann problems).
     pub v: Vector<R, D>,
+    /// The partner's velocity in viscous terms: `v` for fluid partners, a wall model's
+    /// no-slip velocity for boundary partners.
+    pub v_viscous: Vector<R, D>,
     /// The partner's density.
     pub rho: R,
     /// The partner's pressure.
@@ -187,6 +190,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
                 weight: f.volume[ju],
                 mass: f.m[ju],
                 v: f.v[ju],
+                v_viscous: f.v[ju],
                 rho: f.rho[ju],
                 p: f.p[ju],
                 c: f.c[ju],
@@ -215,6 +219,11 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
                 weight: b.measure[ku],
                 mass: rho * b.measure[ku],
                 v: b.v[ku],
+                v_viscous: if b.v_viscous.is_empty() {
+                    b.v[ku]
+                } else {
+                    b.v_viscous[ku]
+                },
                 rho,
                 p: b.p[ku],
                 c: self.eos.sound_speed(rho),
@@ -376,7 +385,7 @@ pub fn morris_term<R: Real, const D: usize>(
 ) -> Vector<R, D> {
     let s = pair.mass * (mu + mu) * pair.r_ij.dot(&pair.grad_w)
         / (rho_i * pair.rho * (pair.r * pair.r + eta_squared(pair.h)));
-    (v_i - pair.v) * s
+    (v_i - pair.v_viscous) * s
 }
 
 /// Which pairs the artificial viscosity acts on.
@@ -434,7 +443,7 @@ impl<R: Real> ArtificialViscosity<R> {
     /// `Pi_ij` for one pair (0 for receding pairs under [`ViscositySwitch::Approaching`]).
     #[inline(always)]
     pub fn pi<const D: usize>(&self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R, c_i: R) -> R {
-        let vr = (v_i - pair.v).dot(&pair.r_ij);
+        let vr = (v_i - pair.v_viscous).dot(&pair.r_ij);
         if self.switch == ViscositySwitch::Approaching && vr >= R::zero() {
             return R::zero();
         }

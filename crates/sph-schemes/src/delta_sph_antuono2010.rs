@@ -129,7 +129,8 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
                 // lengths a factor h_i outside the sum would break the antisymmetry of the
                 // viscous pair force (and momentum conservation).
                 diffusion += psi.dot(&vg) * pair.h;
-                viscous += vg * (pair.h * v_ji.dot(&-pair.r_ij) / r2);
+                let v_ji_viscous = pair.v_viscous - vi;
+                viscous += vg * (pair.h * v_ji_viscous.dot(&-pair.r_ij) / r2);
             }
         });
         let gamma = it.gamma(i);
