@@ -291,6 +291,42 @@ impl Default for HydrostaticTankConfig {
     }
 }
 
+/// The settled surface height `H' / H` of a column that starts at rest density with depth
+/// `H`: its mass `rho0 H` per width equals `int_0^H' rho(d) dd` with `rho(d)` the Tait density
+/// at depth `d` (`rho_tait7` of `hydrostatic_profiles.csv`, a function of depth: the table's
+/// `y/H` is `1 - d/H`), integrated by the trapezoidal rule on the table's rows.
+pub fn settled_surface(table: &ReferenceTable) -> Result<f64, String> {
+    let (cy, cr) = (table.column("y_over_H")?, table.column("rho_tait7")?);
+    // (depth / H, rho / rho0), depth ascending.
+    let mut rows: Vec<(f64, f64)> = table.rows.iter().map(|r| (1.0 - r[cy], r[cr])).collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mass = |depth: f64| -> f64 {
+        let mut m = 0.0;
+        for w in rows.windows(2) {
+            let (d0, r0) = w[0];
+            let (d1, r1) = w[1];
+            if d0 >= depth {
+                break;
+            }
+            let top = d1.min(depth);
+            let r_top = r0 + (r1 - r0) * (top - d0) / (d1 - d0);
+            m += 0.5 * (r0 + r_top) * (top - d0);
+        }
+        m
+    };
+    // mass(H') = 1 (in rho0 H); bisection on [0.9, 1].
+    let (mut lo, mut hi) = (0.9, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if mass(mid) < 1.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(0.5 * (lo + hi))
+}
+
 /// What a hydrostatic-tank run measured.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HydrostaticReport {
@@ -301,10 +337,14 @@ pub struct HydrostaticReport {
     /// Steps taken.
     pub steps: u64,
     /// `max |p - p_exact| / (rho0 g H)` over the particles within `dx` of `x = 1`, against
-    /// the EOS-consistent Tait profile of `hydrostatic_profiles.csv`.
+    /// the EOS-consistent Tait profile of `hydrostatic_profiles.csv` read at the depth below
+    /// the settled surface ([`settled_surface`]: the column keeps its mass `rho0 H` per width).
     pub linf: f64,
-    /// The root mean square of the same.
+    /// The root mean square of the same. Both leave out the bands within one kernel
+    /// support of the free surface and of the bottom wall.
     pub l2: f64,
+    /// `max |p - p_exact| / (rho0 g H)` in the band within one kernel support of the bottom.
+    pub wall_linf: f64,
     /// `E_k / (M g H)` at the end.
     pub kinetic_floor: f64,
     /// The smallest distance of a fluid particle from a wall over the run's end state (a
@@ -316,12 +356,13 @@ impl std::fmt::Display for HydrostaticReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{}: {} particles, {} steps: pressure at x = 1 against the Tait profile: L-inf {:.3} %, L2 {:.3} % of rho0 g H; E_k/(M g H) = {:.2e}; closest fluid particle {:.4} from a wall",
+            "{}: {} particles, {} steps: pressure at x = 1 against the Tait profile: interior L-inf {:.3} %, L2 {:.3} %, wall band L-inf {:.3} % of rho0 g H; E_k/(M g H) = {:.2e}; closest fluid particle {:.4} from a wall",
             self.name,
             self.particles,
             self.steps,
             100.0 * self.linf,
             100.0 * self.l2,
+            100.0 * self.wall_linf,
             self.kinetic_floor,
             self.min_wall_distance
         )
@@ -383,18 +424,32 @@ where
         .run_until(config.end_time, |_| {})
         .map_err(|e| e.to_string())?;
     let table = ReferenceTable::read("hydrostatic_profiles.csv")?;
+    let surface = settled_surface(&table)? * depth;
     let p = sim.particles();
-    let (mut linf, mut sum2, mut count) = (0.0_f64, 0.0, 0usize);
+    let support = kernel.support_radius(h);
+    let (mut linf, mut sum2, mut count, mut wall_linf) = (0.0_f64, 0.0, 0usize, 0.0_f64);
     for i in 0..n {
         let xi = p.x()[i];
         if (xi[0] - 1.0).abs() >= dx {
             continue;
         }
-        let exact = table.interpolate("y_over_H", "p_tait7", (xi[1] / depth).clamp(0.0, 1.0))?;
+        // Bands: within one kernel support of the free surface the pressure tends to zero
+        // over a truncated kernel (left out); within one support of the bottom wall is the
+        // wall band; the rest is the interior.
+        let near_surface = surface - xi[1] < support;
+        let near_wall = xi[1] < support;
+        // The table is a function of depth below the surface: read it at the settled
+        // column's depth, 1 - (H' - y) / H.
+        let at = (1.0 - (surface - xi[1]) / depth).clamp(0.0, 1.0);
+        let exact = table.interpolate("y_over_H", "p_tait7", at)?;
         let e = (p.p()[i] / (rho0 * g * depth) - exact).abs();
-        linf = linf.max(e);
-        sum2 += e * e;
-        count += 1;
+        if near_wall {
+            wall_linf = wall_linf.max(e);
+        } else if !near_surface {
+            linf = linf.max(e);
+            sum2 += e * e;
+            count += 1;
+        }
     }
     let mass: f64 = p.m().iter().sum();
     let min_wall_distance = p
@@ -408,6 +463,7 @@ where
         steps,
         linf,
         l2: (sum2 / count.max(1) as f64).sqrt(),
+        wall_linf,
         kinetic_floor: sim.stats().kinetic_energy / (mass * g * depth),
         min_wall_distance,
     })

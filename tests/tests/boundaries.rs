@@ -17,9 +17,10 @@ fn dummies(
 
 #[test]
 fn fixed_ghosts_hold_a_hydrostatic_tank() {
-    // H/dx = 22 to keep the suite fast. Measured (2026-12-13): L-inf 1.06-2.47 %, L2
-    // 0.68-0.91 % of rho0 g H, E_k/(M g H) 1e-7 to 7e-7, no penetration. The goal
-    // (0.5 % at H/dx = 45) is not met yet.
+    // H/dx = 22 to keep the suite fast. Measured (2026-12-13), against the Tait profile read
+    // below the settled surface: interior L-inf 0.23-0.39 %, L2 0.17-0.27 %, wall band L-inf
+    // 0.51-1.10 % of rho0 g H, E_k/(M g H) 1e-7 to 7e-7, no penetration. Bounds: the issue's
+    // interior goal (0.5 %); the wall band within 1.5 % (its 1 % goal is missed by WCSPH here).
     let config = HydrostaticTankConfig {
         rows: 22,
         ..HydrostaticTankConfig::default()
@@ -40,8 +41,9 @@ fn fixed_ghosts_hold_a_hydrostatic_tank() {
         println!("{r}");
     }
     for r in &reports {
-        assert!(r.linf < 0.03, "{r}");
-        assert!(r.l2 < 0.012, "{r}");
+        assert!(r.linf < 0.005, "interior: {r}");
+        assert!(r.l2 < 0.003, "interior L2: {r}");
+        assert!(r.wall_linf < 0.015, "wall band: {r}");
         assert!(r.kinetic_floor < 2e-6, "{r}");
         assert!(r.min_wall_distance > 0.25 * 0.9 / 22.0, "{r}");
     }
