@@ -81,9 +81,8 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
         DensityEvolution::Continuity
     }
 
-    fn kinematic_viscosity(&self, rho0: R, h: R, c0: R) -> Option<R> {
+    fn kinematic_viscosity(&self, _rho0: R, h: R, c0: R) -> Option<R> {
         // Marrone et al. 2011: nu = alpha h c0 / (2 (D + 2)) for this form.
-        let _ = rho0;
         (self.alpha > R::zero()).then(|| self.alpha * h * c0 / R::of(2.0 * (D as f64 + 2.0)))
     }
 

@@ -264,6 +264,7 @@ where
             density_bounds: self.density_bounds,
             reorder_interval: self.reorder_interval,
             evaluations_since_reorder: u32::MAX,
+            lists_current: false,
             original_index: (0..n as u32).collect(),
             buffers: Buffers::new(n),
             rates_valid: false,
@@ -413,6 +414,8 @@ pub struct Simulation<
     density_bounds: (R, R),
     reorder_interval: Option<u32>,
     evaluations_since_reorder: u32,
+    /// Whether the neighbour lists were built at the current positions.
+    lists_current: bool,
     original_index: Vec<u32>,
     buffers: Buffers<R, D>,
     rates_valid: bool,
@@ -436,6 +439,7 @@ where
     /// are dropped and re-evaluated at the next step.
     pub fn particles_mut(&mut self) -> &mut Particles<R, D> {
         self.rates_valid = false;
+        self.lists_current = false;
         &mut self.particles
     }
 
@@ -444,6 +448,7 @@ where
         self.particles.permute(permutation)?;
         self.original_index.permute(permutation)?;
         self.buffers.permute(permutation)?;
+        self.lists_current = false;
         Ok(())
     }
 
@@ -499,9 +504,9 @@ where
         Ok((&self.buffers.acceleration, &self.buffers.density_rate))
     }
 
-    /// Refreshes neighbours, boundary, densities (summation), pressures, volumes and sound
-    /// speeds at the current state.
-    fn refresh(&mut self) -> Result<(), Error> {
+    /// Rebuilds the index and the CSR lists at the current positions (reordering the
+    /// particles first when due) and places the boundary.
+    fn refresh_neighbours(&mut self) -> Result<(), Error> {
         let radius = self.kernel.support_radius(self.particles.h_max());
         let b = &mut self.buffers;
         self.finder.build(self.particles.x(), radius)?;
@@ -529,6 +534,19 @@ where
                 .fluid_near_contributor
                 .transpose_into(self.particles.len(), &mut b.inputs.contributors_near_fluid);
         }
+        self.lists_current = true;
+        Ok(())
+    }
+
+    /// Refreshes neighbours, boundary, densities (summation), pressures, volumes and sound
+    /// speeds at the current state.
+    fn refresh(&mut self) -> Result<(), Error> {
+        // A filter after a step and the next step's evaluation see the same positions:
+        // search once.
+        if !self.lists_current {
+            self.refresh_neighbours()?;
+        }
+        let b = &mut self.buffers;
         let domain = self.finder.domain();
         if self.formulation.density_evolution() == DensityEvolution::Summation {
             {
@@ -740,6 +758,7 @@ where
                         let new_x = b.x0[i] + v * dt;
                         *x = if wrap { domain.wrap(&new_x) } else { new_x };
                     });
+                self.lists_current = false;
                 self.velocity_from_saved(dt);
                 if continuity {
                     self.density_from_saved(dt);
@@ -828,6 +847,7 @@ where
     }
 
     fn drift(&mut self, dt: R) {
+        self.lists_current = false;
         let domain = *self.finder.domain();
         let wrap = domain.has_periodic_axis();
         let f = self.particles.fields_mut();
