@@ -33,5 +33,7 @@ pub use filters_colagrossi2003::{DensityFilter, FilterSchedule};
 pub use formulation::{DensityEvolution, Formulation, Rates, Viscosity};
 pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
 pub use riemann_zhang2017::RiemannSph;
-pub use simulation::{Simulation, SimulationBuilder, StepStats, global_quantities};
+pub use simulation::{
+    CachedRates, Simulation, SimulationBuilder, SimulationState, StepStats, global_quantities,
+};
 pub use wcsph_monaghan1994::Wcsph;

@@ -2,6 +2,7 @@
 //! boundary model composed at compile time, stepped by one of the shared integrators.
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
 use sph_core::operators::{FluidFields, Interactions};
 use sph_core::{
@@ -279,6 +280,35 @@ where
     }
 }
 
+/// The state of a [`Simulation`] between two steps: what a checkpoint holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "R: Real + Serialize + for<'a> Deserialize<'a>")]
+pub struct SimulationState<R: Real, const D: usize> {
+    /// The particles, in the simulation's current (possibly reordered) order.
+    pub particles: Particles<R, D>,
+    /// The simulated time.
+    pub time: R,
+    /// The number of steps taken.
+    pub step: u64,
+    /// For each particle, its index in the initial particle set.
+    pub original_index: Vec<u32>,
+    /// Rate evaluations since the last locality reordering.
+    pub evaluations_since_reorder: u32,
+    /// The rates the integrator carries into the next step, if it carries any (the
+    /// leapfrog and position Verlet reuse the last evaluation).
+    pub rates: Option<CachedRates<R, D>>,
+}
+
+/// Accelerations and density rates of the last evaluation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "R: Real + Serialize + for<'a> Deserialize<'a>")]
+pub struct CachedRates<R: Real, const D: usize> {
+    /// `dv/dt` per particle, body force included.
+    pub acceleration: Vec<Vector<R, D>>,
+    /// `drho/dt` per particle.
+    pub density_rate: Vec<R>,
+}
+
 /// The arrays the operators read besides the particles: neighbour lists, volumes and
 /// sound speeds, refreshed at every evaluation.
 #[derive(Clone, Debug)]
@@ -495,6 +525,73 @@ where
         s.step = self.step;
         s.time = self.time.to_f64();
         s
+    }
+
+    /// Everything that determines the steps to come, for a checkpoint: continuing from
+    /// [`Simulation::restore`] of this state gives bit-identical particles to not stopping.
+    pub fn state(&self) -> SimulationState<R, D> {
+        SimulationState {
+            particles: self.particles.clone(),
+            time: self.time,
+            step: self.step,
+            original_index: self.original_index.clone(),
+            evaluations_since_reorder: self.evaluations_since_reorder,
+            rates: self.rates_valid.then(|| CachedRates {
+                acceleration: self.buffers.acceleration.clone(),
+                density_rate: self.buffers.density_rate.clone(),
+            }),
+        }
+    }
+
+    /// Continues from a saved [`SimulationState`] (a restart). The simulation must have been
+    /// built from the same case (formulation, kernel, finder, boundary, integrator, time-step
+    /// control) and the same number of particles.
+    pub fn restore(&mut self, state: SimulationState<R, D>) -> Result<(), Error> {
+        let n = self.particles.len();
+        let lengths_match = state.particles.len() == n
+            && state.original_index.len() == n
+            && state
+                .rates
+                .as_ref()
+                .is_none_or(|r| r.acceleration.len() == n && r.density_rate.len() == n);
+        if !lengths_match {
+            return Err(Error::Parameter {
+                name: "restart particle count",
+                value: state.particles.len() as f64,
+                expected: "the particle count of the case it was saved from",
+            });
+        }
+        let mut seen = vec![false; n];
+        for &k in &state.original_index {
+            match seen.get_mut(k as usize) {
+                Some(s) if !*s => *s = true,
+                _ => {
+                    return Err(Error::Parameter {
+                        name: "restart original index",
+                        value: f64::from(k),
+                        expected: "a permutation of 0..n",
+                    });
+                }
+            }
+        }
+        state.particles.validate()?;
+        self.finder
+            .domain()
+            .check_points(state.particles.x(), Field::Position)?;
+        self.particles = state.particles;
+        self.time = state.time;
+        self.step = state.step;
+        self.original_index = state.original_index;
+        self.evaluations_since_reorder = state.evaluations_since_reorder;
+        self.lists_current = false;
+        self.rates_valid = false;
+        if let Some(rates) = state.rates {
+            self.buffers.acceleration = rates.acceleration;
+            self.buffers.density_rate = rates.density_rate;
+            self.rates_valid = true;
+        }
+        self.update_state_functions();
+        Ok(())
     }
 
     /// Evaluates the rates at the current state and returns the accelerations (body force

@@ -1,0 +1,1342 @@
+//! Case files: what to simulate, in TOML.
+//!
+//! A case names the dimension and precision, the kernel, the neighbour finder, the
+//! formulation, the boundary model and its walls, the fluid blocks, body forces, the time
+//! control, the output cadence and probes. Every key except `simulation.dimension`,
+//! `simulation.end_time`, `fluid.dx` and at least one `[[fluid.block]]` has a default, given
+//! in the field's documentation. Unknown keys and values of the wrong type are errors naming
+//! the key and its line; [`Case::validate`] then checks every value against what it
+//! accepts. Parsing never panics, whatever the bytes (a property test feeds it arbitrary
+//! input).
+//!
+//! ```
+//! let case = sph_io::Case::parse(r#"
+//!     [simulation]
+//!     dimension = 2
+//!     end_time = 0.5
+//!     [fluid]
+//!     dx = 0.05
+//!     [[fluid.block]]
+//!     lower = [0.0, 0.0]
+//!     upper = [1.0, 0.5]
+//! "#, "inline.toml")?;
+//! assert_eq!(case.fluid.density, 1000.0);
+//! assert_eq!(case.estimate()?.fluid_particles, 200);
+//! # Ok::<(), sph_io::Error>(())
+//! ```
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use toml_edit::{Document, DocumentMut, Item};
+
+use crate::error::{Error, Location};
+
+/// A whole case file.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// `[simulation]`: dimension, precision, end time.
+    pub simulation: SimulationSection,
+    /// `[kernel]`: which kernel and `h / dx`.
+    #[serde(default)]
+    pub kernel: KernelSection,
+    /// `[neighbors]`: which neighbour finder.
+    #[serde(default)]
+    pub neighbors: NeighborSection,
+    /// `[fluid]`: spacing, density, equation of state and the blocks.
+    pub fluid: FluidSection,
+    /// `[formulation]`: the scheme and its parameters (default: delta-SPH).
+    #[serde(default)]
+    pub formulation: FormulationSection,
+    /// `[density_filter]`: a periodic density filter, off by default.
+    #[serde(default)]
+    pub density_filter: Option<FilterSection>,
+    /// `[boundary]`: the boundary model (default: integral neglect, no walls).
+    #[serde(default)]
+    pub boundary: BoundarySection,
+    /// `[[wall]]`: wall geometry, read by the boundary model.
+    #[serde(default, rename = "wall")]
+    pub walls: Vec<Wall>,
+    /// `[domain]`: bounds and periodic axes (default: unbounded).
+    #[serde(default)]
+    pub domain: Option<DomainSection>,
+    /// `[body_force]`: gravity (default none).
+    #[serde(default)]
+    pub body_force: BodyForceSection,
+    /// `[time]`: integrator and step control.
+    #[serde(default)]
+    pub time: TimeSection,
+    /// `[output]`: frames, formats, series, checkpoints.
+    #[serde(default)]
+    pub output: OutputSection,
+    /// `[[probe]]`: points where the pressure is sampled into the CSV series.
+    #[serde(default, rename = "probe")]
+    pub probes: Vec<Probe>,
+    /// The directory relative paths (mesh files) are read from: the case file's own.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+/// `[simulation]`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSection {
+    /// 2 or 3 (required).
+    pub dimension: usize,
+    /// `"f64"` (default) or `"f32"`.
+    #[serde(default)]
+    pub precision: Precision,
+    /// Simulated time to reach, in seconds (required).
+    pub end_time: f64,
+}
+
+/// Floating-point precision of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Precision {
+    /// 32-bit.
+    F32,
+    /// 64-bit (default).
+    #[default]
+    F64,
+}
+
+/// `[kernel]`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KernelSection {
+    /// The kernel (default `"wendland_c2"`).
+    #[serde(default)]
+    pub kind: KernelKind,
+    /// Smoothing length over particle spacing (default 2.0; accepted 0.5 to 4).
+    #[serde(default = "default_h_over_dx")]
+    pub h_over_dx: f64,
+}
+
+fn default_h_over_dx() -> f64 {
+    2.0
+}
+
+impl Default for KernelSection {
+    fn default() -> Self {
+        KernelSection {
+            kind: KernelKind::default(),
+            h_over_dx: default_h_over_dx(),
+        }
+    }
+}
+
+/// The kernels of `sph-kernels`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelKind {
+    /// Cubic spline M4 (Monaghan & Lattanzio 1985).
+    CubicSpline,
+    /// Quintic spline M6 (Morris 1996).
+    QuinticSpline,
+    /// Wendland C2 (Wendland 1995), the default.
+    #[default]
+    WendlandC2,
+    /// Wendland C4.
+    WendlandC4,
+}
+
+/// `[neighbors]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSection {
+    /// The finder (default `"cell_grid"`).
+    #[serde(default)]
+    pub kind: NeighborKind,
+}
+
+/// The neighbour finders of `sph-neighbors`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NeighborKind {
+    /// Counting-sort cell grid (default).
+    #[default]
+    CellGrid,
+    /// kiddo k-d tree.
+    KdTree,
+    /// All pairs (reference; small cases only).
+    BruteForce,
+}
+
+/// `[fluid]`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSection {
+    /// Particle spacing in metres (required).
+    pub dx: f64,
+    /// Rest density `rho0` in kg/m^3 (default 1000).
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// `[fluid.equation_of_state]` (default: Cole, `c0 = 10 sqrt(2 |g| H)`).
+    #[serde(default)]
+    pub equation_of_state: EosSection,
+    /// `[[fluid.block]]`: the fluid's initial shape, one or more blocks (required).
+    #[serde(default, rename = "block")]
+    pub blocks: Vec<FluidBlock>,
+}
+
+fn default_density() -> f64 {
+    1000.0
+}
+
+/// `[fluid.equation_of_state]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EosSection {
+    /// `"cole"` (Tait, gamma 7; default) or `"linear"`.
+    #[serde(default)]
+    pub kind: EosKind,
+    /// Reference sound speed `c0` in m/s. Default: `10 max_velocity`.
+    #[serde(default)]
+    pub sound_speed: Option<f64>,
+    /// The largest speed expected, for `c0 = 10 max_velocity` (Monaghan 1994). Default:
+    /// `sqrt(2 |g| H)` with `H` the fluid's height along gravity, or 1 m/s without gravity.
+    #[serde(default)]
+    pub max_velocity: Option<f64>,
+}
+
+/// Equations of state of `sph-core`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EosKind {
+    /// `p = rho0 c0^2 / 7 ((rho / rho0)^7 - 1)` (Cole 1948; Monaghan 1994).
+    #[default]
+    Cole,
+    /// `p = c0^2 (rho - rho0)`.
+    Linear,
+}
+
+/// `[[fluid.block]]`: a region filled with particles on the lattice of spacing `dx`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidBlock {
+    /// `"box"` (default: `lower` and `upper` corners, particles at `lower + (k + 1/2) dx`)
+    /// or `"ball"` (`center` and `radius`, particles at `center + k dx` within it).
+    #[serde(default)]
+    pub shape: BlockShape,
+    /// Lower corner (box).
+    #[serde(default)]
+    pub lower: Option<Vec<f64>>,
+    /// Upper corner (box).
+    #[serde(default)]
+    pub upper: Option<Vec<f64>>,
+    /// Centre (ball).
+    #[serde(default)]
+    pub center: Option<Vec<f64>>,
+    /// Radius (ball).
+    #[serde(default)]
+    pub radius: Option<f64>,
+    /// Initial velocity `v0` in `v(x) = v0 + G x` (default zero).
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+    /// Initial velocity gradient `G`, row by row (default zero); e.g. the elliptical drop's
+    /// `[[-100, 0], [0, 100]]`.
+    #[serde(default)]
+    pub velocity_gradient: Option<Vec<Vec<f64>>>,
+    /// Initial pressure (default `"zero"`).
+    #[serde(default)]
+    pub pressure: InitialPressure,
+}
+
+/// The shape of a fluid block.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BlockShape {
+    /// An axis-aligned box.
+    #[default]
+    Box,
+    /// A disc (2D) or ball (3D).
+    Ball,
+}
+
+/// The initial pressure of a block (densities follow from the equation of state).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum InitialPressure {
+    /// `p = 0`, `rho = rho0` (default).
+    #[default]
+    Zero,
+    /// `p = rho0 |g| (top - depth)`: at rest under the case's gravity, the block's highest
+    /// particle along `-g` taken as the free surface.
+    Hydrostatic,
+    /// `p = peak (1 - |x - c|^2 / radius^2)`, the block's `center` and `radius`: the
+    /// elliptical drop's initial condition (Monaghan 1994).
+    Paraboloid {
+        /// The pressure at the centre, Pa.
+        peak: f64,
+    },
+}
+
+/// `[formulation]`, chosen by `kind`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FormulationSection {
+    /// Monaghan (1994) WCSPH.
+    Wcsph {
+        /// `"continuity"` (default) or `"summation"`.
+        #[serde(default)]
+        density: DensityKind,
+        /// Viscosity (default artificial, alpha 0.02).
+        #[serde(default)]
+        viscosity: ViscositySection,
+    },
+    /// delta-SPH (Antuono et al. 2010; Marrone et al. 2011), the default.
+    DeltaSph {
+        /// The diffusion coefficient delta (default 0.1).
+        #[serde(default = "default_delta")]
+        delta: f64,
+        /// Artificial viscosity alpha (default 0.02).
+        #[serde(default = "default_alpha")]
+        alpha: f64,
+    },
+    /// Riemann-SPH (Zhang, Hu & Adams 2017).
+    RiemannSph {
+        /// Dissipation limiter eta (default 3).
+        #[serde(default = "default_eta")]
+        eta: f64,
+    },
+}
+
+fn default_delta() -> f64 {
+    0.1
+}
+fn default_alpha() -> f64 {
+    0.02
+}
+fn default_eta() -> f64 {
+    3.0
+}
+
+impl Default for FormulationSection {
+    fn default() -> Self {
+        FormulationSection::DeltaSph {
+            delta: default_delta(),
+            alpha: default_alpha(),
+        }
+    }
+}
+
+/// How WCSPH evolves density.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityKind {
+    /// The continuity equation (default).
+    #[default]
+    Continuity,
+    /// Summation density.
+    Summation,
+}
+
+/// `viscosity = { kind = ..., ... }` of WCSPH.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ViscositySection {
+    /// Inviscid.
+    None,
+    /// Monaghan's artificial viscosity (default alpha 0.02, beta 0).
+    Artificial {
+        /// alpha (default 0.02).
+        #[serde(default = "default_alpha")]
+        alpha: f64,
+        /// beta (default 0).
+        #[serde(default)]
+        beta: f64,
+    },
+    /// Morris, Fox & Zhu (1997) laminar viscosity.
+    Morris {
+        /// Dynamic viscosity mu, Pa s.
+        mu: f64,
+    },
+}
+
+impl Default for ViscositySection {
+    fn default() -> Self {
+        ViscositySection::Artificial {
+            alpha: default_alpha(),
+            beta: 0.0,
+        }
+    }
+}
+
+/// `[density_filter]`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilterSection {
+    /// `"shepard"` or `"mls"` (Colagrossi & Landrini 2003).
+    pub kind: FilterKind,
+    /// Steps between two applications (default 20).
+    #[serde(default = "default_filter_every")]
+    pub every: u32,
+}
+
+fn default_filter_every() -> u32 {
+    20
+}
+
+/// Density filters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FilterKind {
+    /// Zeroth-order Shepard filter.
+    Shepard,
+    /// First-order moving-least-squares filter.
+    Mls,
+}
+
+/// `[boundary]`, chosen by `kind`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum BoundarySection {
+    /// Integral neglect: no walls (default).
+    #[default]
+    None,
+    /// Fixed ghosts (Adami, Hu & Adams 2012): lattice layers behind the walls.
+    DummyParticles {
+        /// Layer thickness in units of the kernel support (default 1).
+        #[serde(default = "default_one")]
+        thickness: f64,
+    },
+    /// Mirrored ghosts (Campbell, Vignjevic & Libersky 2000).
+    MirroredGhosts {
+        /// `"no_slip"` (default) or `"free_slip"`.
+        #[serde(default)]
+        slip: SlipKind,
+        /// `"hydrostatic"` (default) or `"copied"`.
+        #[serde(default)]
+        pressure: GhostPressureKind,
+    },
+    /// The boundary integral (Ferrand et al. 2013).
+    BoundaryIntegral {
+        /// Wall element size in units of `dx` (default 1).
+        #[serde(default = "default_one")]
+        element: f64,
+    },
+}
+
+fn default_one() -> f64 {
+    1.0
+}
+
+/// Wall slip of mirrored ghosts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SlipKind {
+    /// Tangential velocity reversed (default).
+    #[default]
+    NoSlip,
+    /// Tangential velocity kept.
+    FreeSlip,
+}
+
+/// Pressure of mirrored ghosts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GhostPressureKind {
+    /// Copied plus `rho g . (x_g - x_f)` (default).
+    #[default]
+    Hydrostatic,
+    /// Copied.
+    Copied,
+}
+
+/// `[[wall]]`, chosen by `kind`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Wall {
+    /// A box holding the fluid: walls on every face but those of the `open` axes.
+    Box {
+        /// Lower corner of the fluid space.
+        lower: Vec<f64>,
+        /// Upper corner of the fluid space.
+        upper: Vec<f64>,
+        /// Axes left without walls (periodic channels; default none).
+        #[serde(default)]
+        open: Vec<usize>,
+    },
+    /// A 2D polyline with the fluid on its left walking from vertex to vertex.
+    Polyline {
+        /// The vertices, `[[x, y], ...]`.
+        points: Vec<Vec<f64>>,
+    },
+    /// A 3D triangle mesh from a Wavefront OBJ file (`v` and `f` lines), normals by the
+    /// right-hand rule pointing out of the fluid.
+    Mesh {
+        /// The file, relative to the case file.
+        file: PathBuf,
+    },
+}
+
+/// `[domain]`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSection {
+    /// Lower corner.
+    pub lower: Vec<f64>,
+    /// Upper corner.
+    pub upper: Vec<f64>,
+    /// Per axis, whether it is periodic (default: none; the others are bounded and a
+    /// particle leaving them stops the run).
+    #[serde(default)]
+    pub periodic: Vec<bool>,
+}
+
+/// `[body_force]`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyForceSection {
+    /// Gravity (per unit mass), m/s^2 (default zero).
+    #[serde(default)]
+    pub gravity: Option<Vec<f64>>,
+    /// Ramp-in time of Adami, Hu & Adams (2012), s (default 0: gravity from the start).
+    #[serde(default)]
+    pub ramp_time: f64,
+}
+
+/// `[time]`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// `"kick_drift_kick"` (default), `"position_verlet"` or `"predictor_corrector"`.
+    #[serde(default)]
+    pub integrator: IntegratorKind,
+    /// A fixed step, s. Default: adaptive.
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// CFL number of the adaptive step (default 0.25).
+    #[serde(default = "default_quarter")]
+    pub cfl: f64,
+    /// Force coefficient of the adaptive step (default 0.25).
+    #[serde(default = "default_quarter")]
+    pub force: f64,
+    /// Viscous coefficient of the adaptive step (default 0.125).
+    #[serde(default = "default_eighth")]
+    pub viscous: f64,
+    /// Upper bound on the adaptive step, s (default none).
+    #[serde(default)]
+    pub max_dt: Option<f64>,
+}
+
+fn default_quarter() -> f64 {
+    0.25
+}
+fn default_eighth() -> f64 {
+    0.125
+}
+
+impl Default for TimeSection {
+    fn default() -> Self {
+        TimeSection {
+            integrator: IntegratorKind::default(),
+            dt: None,
+            cfl: default_quarter(),
+            force: default_quarter(),
+            viscous: default_eighth(),
+            max_dt: None,
+        }
+    }
+}
+
+/// Integrators.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// Kick-drift-kick leapfrog (default).
+    #[default]
+    KickDriftKick,
+    /// Position Verlet.
+    PositionVerlet,
+    /// Predictor-corrector.
+    PredictorCorrector,
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Simulated time between frames, s (default: `end_time / 50`).
+    #[serde(default)]
+    pub every: Option<f64>,
+    /// Frame formats: any of `"vtu"` (with a PVD index) and `"ply"` (default `["vtu"]`).
+    #[serde(default = "default_formats")]
+    pub formats: Vec<FrameFormat>,
+    /// Steps between two rows of the CSV series (default 1; 0 writes no series).
+    #[serde(default = "default_series_every")]
+    pub series_every: u64,
+    /// Simulated time between checkpoints, s (default: none but the final one).
+    #[serde(default)]
+    pub checkpoint_every: Option<f64>,
+}
+
+fn default_formats() -> Vec<FrameFormat> {
+    vec![FrameFormat::Vtu]
+}
+fn default_series_every() -> u64 {
+    1
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            every: None,
+            formats: default_formats(),
+            series_every: default_series_every(),
+            checkpoint_every: None,
+        }
+    }
+}
+
+/// Frame formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameFormat {
+    /// VTK XML unstructured grid, one file per frame, indexed by a PVD series.
+    Vtu,
+    /// Binary PLY points (for surface reconstruction tools).
+    Ply,
+}
+
+/// `[[probe]]`: the pressure at a point, Shepard-interpolated from the fluid.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Probe {
+    /// Column name in the series (`p_<name>`).
+    pub name: String,
+    /// The point.
+    pub position: Vec<f64>,
+}
+
+/// What a case will allocate, computed from its geometry without generating it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// Fluid particles.
+    pub fluid_particles: usize,
+    /// Boundary contributors (wall particles or wall quadrature points; ghosts are counted
+    /// as one wall layer's worth of the fluid).
+    pub boundary_points: usize,
+    /// Neighbours per particle in a full support.
+    pub neighbours_per_particle: usize,
+    /// Bytes the run will hold (particles, scheme buffers, neighbour lists).
+    pub memory_bytes: u64,
+}
+
+/// The largest particle count a case may ask for before generating anything (a guard
+/// against a typo in `dx` allocating the machine away; the memory check comes on top).
+pub const MAX_PARTICLES: f64 = 2.0e8;
+
+impl Case {
+    /// Reads and validates a case file.
+    pub fn read(path: &Path) -> Result<Case, Error> {
+        Case::read_with(path, &[])
+    }
+
+    /// Reads a case file, applies `key=value` overrides (values in TOML syntax; a bare word
+    /// is taken as a string) and validates the result.
+    pub fn read_with(path: &Path, overrides: &[String]) -> Result<Case, Error> {
+        let bytes = std::fs::read(path).map_err(|e| Error::file(path, e))?;
+        let text = String::from_utf8(bytes).map_err(|e| Error::Syntax {
+            at: Location {
+                origin: path.display().to_string(),
+                line: None,
+                column: None,
+            },
+            message: format!("not UTF-8 text ({e})"),
+        })?;
+        let text = apply_overrides(&text, &path.display().to_string(), overrides)?;
+        let mut case = Case::parse(&text, &path.display().to_string())?;
+        case.base_dir = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        Ok(case)
+    }
+
+    /// Parses and validates case text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Case, Error> {
+        let located = LocatedText::new(text, origin);
+        let doc = Document::parse(text.to_owned()).map_err(|e| Error::Syntax {
+            at: located.at(e.span()),
+            message: e.message().to_owned(),
+        })?;
+        let case: Case = toml_edit::de::from_document(doc.clone()).map_err(|e| {
+            let message = e.message().to_owned();
+            Error::Syntax {
+                at: located.at(e.span()),
+                message,
+            }
+        })?;
+        case.validate(&Locator {
+            text: &located,
+            doc: &doc,
+        })?;
+        Ok(Case {
+            base_dir: PathBuf::from("."),
+            ..case
+        })
+    }
+
+    /// The gravity vector (zero when none is given), `dimension` components.
+    pub fn gravity(&self) -> Vec<f64> {
+        self.body_force
+            .gravity
+            .clone()
+            .unwrap_or_else(|| vec![0.0; self.simulation.dimension])
+    }
+
+    /// The fluid's extent along `-g`: the height `H` of the default sound speed.
+    fn fluid_height(&self) -> f64 {
+        let g = self.gravity();
+        let norm = g.iter().map(|c| c * c).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            return 0.0;
+        }
+        let up: Vec<f64> = g.iter().map(|c| -c / norm).collect();
+        let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+        for b in &self.fluid.blocks {
+            for corner in b.corners() {
+                let h: f64 = corner.iter().zip(&up).map(|(a, b)| a * b).sum();
+                lo = lo.min(h);
+                hi = hi.max(h);
+            }
+        }
+        (hi - lo).max(0.0)
+    }
+
+    /// The reference sound speed: given, or `10 max_velocity`, or `10 sqrt(2 |g| H)`.
+    pub fn sound_speed(&self) -> f64 {
+        let eos = &self.fluid.equation_of_state;
+        if let Some(c) = eos.sound_speed {
+            return c;
+        }
+        let v = eos.max_velocity.unwrap_or_else(|| {
+            let g = self.gravity().iter().map(|c| c * c).sum::<f64>().sqrt();
+            let v = (2.0 * g * self.fluid_height()).sqrt();
+            if v > 0.0 { v } else { 1.0 }
+        });
+        10.0 * v
+    }
+
+    /// The frame interval.
+    pub fn frame_interval(&self) -> f64 {
+        self.output.every.unwrap_or(self.simulation.end_time / 50.0)
+    }
+
+    /// Particle counts and memory, from the geometry alone.
+    pub fn estimate(&self) -> Result<Estimate, Error> {
+        let d = self.simulation.dimension;
+        let dx = self.fluid.dx;
+        let mut fluid = 0.0;
+        for b in &self.fluid.blocks {
+            fluid += b.count_estimate(dx, d);
+        }
+        let support = self.support_radius();
+        let mut boundary = 0.0;
+        for w in &self.walls {
+            let area = w.area_estimate(d);
+            boundary += match self.boundary {
+                BoundarySection::None => 0.0,
+                BoundarySection::DummyParticles { thickness } => {
+                    area * thickness * support / dx.powi(d as i32)
+                }
+                BoundarySection::MirroredGhosts { .. } => area * support / dx.powi(d as i32),
+                BoundarySection::BoundaryIntegral { element } => {
+                    // 3 points per segment (2D) or per triangle, two triangles per cell (3D).
+                    let e = element * dx;
+                    if d == 2 {
+                        3.0 * area / e
+                    } else {
+                        6.0 * area / (e * e)
+                    }
+                }
+            };
+        }
+        if !(fluid.is_finite() && boundary.is_finite()) || fluid + boundary > MAX_PARTICLES {
+            return Err(Error::Invalid {
+                at: Location {
+                    origin: "case".into(),
+                    line: None,
+                    column: None,
+                },
+                key: "fluid.dx".into(),
+                value: format!("{dx}"),
+                expected: format!(
+                    "a spacing giving at most {MAX_PARTICLES:.0e} particles (this gives {:.2e})",
+                    fluid + boundary
+                ),
+            });
+        }
+        let ball = if d == 2 {
+            std::f64::consts::PI * (support / dx).powi(2)
+        } else {
+            4.0 / 3.0 * std::f64::consts::PI * (support / dx).powi(3)
+        };
+        let real = match self.simulation.precision {
+            Precision::F32 => 4.0,
+            Precision::F64 => 8.0,
+        };
+        // Particles: x, v, saved x and v, acceleration (5 vectors), m, rho, p, saved rho,
+        // rates, volume, sound speed, scratch (8 scalars) and a u32 index; lists: the fluid
+        // CSR (u32 per neighbour, offsets) and the fluid-boundary lists both ways.
+        let per_fluid = real * (5.0 * d as f64 + 8.0) + 4.0 + 4.0 * ball + 8.0;
+        let per_boundary = real * (3.0 * d as f64 + 4.0) + 2.0 * 4.0 * ball / 2.0 + 8.0;
+        let memory = fluid * per_fluid + boundary * per_boundary;
+        Ok(Estimate {
+            fluid_particles: fluid.round() as usize,
+            boundary_points: boundary.round() as usize,
+            neighbours_per_particle: ball.round() as usize,
+            memory_bytes: memory.round() as u64,
+        })
+    }
+
+    /// The kernel support radius `kappa h` for the case's kernel.
+    pub fn support_radius(&self) -> f64 {
+        let kappa = match self.kernel.kind {
+            KernelKind::CubicSpline | KernelKind::WendlandC2 | KernelKind::WendlandC4 => 2.0,
+            KernelKind::QuinticSpline => 3.0,
+        };
+        kappa * self.kernel.h_over_dx * self.fluid.dx
+    }
+
+    fn validate(&self, at: &Locator<'_>) -> Result<(), Error> {
+        let d = self.simulation.dimension;
+        let invalid = |path: &str, value: String, expected: &str| Error::Invalid {
+            at: at.of(path),
+            key: path.to_owned(),
+            value,
+            expected: expected.to_owned(),
+        };
+        let positive = |path: &str, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(path, fmt(value), "a positive finite number"))
+            }
+        };
+        let point = |path: &str, p: &[f64]| {
+            if p.len() != d {
+                return Err(invalid(
+                    path,
+                    format!("{p:?}"),
+                    &format!("{d} components (simulation.dimension)"),
+                ));
+            }
+            if p.iter().any(|c| !c.is_finite()) {
+                return Err(invalid(path, format!("{p:?}"), "finite components"));
+            }
+            Ok(())
+        };
+        if d != 2 && d != 3 {
+            return Err(invalid("simulation.dimension", d.to_string(), "2 or 3"));
+        }
+        positive("simulation.end_time", self.simulation.end_time)?;
+        positive("fluid.dx", self.fluid.dx)?;
+        positive("fluid.density", self.fluid.density)?;
+        let h = self.kernel.h_over_dx;
+        if !(h.is_finite() && (0.5..=4.0).contains(&h)) {
+            return Err(invalid("kernel.h_over_dx", fmt(h), "between 0.5 and 4"));
+        }
+        let eos = &self.fluid.equation_of_state;
+        if let Some(c) = eos.sound_speed {
+            positive("fluid.equation_of_state.sound_speed", c)?;
+        }
+        if let Some(v) = eos.max_velocity {
+            positive("fluid.equation_of_state.max_velocity", v)?;
+        }
+        if let Some(g) = &self.body_force.gravity {
+            point("body_force.gravity", g)?;
+        }
+        let ramp = self.body_force.ramp_time;
+        if !(ramp.is_finite() && ramp >= 0.0) {
+            return Err(invalid(
+                "body_force.ramp_time",
+                fmt(ramp),
+                "zero or a positive number",
+            ));
+        }
+        match self.formulation {
+            FormulationSection::Wcsph { viscosity, .. } => match viscosity {
+                ViscositySection::None => {}
+                ViscositySection::Artificial { alpha, beta } => {
+                    non_negative(&invalid, "formulation.viscosity.alpha", alpha)?;
+                    non_negative(&invalid, "formulation.viscosity.beta", beta)?;
+                }
+                ViscositySection::Morris { mu } => positive("formulation.viscosity.mu", mu)?,
+            },
+            FormulationSection::DeltaSph { delta, alpha } => {
+                non_negative(&invalid, "formulation.delta", delta)?;
+                non_negative(&invalid, "formulation.alpha", alpha)?;
+            }
+            FormulationSection::RiemannSph { eta } => positive("formulation.eta", eta)?,
+        }
+        if let Some(f) = &self.density_filter
+            && f.every == 0
+        {
+            return Err(invalid("density_filter.every", "0".into(), "at least 1"));
+        }
+        let time = &self.time;
+        if let Some(dt) = time.dt {
+            positive("time.dt", dt)?;
+        }
+        positive("time.cfl", time.cfl)?;
+        positive("time.force", time.force)?;
+        positive("time.viscous", time.viscous)?;
+        if let Some(m) = time.max_dt {
+            positive("time.max_dt", m)?;
+        }
+        if let Some(e) = self.output.every {
+            positive("output.every", e)?;
+        }
+        if let Some(e) = self.output.checkpoint_every {
+            positive("output.checkpoint_every", e)?;
+        }
+        match self.boundary {
+            BoundarySection::DummyParticles { thickness } => {
+                positive("boundary.thickness", thickness)?
+            }
+            BoundarySection::BoundaryIntegral { element } => positive("boundary.element", element)?,
+            _ => {}
+        }
+        let domain = match &self.domain {
+            Some(dom) => {
+                point("domain.lower", &dom.lower)?;
+                point("domain.upper", &dom.upper)?;
+                if dom.lower.iter().zip(&dom.upper).any(|(l, u)| l >= u) {
+                    return Err(invalid(
+                        "domain.upper",
+                        format!("{:?}", dom.upper),
+                        "above domain.lower on every axis",
+                    ));
+                }
+                if !(dom.periodic.is_empty() || dom.periodic.len() == d) {
+                    return Err(invalid(
+                        "domain.periodic",
+                        format!("{:?}", dom.periodic),
+                        &format!("{d} flags, one per axis"),
+                    ));
+                }
+                Some(dom)
+            }
+            None => None,
+        };
+        if self.fluid.blocks.is_empty() {
+            return Err(Error::Invalid {
+                at: at.of("fluid"),
+                key: "fluid.block".into(),
+                value: "none".into(),
+                expected: "at least one [[fluid.block]]".into(),
+            });
+        }
+        for (k, b) in self.fluid.blocks.iter().enumerate() {
+            let key = |name: &str| format!("fluid.block[{k}].{name}");
+            match b.shape {
+                BlockShape::Box => {
+                    let (Some(lo), Some(up)) = (&b.lower, &b.upper) else {
+                        return Err(invalid(
+                            &key("shape"),
+                            "\"box\"".into(),
+                            "a box needs `lower` and `upper`",
+                        ));
+                    };
+                    point(&key("lower"), lo)?;
+                    point(&key("upper"), up)?;
+                    if lo.iter().zip(up).any(|(l, u)| u - l < self.fluid.dx) {
+                        return Err(invalid(
+                            &key("upper"),
+                            format!("{up:?}"),
+                            "at least one dx above `lower` on every axis (an empty block)",
+                        ));
+                    }
+                }
+                BlockShape::Ball => {
+                    let (Some(c), Some(r)) = (&b.center, b.radius) else {
+                        return Err(invalid(
+                            &key("shape"),
+                            "\"ball\"".into(),
+                            "a ball needs `center` and `radius`",
+                        ));
+                    };
+                    point(&key("center"), c)?;
+                    if !(r.is_finite() && r >= 0.5 * self.fluid.dx) {
+                        return Err(invalid(
+                            &key("radius"),
+                            fmt(r),
+                            "at least dx / 2 (an empty block)",
+                        ));
+                    }
+                }
+            }
+            if let Some(v) = &b.velocity {
+                point(&key("velocity"), v)?;
+            }
+            if let Some(g) = &b.velocity_gradient
+                && (g.len() != d
+                    || g.iter()
+                        .any(|row| row.len() != d || row.iter().any(|c| !c.is_finite())))
+            {
+                return Err(invalid(
+                    &key("velocity_gradient"),
+                    format!("{g:?}"),
+                    &format!("{d} rows of {d} finite numbers"),
+                ));
+            }
+            match b.pressure {
+                InitialPressure::Paraboloid { peak } => {
+                    if b.shape != BlockShape::Ball || !peak.is_finite() {
+                        return Err(invalid(
+                            &key("pressure"),
+                            format!("paraboloid peak {}", fmt(peak)),
+                            "a finite peak on a ball block",
+                        ));
+                    }
+                }
+                InitialPressure::Hydrostatic if self.body_force.gravity.is_none() => {
+                    return Err(invalid(
+                        &key("pressure"),
+                        "\"hydrostatic\"".into(),
+                        "a hydrostatic start needs body_force.gravity",
+                    ));
+                }
+                _ => {}
+            }
+            if let Some(dom) = domain {
+                for corner in b.corners() {
+                    let outside = (0..d).any(|a| {
+                        let periodic = dom.periodic.get(a).copied().unwrap_or(false);
+                        !periodic
+                            && (corner[a] < dom.lower[a] - 1e-9 || corner[a] > dom.upper[a] + 1e-9)
+                    });
+                    if outside {
+                        return Err(invalid(
+                            &key(if b.shape == BlockShape::Box {
+                                "upper"
+                            } else {
+                                "center"
+                            }),
+                            format!("{corner:?}"),
+                            "fluid inside [domain]",
+                        ));
+                    }
+                }
+            }
+        }
+        for (k, w) in self.walls.iter().enumerate() {
+            let key = |name: &str| format!("wall[{k}].{name}");
+            match w {
+                Wall::Box { lower, upper, open } => {
+                    point(&key("lower"), lower)?;
+                    point(&key("upper"), upper)?;
+                    if lower.iter().zip(upper).any(|(l, u)| l >= u) {
+                        return Err(invalid(
+                            &key("upper"),
+                            format!("{upper:?}"),
+                            "above `lower` on every axis",
+                        ));
+                    }
+                    if let Some(&a) = open.iter().find(|&&a| a >= d) {
+                        return Err(invalid(
+                            &key("open"),
+                            a.to_string(),
+                            &format!("axes below {d}"),
+                        ));
+                    }
+                    // Every fluid block must sit inside the box, on the closed axes.
+                    for (b, block) in self.fluid.blocks.iter().enumerate() {
+                        for corner in block.corners() {
+                            let overlaps = (0..d).any(|a| {
+                                !open.contains(&a)
+                                    && (corner[a] < lower[a] - 1e-9 || corner[a] > upper[a] + 1e-9)
+                            });
+                            if overlaps {
+                                return Err(invalid(
+                                    &format!("fluid.block[{b}]"),
+                                    format!("{corner:?}"),
+                                    &format!("fluid inside wall[{k}] (it would overlap the wall)"),
+                                ));
+                            }
+                        }
+                    }
+                }
+                Wall::Polyline { points } => {
+                    if d != 2 {
+                        return Err(invalid(&key("kind"), "\"polyline\"".into(), "2D only"));
+                    }
+                    if points.len() < 2 {
+                        return Err(invalid(
+                            &key("points"),
+                            format!("{points:?}"),
+                            "at least two points",
+                        ));
+                    }
+                    for p in points {
+                        point(&key("points"), p)?;
+                    }
+                }
+                Wall::Mesh { file } => {
+                    if d != 3 {
+                        return Err(invalid(&key("kind"), "\"mesh\"".into(), "3D only"));
+                    }
+                    if file.as_os_str().is_empty() {
+                        return Err(invalid(&key("file"), "\"\"".into(), "a file name"));
+                    }
+                }
+            }
+        }
+        if !self.walls.is_empty() && self.boundary == BoundarySection::None {
+            return Err(invalid(
+                "boundary.kind",
+                "\"none\"".into(),
+                "a boundary model for the [[wall]]s (dummy_particles, mirrored_ghosts or \
+                 boundary_integral)",
+            ));
+        }
+        if self.walls.is_empty() && self.boundary != BoundarySection::None {
+            return Err(invalid(
+                "boundary.kind",
+                format!("{:?}", self.boundary),
+                "at least one [[wall]] for this model",
+            ));
+        }
+        for (k, p) in self.probes.iter().enumerate() {
+            point(&format!("probe[{k}].position"), &p.position)?;
+            let valid = !p.name.is_empty()
+                && p.name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !valid {
+                return Err(invalid(
+                    &format!("probe[{k}].name"),
+                    format!("{:?}", p.name),
+                    "a non-empty name of letters, digits, '_' or '-'",
+                ));
+            }
+        }
+        self.estimate().map_err(|e| match e {
+            Error::Invalid {
+                key,
+                value,
+                expected,
+                ..
+            } => Error::Invalid {
+                at: at.of(&key),
+                key,
+                value,
+                expected,
+            },
+            other => other,
+        })?;
+        Ok(())
+    }
+}
+
+fn non_negative<E>(
+    invalid: &impl Fn(&str, String, &str) -> E,
+    path: &str,
+    v: f64,
+) -> Result<(), E> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(path, fmt(v), "zero or a positive number"))
+    }
+}
+
+fn fmt(v: f64) -> String {
+    format!("{v}")
+}
+
+impl FluidBlock {
+    /// The corners of the block's bounding box (box: all `2^D`; ball: the two extreme
+    /// points on each axis).
+    fn corners(&self) -> Vec<Vec<f64>> {
+        match self.shape {
+            BlockShape::Box => {
+                let (Some(lo), Some(up)) = (&self.lower, &self.upper) else {
+                    return Vec::new();
+                };
+                let d = lo.len().min(up.len());
+                (0..1usize << d)
+                    .map(|bits| {
+                        (0..d)
+                            .map(|a| if bits >> a & 1 == 1 { up[a] } else { lo[a] })
+                            .collect()
+                    })
+                    .collect()
+            }
+            BlockShape::Ball => {
+                let (Some(c), Some(r)) = (&self.center, self.radius) else {
+                    return Vec::new();
+                };
+                let mut out = Vec::new();
+                for a in 0..c.len() {
+                    for s in [-1.0, 1.0] {
+                        let mut p = c.clone();
+                        p[a] += s * r;
+                        out.push(p);
+                    }
+                }
+                out
+            }
+        }
+    }
+
+    fn count_estimate(&self, dx: f64, d: usize) -> f64 {
+        match self.shape {
+            BlockShape::Box => match (&self.lower, &self.upper) {
+                (Some(lo), Some(up)) => lo
+                    .iter()
+                    .zip(up)
+                    .take(d)
+                    .map(|(l, u)| ((u - l) / dx).round().max(0.0))
+                    .product(),
+                _ => 0.0,
+            },
+            BlockShape::Ball => {
+                let r = self.radius.unwrap_or(0.0) / dx;
+                if d == 2 {
+                    std::f64::consts::PI * r * r
+                } else {
+                    4.0 / 3.0 * std::f64::consts::PI * r * r * r
+                }
+            }
+        }
+    }
+}
+
+impl Wall {
+    /// Wall area (length in 2D), for the estimate; meshes count as unknown (zero).
+    fn area_estimate(&self, d: usize) -> f64 {
+        match self {
+            Wall::Box { lower, upper, open } => {
+                let ext: Vec<f64> = lower.iter().zip(upper).map(|(l, u)| u - l).collect();
+                (0..d.min(ext.len()))
+                    .filter(|a| !open.contains(a))
+                    .map(|a| {
+                        2.0 * (0..d.min(ext.len()))
+                            .filter(|&b| b != a)
+                            .map(|b| ext[b])
+                            .product::<f64>()
+                    })
+                    .sum()
+            }
+            Wall::Polyline { points } => points
+                .windows(2)
+                .map(|w| {
+                    w[0].iter()
+                        .zip(&w[1])
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .sum(),
+            Wall::Mesh { .. } => 0.0,
+        }
+    }
+}
+
+/// Case text with a byte-offset to line/column map.
+struct LocatedText<'a> {
+    text: &'a str,
+    origin: &'a str,
+}
+
+impl<'a> LocatedText<'a> {
+    fn new(text: &'a str, origin: &'a str) -> Self {
+        LocatedText { text, origin }
+    }
+
+    fn at(&self, span: Option<Range<usize>>) -> Location {
+        let Some(span) = span else {
+            return Location {
+                origin: self.origin.to_owned(),
+                line: None,
+                column: None,
+            };
+        };
+        let start = span.start.min(self.text.len());
+        let before = self.text.get(..start).unwrap_or("");
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        Location {
+            origin: self.origin.to_owned(),
+            line: Some(line),
+            column: Some(column),
+        }
+    }
+}
+
+/// Finds the line of a dotted key path (`fluid.block[1].upper`) in the parsed document.
+struct Locator<'a> {
+    text: &'a LocatedText<'a>,
+    doc: &'a Document<String>,
+}
+
+impl Locator<'_> {
+    fn of(&self, path: &str) -> Location {
+        let mut item: &Item = self.doc.as_item();
+        let mut span = None;
+        for segment in path.split('.') {
+            let (name, index) = match segment.split_once('[') {
+                Some((n, rest)) => (n, rest.trim_end_matches(']').parse::<usize>().ok()),
+                None => (segment, None),
+            };
+            let Some(next) = item.get(name) else { break };
+            item = next;
+            span = item.span().or(span);
+            if let Some(i) = index {
+                let Some(next) = item.get(i) else { break };
+                item = next;
+                span = item.span().or(span);
+            }
+        }
+        self.text.at(span)
+    }
+}
+
+/// Applies `key=value` overrides to case text.
+fn apply_overrides(text: &str, origin: &str, overrides: &[String]) -> Result<String, Error> {
+    if overrides.is_empty() {
+        return Ok(text.to_owned());
+    }
+    let located = LocatedText::new(text, origin);
+    let mut doc: DocumentMut = text
+        .parse()
+        .map_err(|e: toml_edit::TomlError| Error::Syntax {
+            at: located.at(e.span()),
+            message: e.message().to_owned(),
+        })?;
+    for assignment in overrides {
+        let refuse = |reason: &str| Error::Override {
+            assignment: assignment.clone(),
+            reason: reason.to_owned(),
+        };
+        let (key, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| refuse("expected key=value"))?;
+        let (key, value) = (key.trim(), value.trim());
+        let value: toml_edit::Value = value
+            .parse()
+            .unwrap_or_else(|_| toml_edit::Value::from(value));
+        let segments: Vec<&str> = key.split('.').collect();
+        if segments.iter().any(|s| s.is_empty()) {
+            return Err(refuse("empty key segment"));
+        }
+        let mut table = doc.as_table_mut() as &mut dyn toml_edit::TableLike;
+        for segment in &segments[..segments.len() - 1] {
+            let entry = table
+                .entry(segment)
+                .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
+            table = entry
+                .as_table_like_mut()
+                .ok_or_else(|| refuse(&format!("`{segment}` is not a table")))?;
+        }
+        let last = segments[segments.len() - 1];
+        table.insert(last, toml_edit::Item::Value(value));
+    }
+    Ok(doc.to_string())
+}

@@ -1,0 +1,28 @@
+//! Input and output for SPH runs: TOML case files, ParaView output (VTU frames indexed by a
+//! PVD series), CSV time series, PLY points, and versioned checkpoints.
+//!
+//! Every writer writes to a temporary name beside its target and renames it into place,
+//! so a reader (or a run stopped mid-write) never sees a torn file.
+
+mod case;
+mod error;
+
+pub use case::{
+    BlockShape, BodyForceSection, BoundarySection, Case, DensityKind, DomainSection, EosKind,
+    EosSection, Estimate, FilterKind, FilterSection, FluidBlock, FluidSection, FormulationSection,
+    FrameFormat, GhostPressureKind, InitialPressure, IntegratorKind, KernelKind, KernelSection,
+    MAX_PARTICLES, NeighborKind, NeighborSection, OutputSection, Precision, Probe,
+    SimulationSection, SlipKind, TimeSection, ViscositySection, Wall,
+};
+pub use error::{Error, Location};
+mod checkpoint;
+mod ply;
+mod points;
+mod series;
+mod vtk;
+
+pub use checkpoint::{Checkpoint, CheckpointHeader, FORMAT_VERSION, OutputState, read_header};
+pub use ply::write_ply;
+pub use points::{PointCloud, pad, write_atomic};
+pub use series::Series;
+pub use vtk::{PvdEntry, PvdSeries, write_vtu};
