@@ -1,1 +1,276 @@
-fn main() {}
+//! `sph`: run, check and restart SPH cases.
+//!
+//! ```text
+//! sph run CASE.toml [--out DIR] [--set key=value ...] [--threads N] [--quiet] [--force]
+//! sph check CASE.toml [--set key=value ...]
+//! sph restart CHECKPOINT [--until T] [--out DIR] [--threads N] [--quiet]
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::{Parser, Subcommand};
+use sph_cli::run::{RunOptions, Summary};
+use sph_cli::{CliError, bytes, check_memory, driver, plan, run};
+use sph_io::Case;
+
+/// Smoothed-particle hydrodynamics from case files.
+#[derive(Parser, Debug)]
+#[command(name = "sph", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a case: progress on stderr, frames, series and a checkpoint in the output
+    /// directory, a summary at the end.
+    Run {
+        /// The case file.
+        case: PathBuf,
+        /// Output directory (default: out/<case name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a case key, e.g. `--set fluid.dx=0.02` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Worker threads (default: all cores); results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar and no summary.
+        #[arg(long)]
+        quiet: bool,
+        /// Run even if the memory estimate exceeds the available memory.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Validate a case and print what it would run, without running it.
+    Check {
+        /// The case file.
+        case: PathBuf,
+        /// Override a case key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Continue a run from its checkpoint.
+    Restart {
+        /// The checkpoint file (checkpoint.sphc in a run's output directory).
+        checkpoint: PathBuf,
+        /// Simulated time to run to (default: the case's end time).
+        #[arg(long)]
+        until: Option<f64>,
+        /// Output directory (default: the checkpoint's directory).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar and no summary.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match execute(cli.command) {
+        Ok(Some(summary)) if summary.interrupted => ExitCode::from(130),
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sph: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn threads(n: Option<usize>) -> Result<(), CliError> {
+    if let Some(n) = n {
+        if n == 0 {
+            return Err(CliError::Setup("--threads must be at least 1".into()));
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| CliError::Setup(format!("thread pool: {e}")))?;
+    }
+    Ok(())
+}
+
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // A second Ctrl-C while the final frame and checkpoint are written kills the process
+    // the usual way; the writers' rename keeps every file whole.
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nsph: stopping after this step (frame and checkpoint follow)");
+    });
+    stop
+}
+
+fn execute(command: Command) -> Result<Option<Summary>, CliError> {
+    match command {
+        Command::Run {
+            case,
+            out,
+            set,
+            threads: n,
+            quiet,
+            force,
+        } => {
+            threads(n)?;
+            let (parsed, text) = read_case(&case, &set)?;
+            check_memory(&parsed, force)?;
+            let out = out.unwrap_or_else(|| default_out(&case));
+            sph_cli::run::prepare_output(&out)?;
+            let mut sim = driver::build(&parsed)?;
+            let options = RunOptions {
+                out_dir: out,
+                until: None,
+                progress: !quiet,
+                stop: stop_flag(),
+            };
+            let summary = run::run(sim.as_mut(), &parsed, &text, None, &options)?;
+            if !quiet {
+                print_summary(&case, &parsed, &summary, &options.out_dir);
+            }
+            Ok(Some(summary))
+        }
+        Command::Check { case, set } => {
+            let (parsed, _) = read_case(&case, &set)?;
+            print_plan(&case, &parsed)?;
+            Ok(None)
+        }
+        Command::Restart {
+            checkpoint,
+            until,
+            out,
+            threads: n,
+            quiet,
+        } => {
+            threads(n)?;
+            let header = sph_io::read_header(&checkpoint)?;
+            let origin = format!("{} (case text)", checkpoint.display());
+            let mut parsed = Case::parse(&header.case_text, &origin)?;
+            parsed.base_dir = PathBuf::from(&header.case_dir);
+            let out = out.unwrap_or_else(|| {
+                checkpoint
+                    .parent()
+                    .map(Path::to_path_buf)
+                    .unwrap_or_else(|| PathBuf::from("."))
+            });
+            let mut sim = driver::build(&parsed)?;
+            let resume = sim.restore(&checkpoint)?;
+            let options = RunOptions {
+                out_dir: out,
+                until,
+                progress: !quiet,
+                stop: stop_flag(),
+            };
+            let summary = run::run(
+                sim.as_mut(),
+                &parsed,
+                &header.case_text,
+                Some(resume),
+                &options,
+            )?;
+            if !quiet {
+                print_summary(&checkpoint, &parsed, &summary, &options.out_dir);
+            }
+            Ok(Some(summary))
+        }
+    }
+}
+
+/// Reads a case with overrides; returns it and its effective text (for checkpoints).
+fn read_case(path: &Path, set: &[String]) -> Result<(Case, String), CliError> {
+    let case = Case::read_with(path, set)?;
+    let text = std::fs::read_to_string(path).map_err(|e| sph_io::Error::file(path, e))?;
+    let text = sph_io::apply_overrides(&text, &path.display().to_string(), set)?;
+    Ok((case, text))
+}
+
+fn default_out(case: &Path) -> PathBuf {
+    let stem = case
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "run".into());
+    PathBuf::from("out").join(stem)
+}
+
+fn describe(case: &Case) -> String {
+    format!(
+        "{}D {:?}, {:?} + {:?} + {:?}",
+        case.simulation.dimension,
+        case.simulation.precision,
+        case.formulation,
+        case.kernel.kind,
+        case.boundary
+    )
+}
+
+fn print_plan(path: &Path, case: &Case) -> Result<(), CliError> {
+    let e = case.estimate()?;
+    println!("{}: {}", path.display(), describe(case));
+    println!(
+        "  estimate: {} fluid particles, {} boundary points, {} neighbours each, {} of memory{}",
+        e.fluid_particles,
+        e.boundary_points,
+        e.neighbours_per_particle,
+        bytes(e.memory_bytes),
+        sph_cli::available_memory()
+            .map(|a| format!(" ({} available)", bytes(a)))
+            .unwrap_or_default()
+    );
+    check_memory(case, false)?;
+    let p = plan(case)?;
+    println!(
+        "  built: {} fluid particles, {} boundary contributors; c0 = {:.4} m/s, first dt = {:.3e} s, \
+         about {:.0} steps to t = {} s",
+        p.fluid_particles,
+        p.boundary_points,
+        p.sound_speed,
+        p.first_dt,
+        p.steps_estimate,
+        case.simulation.end_time
+    );
+    println!(
+        "  output: a frame every {} s ({:?}), series every {} steps, {} probes",
+        case.frame_interval(),
+        case.output.formats,
+        case.output.series_every,
+        case.probes.len()
+    );
+    Ok(())
+}
+
+fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
+    println!(
+        "{}: {}{}",
+        path.display(),
+        describe(case),
+        if s.interrupted { " (interrupted)" } else { "" }
+    );
+    println!(
+        "  {} steps to t = {:.6} s in {:.1} s: {:.0} ns per particle-step ({} fluid, {} boundary)",
+        s.steps, s.time, s.wall_seconds, s.ns_per_particle_step, s.particles, s.boundary_points
+    );
+    println!(
+        "  mass drift {:.1e}, momentum drift {:.2e} (of M v_max), max density error {:.3} %",
+        s.mass_drift,
+        s.momentum_drift,
+        100.0 * s.max_density_error
+    );
+    println!(
+        "  wrote {} frames to {}, {}; checkpoint {}",
+        s.frames,
+        out.join("particles.pvd").display(),
+        out.join("series.csv").display(),
+        s.checkpoint.display()
+    );
+}

@@ -1298,8 +1298,9 @@ impl Locator<'_> {
     }
 }
 
-/// Applies `key=value` overrides to case text.
-fn apply_overrides(text: &str, origin: &str, overrides: &[String]) -> Result<String, Error> {
+/// Applies `key=value` overrides to case text (values in TOML syntax, a bare word taken as
+/// a string); returns the edited text.
+pub fn apply_overrides(text: &str, origin: &str, overrides: &[String]) -> Result<String, Error> {
     if overrides.is_empty() {
         return Ok(text.to_owned());
     }

@@ -9,7 +9,8 @@
 //! dimension    u8       2 or 3
 //! reserved     u16      0
 //! length       u64      payload bytes
-//! payload      case text (u64 length + UTF-8), output state, simulation state
+//! payload      case text and case directory (u64 length + UTF-8 each), output state,
+//!              simulation state
 //! checksum     u64      FNV-1a of the payload
 //! ```
 //!
@@ -47,6 +48,8 @@ pub struct OutputState {
 pub struct Checkpoint<R: Real, const D: usize> {
     /// The case text, with any overrides applied.
     pub case_text: String,
+    /// The directory the case's relative paths (mesh files) are resolved from.
+    pub case_dir: String,
     /// The output state.
     pub output: OutputState,
     /// The simulation state.
@@ -63,6 +66,8 @@ pub struct CheckpointHeader {
     pub dimension: u8,
     /// The case text.
     pub case_text: String,
+    /// The directory of the case's relative paths.
+    pub case_dir: String,
 }
 
 impl<R: Real, const D: usize> Checkpoint<R, D> {
@@ -70,6 +75,7 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
     pub fn write(&self, path: &Path) -> Result<(), Error> {
         let mut payload = Encoder::default();
         payload.bytes(self.case_text.as_bytes());
+        payload.bytes(self.case_dir.as_bytes());
         let out = &self.output;
         payload.u64(out.frame_times.len() as u64);
         for &t in &out.frame_times {
@@ -140,7 +146,7 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
                 std::mem::size_of::<R>()
             )));
         }
-        let case_text = header.case_text;
+        let (case_text, case_dir) = (header.case_text, header.case_dir);
         let frames = d.len(8)?;
         let frame_times = (0..frames).map(|_| d.f64()).collect::<Result<_, _>>()?;
         let boundary_part = d.u8()? == 1;
@@ -180,6 +186,7 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
         let particles = Particles::new(x, v, m, rho, h)?.with_pressure(p)?;
         Ok(Checkpoint {
             case_text,
+            case_dir,
             output,
             state: SimulationState {
                 particles,
@@ -238,11 +245,14 @@ fn open<'a>(path: &'a Path, bytes: &'a [u8]) -> Result<(CheckpointHeader, Decode
     };
     let case_text =
         String::from_utf8(d.bytes()?.to_vec()).map_err(|_| bad("the case text is not UTF-8"))?;
+    let case_dir = String::from_utf8(d.bytes()?.to_vec())
+        .map_err(|_| bad("the case directory is not UTF-8"))?;
     Ok((
         CheckpointHeader {
             precision,
             dimension,
             case_text,
+            case_dir,
         },
         d,
     ))

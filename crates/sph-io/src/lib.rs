@@ -8,7 +8,7 @@ mod case;
 mod error;
 
 pub use case::{
-    BlockShape, BodyForceSection, BoundarySection, Case, DensityKind, DomainSection, EosKind,
+    BlockShape, BodyForceSection, apply_overrides, BoundarySection, Case, DensityKind, DomainSection, EosKind,
     EosSection, Estimate, FilterKind, FilterSection, FluidBlock, FluidSection, FormulationSection,
     FrameFormat, GhostPressureKind, InitialPressure, IntegratorKind, KernelKind, KernelSection,
     MAX_PARTICLES, NeighborKind, NeighborSection, OutputSection, Precision, Probe,
@@ -16,12 +16,14 @@ pub use case::{
 };
 pub use error::{Error, Location};
 mod checkpoint;
+mod mesh;
 mod ply;
 mod points;
 mod series;
 mod vtk;
 
 pub use checkpoint::{Checkpoint, CheckpointHeader, FORMAT_VERSION, OutputState, read_header};
+pub use mesh::{ObjMesh, parse_obj, read_obj};
 pub use ply::write_ply;
 pub use points::{PointCloud, pad, write_atomic};
 pub use series::Series;

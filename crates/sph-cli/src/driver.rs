@@ -1,0 +1,268 @@
+//! Dispatch once at start-up: the case picks dimension, precision, kernel and formulation,
+//! and [`build`] returns the monomorphised simulation behind the object-safe [`Driver`]
+//! interface the run loop uses between steps.
+
+use std::path::Path;
+
+use sph_core::operators::ArtificialViscosity;
+use sph_core::{BoundaryModel, EquationOfState, Kernel, Real};
+use sph_io::{Case, Checkpoint, DensityKind, FormulationSection, KernelKind, OutputState, PointCloud, Precision, ViscositySection};
+use sph_kernels::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4};
+use sph_schemes::{DeltaSph, Formulation, RiemannSph, Simulation, SimulationBuilder, Viscosity, Wcsph};
+
+use crate::setup::{self, AnyBoundary, AnyFinder, Dim, WallGeometry};
+use crate::CliError;
+
+/// Global quantities of a state, dimension-free.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Globals {
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time.
+    pub time: f64,
+    /// Last step size.
+    pub dt: f64,
+    /// `max |rho/rho0 - 1|`.
+    pub max_density_error: f64,
+    /// Kinetic energy.
+    pub kinetic_energy: f64,
+    /// Internal (EOS) energy.
+    pub internal_energy: f64,
+    /// Linear momentum, padded to 3 components.
+    pub linear_momentum: [f64; 3],
+    /// Angular momentum.
+    pub angular_momentum: [f64; 3],
+    /// Total mass.
+    pub mass: f64,
+    /// Largest fluid coordinate along axis 0 (the surge front of a dam break).
+    pub front: f64,
+}
+
+/// What the run loop needs of a simulation, whatever its type parameters.
+pub trait Driver {
+    /// The dimension.
+    fn dimension(&self) -> usize;
+    /// Fluid particle count.
+    fn fluid_count(&self) -> usize;
+    /// Boundary contributor count (after the last evaluation).
+    fn boundary_count(&self) -> usize;
+    /// One controlled step, shortened to land on `end`.
+    fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error>;
+    /// The global quantities now.
+    fn globals(&self) -> Globals;
+    /// The step size the control would take now.
+    fn next_dt(&mut self) -> Result<f64, sph_schemes::Error>;
+    /// The fluid as a point cloud.
+    fn fluid_cloud(&self) -> PointCloud;
+    /// The boundary contributors as a point cloud (none for integral neglect).
+    fn boundary_cloud(&self) -> Option<PointCloud>;
+    /// Shepard-interpolated pressure at each probe point (NaN where no fluid is near).
+    fn probe_pressures(&self, points: &[Vec<f64>]) -> Vec<f64>;
+    /// Writes a checkpoint.
+    fn write_checkpoint(
+        &self,
+        path: &Path,
+        case_text: &str,
+        case_dir: &str,
+        output: &OutputState,
+    ) -> Result<(), sph_io::Error>;
+    /// Continues from a checkpoint; returns its output state.
+    fn restore(&mut self, path: &Path) -> Result<OutputState, CliError>;
+}
+
+type CaseSimulation<R, const D: usize, F, K> = Simulation<R, D, F, K, AnyFinder<R, D>, AnyBoundary<R, D>>;
+
+struct Typed<R: Real, const D: usize, F, K> {
+    sim: CaseSimulation<R, D, F, K>,
+    support: f64,
+}
+
+impl<R: Real, const D: usize, F, K> Driver for Typed<R, D, F, K>
+where
+    F: Formulation<R, D>,
+    K: Kernel<R, D>,
+{
+    fn dimension(&self) -> usize {
+        D
+    }
+    fn fluid_count(&self) -> usize {
+        self.sim.particles().len()
+    }
+    fn boundary_count(&self) -> usize {
+        self.sim.boundary().positions().len()
+    }
+    fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error> {
+        let s = self.sim.step_towards(R::of(end))?;
+        let mut g = self.globals();
+        g.dt = s.dt;
+        Ok(g)
+    }
+    fn globals(&self) -> Globals {
+        let s = self.sim.stats();
+        let p = self.sim.particles();
+        Globals {
+            step: s.step,
+            time: s.time,
+            dt: 0.0,
+            max_density_error: s.max_density_error,
+            kinetic_energy: s.kinetic_energy,
+            internal_energy: s.internal_energy,
+            linear_momentum: std::array::from_fn(|k| if k < D { s.linear_momentum[k] } else { 0.0 }),
+            angular_momentum: s.angular_momentum,
+            mass: p.m().iter().map(|m| m.to_f64()).sum(),
+            front: p.x().iter().map(|x| x[0].to_f64()).fold(f64::MIN, f64::max),
+        }
+    }
+    fn next_dt(&mut self) -> Result<f64, sph_schemes::Error> {
+        Ok(self.sim.next_dt()?.to_f64())
+    }
+    fn fluid_cloud(&self) -> PointCloud {
+        PointCloud::from_particles(self.sim.particles(), self.sim.original_indices())
+    }
+    fn boundary_cloud(&self) -> Option<PointCloud> {
+        let c = self.sim.boundary().contributors();
+        if c.is_empty() {
+            return None;
+        }
+        let scalar = |s: &[R]| s.iter().map(|v| v.to_f64()).collect::<Vec<f64>>();
+        let mut vectors = vec![("velocity".to_owned(), c.v.iter().map(sph_io::pad).collect())];
+        if !c.normal.is_empty() {
+            vectors.push(("normal".to_owned(), c.normal.iter().map(sph_io::pad).collect()));
+        }
+        Some(PointCloud {
+            points: c.x.iter().map(sph_io::pad).collect(),
+            scalars: vec![
+                ("density".into(), scalar(c.rho)),
+                ("pressure".into(), scalar(c.p)),
+                ("measure".into(), scalar(c.measure)),
+            ],
+            vectors,
+            integers: Vec::new(),
+        })
+    }
+    fn probe_pressures(&self, points: &[Vec<f64>]) -> Vec<f64> {
+        let p = self.sim.particles();
+        let kernel = K::default();
+        points
+            .iter()
+            .map(|q| {
+                let (mut num, mut den) = (0.0, 0.0);
+                for i in 0..p.len() {
+                    let r: f64 = (0..D)
+                        .map(|k| (p.x()[i][k].to_f64() - q[k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    if r >= self.support {
+                        continue;
+                    }
+                    let w = kernel.w(R::of(r), p.h(i)).to_f64();
+                    let v = (p.m()[i] / p.rho()[i]).to_f64();
+                    num += v * w * p.p()[i].to_f64();
+                    den += v * w;
+                }
+                if den > 0.0 { num / den } else { f64::NAN }
+            })
+            .collect()
+    }
+    fn write_checkpoint(
+        &self,
+        path: &Path,
+        case_text: &str,
+        case_dir: &str,
+        output: &OutputState,
+    ) -> Result<(), sph_io::Error> {
+        Checkpoint {
+            case_text: case_text.to_owned(),
+            case_dir: case_dir.to_owned(),
+            output: output.clone(),
+            state: self.sim.state(),
+        }
+        .write(path)
+    }
+    fn restore(&mut self, path: &Path) -> Result<OutputState, CliError> {
+        let c = Checkpoint::<R, D>::read(path)?;
+        self.sim.restore(c.state)?;
+        Ok(c.output)
+    }
+}
+
+/// Builds the simulation a case describes.
+pub fn build(case: &Case) -> Result<Box<dyn Driver>, CliError> {
+    match (case.simulation.dimension, case.simulation.precision) {
+        (2, Precision::F64) => with_kernel::<f64, 2>(case),
+        (2, Precision::F32) => with_kernel::<f32, 2>(case),
+        (3, Precision::F64) => with_kernel::<f64, 3>(case),
+        (3, Precision::F32) => with_kernel::<f32, 3>(case),
+        (d, _) => Err(CliError::Setup(format!("dimension {d} is not supported"))),
+    }
+}
+
+fn with_kernel<R: Real, const D: usize>(case: &Case) -> Result<Box<dyn Driver>, CliError>
+where
+    Dim: WallGeometry<R, D>,
+{
+    match case.kernel.kind {
+        KernelKind::CubicSpline => with_formulation::<R, D, CubicSpline>(case),
+        KernelKind::QuinticSpline => with_formulation::<R, D, QuinticSpline>(case),
+        KernelKind::WendlandC2 => with_formulation::<R, D, WendlandC2>(case),
+        KernelKind::WendlandC4 => with_formulation::<R, D, WendlandC4>(case),
+    }
+}
+
+fn with_formulation<R: Real, const D: usize, K: Kernel<R, D> + 'static>(
+    case: &Case,
+) -> Result<Box<dyn Driver>, CliError>
+where
+    Dim: WallGeometry<R, D>,
+{
+    match case.formulation {
+        FormulationSection::Wcsph { density, viscosity } => {
+            let viscosity = match viscosity {
+                ViscositySection::None => Viscosity::None,
+                ViscositySection::Artificial { alpha, beta } => {
+                    Viscosity::Artificial(ArtificialViscosity::new(R::of(alpha), R::of(beta)))
+                }
+                ViscositySection::Morris { mu } => Viscosity::Morris { mu: R::of(mu) },
+            };
+            let f = Wcsph::new(viscosity);
+            let f = match density {
+                DensityKind::Continuity => f,
+                DensityKind::Summation => f.with_summation_density(),
+            };
+            assemble::<R, D, _, K>(case, f)
+        }
+        FormulationSection::DeltaSph { delta, alpha } => {
+            assemble::<R, D, _, K>(case, DeltaSph::with_delta(R::of(delta), R::of(alpha))?)
+        }
+        FormulationSection::RiemannSph { eta } => {
+            assemble::<R, D, _, K>(case, RiemannSph::with_limiter(R::of(eta))?)
+        }
+    }
+}
+
+fn assemble<R: Real, const D: usize, F: Formulation<R, D> + 'static, K: Kernel<R, D> + 'static>(
+    case: &Case,
+    formulation: F,
+) -> Result<Box<dyn Driver>, CliError>
+where
+    Dim: WallGeometry<R, D>,
+{
+    let kernel = K::default();
+    let eos: EquationOfState<R> = setup::equation_of_state(case)?;
+    let particles = setup::fluid_particles::<R, D>(case, &eos)?;
+    let support = kernel.support_radius(R::of(case.kernel.h_over_dx * case.fluid.dx)).to_f64();
+    let domain = setup::domain::<R, D>(case)?;
+    let boundary = setup::boundary::<R, D>(case, support)?;
+    let mut builder = SimulationBuilder::new(particles, formulation, eos)
+        .kernel(kernel)
+        .finder(AnyFinder::new(case.neighbors.kind, domain))
+        .boundary(boundary)
+        .body_force(setup::body_force::<R, D>(case))
+        .integrator(setup::integrator(case))
+        .time_step(setup::time_step::<R>(case));
+    if let Some((filter, every)) = setup::density_filter(case) {
+        builder = builder.density_filter(filter, every);
+    }
+    let sim = builder.build()?;
+    Ok(Box::new(Typed { sim, support }))
+}

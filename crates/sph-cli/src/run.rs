@@ -1,0 +1,361 @@
+//! The run loop: steps a [`Driver`] to the end time, landing on every frame time, writing
+//! frames (VTU + PVD, PLY), the CSV series and checkpoints, showing progress, and stopping
+//! cleanly on request.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use sph_io::{Case, FrameFormat, OutputState, PvdEntry, PvdSeries, Series};
+
+use crate::CliError;
+use crate::driver::{Driver, Globals};
+
+/// How a run is carried out.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// The output directory.
+    pub out_dir: PathBuf,
+    /// Simulated time to stop at (default: the case's end time).
+    pub until: Option<f64>,
+    /// Show a progress bar on standard error.
+    pub progress: bool,
+    /// Set to stop after the current step (Ctrl-C).
+    pub stop: Arc<AtomicBool>,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    /// Steps taken in this run.
+    pub steps: u64,
+    /// Simulated time reached.
+    pub time: f64,
+    /// Fluid particles.
+    pub particles: usize,
+    /// Boundary contributors.
+    pub boundary_points: usize,
+    /// Wall-clock seconds of the stepping (output included).
+    pub wall_seconds: f64,
+    /// Wall-clock nanoseconds per particle and step.
+    pub ns_per_particle_step: f64,
+    /// Relative change of the total mass over the run.
+    pub mass_drift: f64,
+    /// Change of the linear momentum, relative to `M sqrt(2 E_k,max / M)`.
+    pub momentum_drift: f64,
+    /// Largest `max |rho/rho0 - 1|` over the steps.
+    pub max_density_error: f64,
+    /// Frames written in this run.
+    pub frames: usize,
+    /// Whether the run was stopped before the end (Ctrl-C).
+    pub interrupted: bool,
+    /// The final checkpoint.
+    pub checkpoint: PathBuf,
+}
+
+/// The file names of a run's output directory.
+pub struct Layout {
+    /// The directory.
+    pub dir: PathBuf,
+}
+
+impl Layout {
+    /// The PVD index.
+    pub fn pvd(&self) -> PathBuf {
+        self.dir.join("particles.pvd")
+    }
+    /// The CSV series.
+    pub fn series(&self) -> PathBuf {
+        self.dir.join("series.csv")
+    }
+    /// The checkpoint.
+    pub fn checkpoint(&self) -> PathBuf {
+        self.dir.join("checkpoint.sphc")
+    }
+    /// Frame `k` of `part` in `ext`, relative to the directory.
+    pub fn frame(&self, part: &str, k: usize, ext: &str) -> PathBuf {
+        PathBuf::from("frames").join(format!("{part}_{k:06}.{ext}"))
+    }
+}
+
+/// Checks that `dir` can be created and written, before any work is done.
+pub fn prepare_output(dir: &Path) -> Result<(), CliError> {
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).map_err(|e| CliError::Io(sph_io::Error::file(&frames, e)))?;
+    let probe = dir.join(".sph-write-test");
+    std::fs::write(&probe, b"ok").map_err(|e| CliError::Io(sph_io::Error::file(&probe, e)))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+fn series_header(case: &Case) -> Vec<String> {
+    let axes = ["x", "y", "z"];
+    let d = case.simulation.dimension;
+    let mut h: Vec<String> = ["step", "time", "dt", "kinetic_energy", "internal_energy", "mass"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    h.extend(axes[..d].iter().map(|a| format!("momentum_{a}")));
+    if d == 2 {
+        h.push("angular_momentum_z".into());
+    } else {
+        h.extend(axes.iter().map(|a| format!("angular_momentum_{a}")));
+    }
+    h.push("max_density_error".into());
+    h.push("front_x".into());
+    h.extend(case.probes.iter().map(|p| format!("p_{}", p.name)));
+    h
+}
+
+fn series_row(case: &Case, g: &Globals, probes: &[f64]) -> Vec<f64> {
+    let d = case.simulation.dimension;
+    let mut row = vec![g.time, g.dt, g.kinetic_energy, g.internal_energy, g.mass];
+    row.extend(&g.linear_momentum[..d]);
+    if d == 2 {
+        row.push(g.angular_momentum[2]);
+    } else {
+        row.extend(&g.angular_momentum);
+    }
+    row.push(g.max_density_error);
+    row.push(g.front);
+    row.extend(probes);
+    row
+}
+
+struct Output<'a> {
+    case: &'a Case,
+    case_text: &'a str,
+    layout: Layout,
+    state: OutputState,
+    pvd: PvdSeries,
+    series: Option<Series>,
+    probe_points: Vec<Vec<f64>>,
+    frames_written: usize,
+}
+
+impl Output<'_> {
+    fn frame(&mut self, driver: &dyn Driver, time: f64) -> Result<(), CliError> {
+        let k = self.state.frame_times.len();
+        let fluid = driver.fluid_cloud();
+        let boundary = driver.boundary_cloud();
+        for format in &self.case.output.formats {
+            match format {
+                FrameFormat::Vtu => {
+                    let file = self.layout.frame("fluid", k, "vtu");
+                    sph_io::write_vtu(&self.layout.dir.join(&file), &fluid)?;
+                    self.pvd.entries.push(PvdEntry { time, part: 0, file });
+                    if let Some(b) = &boundary {
+                        let file = self.layout.frame("boundary", k, "vtu");
+                        sph_io::write_vtu(&self.layout.dir.join(&file), b)?;
+                        self.pvd.entries.push(PvdEntry { time, part: 1, file });
+                    }
+                    self.pvd.write(&self.layout.pvd())?;
+                }
+                FrameFormat::Ply => {
+                    let file = self.layout.frame("fluid", k, "ply");
+                    sph_io::write_ply(&self.layout.dir.join(file), &fluid)?;
+                }
+            }
+        }
+        self.state.frame_times.push(time);
+        self.state.boundary_part = boundary.is_some();
+        self.frames_written += 1;
+        if let Some(s) = &self.series {
+            s.flush()?;
+        }
+        Ok(())
+    }
+
+    fn row(&mut self, driver: &dyn Driver, g: &Globals) -> Result<(), CliError> {
+        if let Some(series) = &mut self.series {
+            let probes = driver.probe_pressures(&self.probe_points);
+            series.push(g.step, &series_row(self.case, g, &probes)[..])?;
+        }
+        Ok(())
+    }
+
+    fn checkpoint(&self, driver: &dyn Driver) -> Result<(), CliError> {
+        let dir = self.case.base_dir.canonicalize().unwrap_or_else(|_| self.case.base_dir.clone());
+        let dir = dir.to_string_lossy();
+        driver.write_checkpoint(&self.layout.checkpoint(), self.case_text, &dir, &self.state)?;
+        if let Some(s) = &self.series {
+            s.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Rebuilds the PVD index of the frames a checkpoint says were written.
+    fn rebuild_pvd(&mut self) {
+        let vtu = self.case.output.formats.contains(&FrameFormat::Vtu);
+        if !vtu {
+            return;
+        }
+        for (k, &time) in self.state.frame_times.iter().enumerate() {
+            let file = self.layout.frame("fluid", k, "vtu");
+            self.pvd.entries.push(PvdEntry { time, part: 0, file });
+            if self.state.boundary_part {
+                let file = self.layout.frame("boundary", k, "vtu");
+                self.pvd.entries.push(PvdEntry { time, part: 1, file });
+            }
+        }
+    }
+}
+
+/// Runs `driver` (built from `case`, whose effective text is `case_text`) to the end
+/// time. `resume` is the output state of the checkpoint it was restored from, if any.
+pub fn run(
+    driver: &mut dyn Driver,
+    case: &Case,
+    case_text: &str,
+    resume: Option<OutputState>,
+    options: &RunOptions,
+) -> Result<Summary, CliError> {
+    prepare_output(&options.out_dir)?;
+    let layout = Layout {
+        dir: options.out_dir.clone(),
+    };
+    let end = options.until.unwrap_or(case.simulation.end_time);
+    let start = driver.globals();
+    let series = if case.output.series_every == 0 {
+        None
+    } else if resume.is_some() {
+        Some(Series::resume(&layout.series(), series_header(case), start.step)?)
+    } else {
+        Some(Series::new(&layout.series(), series_header(case)))
+    };
+    let resumed = resume.is_some();
+    let mut out = Output {
+        case,
+        case_text,
+        layout,
+        state: resume.unwrap_or_default(),
+        pvd: PvdSeries::default(),
+        series,
+        probe_points: case.probes.iter().map(|p| p.position.clone()).collect(),
+        frames_written: 0,
+    };
+    let every = case.frame_interval();
+    let checkpoint_every = case.output.checkpoint_every;
+    if resumed {
+        out.rebuild_pvd();
+    } else {
+        out.row(driver, &start)?;
+        out.frame(driver, start.time)?;
+        out.state.next_checkpoint = checkpoint_every;
+    }
+    // Frame k lands on k * every exactly: the step before it is shortened.
+    let mut next_frame = (out.state.frame_times.len() as f64) * every;
+    let bar = progress_bar(options.progress, start.time, end);
+    let clock = Instant::now();
+    let (mut steps, mut max_density_error) = (0u64, start.max_density_error);
+    let mut last = start;
+    let mut interrupted = false;
+    let mut last_draw = Instant::now();
+    while last.time < end {
+        let target = next_frame.min(end);
+        let g = match driver.step_towards(target) {
+            Ok(g) => g,
+            Err(e) => {
+                // Keep what was written: the series up to the failing step, the frames.
+                if let Some(s) = &out.series {
+                    s.flush()?;
+                }
+                bar.abandon();
+                return Err(CliError::Scheme(e));
+            }
+        };
+        steps += 1;
+        max_density_error = max_density_error.max(g.max_density_error);
+        if g.step.is_multiple_of(case.output.series_every.max(1)) {
+            out.row(driver, &g)?;
+        }
+        if g.time >= next_frame {
+            out.frame(driver, g.time)?;
+            next_frame = out.state.frame_times.len() as f64 * every;
+        }
+        if let Some(due) = out.state.next_checkpoint
+            && g.time >= due
+        {
+            out.state.next_checkpoint = Some(due + checkpoint_every.unwrap_or(f64::INFINITY));
+            out.checkpoint(driver)?;
+        }
+        last = g;
+        if last_draw.elapsed().as_millis() >= 100 {
+            last_draw = Instant::now();
+            draw(&bar, &last, start.time, end, steps, clock.elapsed().as_secs_f64());
+        }
+        if options.stop.load(Ordering::SeqCst) {
+            interrupted = true;
+            break;
+        }
+    }
+    if interrupted && out.state.frame_times.last() != Some(&last.time) {
+        out.frame(driver, last.time)?;
+    }
+    out.checkpoint(driver)?;
+    bar.finish_and_clear();
+    let wall = clock.elapsed().as_secs_f64();
+    let n = driver.fluid_count();
+    let scale = (2.0 * last.kinetic_energy.max(start.kinetic_energy).max(f64::MIN_POSITIVE) * start.mass).sqrt();
+    let dp: f64 = (0..3)
+        .map(|k| (last.linear_momentum[k] - start.linear_momentum[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    Ok(Summary {
+        steps,
+        time: last.time,
+        particles: n,
+        boundary_points: driver.boundary_count(),
+        wall_seconds: wall,
+        ns_per_particle_step: if steps > 0 { wall * 1e9 / (steps as f64 * n as f64) } else { 0.0 },
+        mass_drift: (last.mass - start.mass) / start.mass,
+        momentum_drift: dp / scale,
+        max_density_error,
+        frames: out.frames_written,
+        interrupted,
+        checkpoint: out.layout.checkpoint(),
+    })
+}
+
+fn progress_bar(enabled: bool, start: f64, end: f64) -> ProgressBar {
+    if !enabled {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr_with_hz(10));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30.cyan/blue} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(((start / end) * 1000.0) as u64);
+    bar
+}
+
+fn draw(bar: &ProgressBar, g: &Globals, start: f64, end: f64, steps: u64, wall: f64) {
+    let fraction = ((g.time - start) / (end - start)).clamp(0.0, 1.0);
+    let rate = steps as f64 / wall.max(1e-9);
+    let left = if fraction > 0.0 { wall * (1.0 - fraction) / fraction } else { f64::NAN };
+    bar.set_position((g.time / end * 1000.0) as u64);
+    bar.set_message(format!(
+        "t = {:.4} / {:.4} s  step {}  {:.0} steps/s  {} left",
+        g.time,
+        end,
+        g.step,
+        rate,
+        duration(left)
+    ));
+}
+
+/// `m:ss` (or `h:mm:ss`), `?` when unknown.
+pub fn duration(seconds: f64) -> String {
+    if !seconds.is_finite() {
+        return "?".into();
+    }
+    let s = seconds.round() as u64;
+    if s >= 3600 {
+        format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+    } else {
+        format!("{}:{:02}", s / 60, s % 60)
+    }
+}

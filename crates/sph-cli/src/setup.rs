@@ -1,0 +1,471 @@
+//! From a validated [`Case`] to the typed pieces of a simulation: particles, domain,
+//! finder, boundary model, equation of state, body force, time control.
+
+use sph_boundaries::{
+    BoundaryIntegral, DummyParticles, GhostPressure, MirroredGhosts, Plane, Polyline,
+    SurfaceQuadrature, TriangleMesh, WallBox, WallSlip,
+};
+use sph_core::boundary::{BoundaryContext, Contributors};
+use sph_core::{
+    Axis, BoundaryModel, Domain, EquationOfState, IntegralNeglect, Kernel, Particles, Permutation,
+    Real, SmoothingLength, Vector,
+};
+use sph_io::{
+    BlockShape, BoundarySection, Case, EosKind, GhostPressureKind, InitialPressure,
+    IntegratorKind, NeighborKind, SlipKind, Wall,
+};
+use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
+use sph_schemes::{AdaptiveTimeStep, BodyForce, DensityFilter, Integrator, TimeStep};
+
+use crate::CliError;
+
+fn vector<R: Real, const D: usize>(c: &[f64]) -> Vector<R, D> {
+    Vector::<R, D>::from_fn(|k, _| R::of(c.get(k).copied().unwrap_or(0.0)))
+}
+
+/// The fluid particles of the case's blocks, in block order.
+pub fn fluid_particles<R: Real, const D: usize>(
+    case: &Case,
+    eos: &EquationOfState<R>,
+) -> Result<Particles<R, D>, CliError> {
+    let dx = case.fluid.dx;
+    let gravity = case.gravity();
+    let g_norm = gravity.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let up: Vec<f64> = gravity
+        .iter()
+        .map(|c| if g_norm > 0.0 { -c / g_norm } else { 0.0 })
+        .collect();
+    let (mut x, mut v, mut m, mut rho, mut p) = (vec![], vec![], vec![], vec![], vec![]);
+    for block in &case.fluid.blocks {
+        let points = block_points(block, dx, D);
+        let height = |q: &[f64]| q.iter().zip(&up).map(|(a, b)| a * b).sum::<f64>();
+        let surface = points.iter().map(|q| height(q)).fold(f64::MIN, f64::max) + 0.5 * dx;
+        for q in points {
+            let mut vel = block.velocity.clone().unwrap_or_else(|| vec![0.0; D]);
+            if let Some(grad) = &block.velocity_gradient {
+                for (a, row) in grad.iter().enumerate() {
+                    vel[a] += row.iter().zip(&q).map(|(g, c)| g * c).sum::<f64>();
+                }
+            }
+            let pressure = match block.pressure {
+                InitialPressure::Zero => 0.0,
+                InitialPressure::Hydrostatic => case.fluid.density * g_norm * (surface - height(&q)),
+                InitialPressure::Paraboloid { peak } => {
+                    let c = block.center.as_deref().unwrap_or(&[]);
+                    let r = block.radius.unwrap_or(1.0);
+                    let d2: f64 = q.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum();
+                    peak * (1.0 - d2 / (r * r))
+                }
+            };
+            let density = eos.density(R::of(pressure));
+            x.push(vector::<R, D>(&q));
+            v.push(vector::<R, D>(&vel));
+            m.push(density * R::of(dx.powi(D as i32)));
+            rho.push(density);
+            p.push(R::of(pressure));
+        }
+    }
+    let h = SmoothingLength::Uniform(R::of(case.kernel.h_over_dx * dx));
+    Ok(Particles::new(x, v, m, rho, h)?.with_pressure(p)?)
+}
+
+/// Lattice points of a block: a box at `lower + (k + 1/2) dx`, a ball at `center + k dx`.
+fn block_points(block: &sph_io::FluidBlock, dx: f64, d: usize) -> Vec<Vec<f64>> {
+    let mut out = Vec::new();
+    match block.shape {
+        BlockShape::Box => {
+            let (lo, up) = (
+                block.lower.clone().unwrap_or_default(),
+                block.upper.clone().unwrap_or_default(),
+            );
+            let counts: Vec<usize> = (0..d)
+                .map(|a| ((up[a] - lo[a]) / dx).round().max(0.0) as usize)
+                .collect();
+            let total: usize = counts.iter().product();
+            for flat in 0..total {
+                let mut rest = flat;
+                let q = (0..d)
+                    .map(|a| {
+                        let k = rest % counts[a];
+                        rest /= counts[a];
+                        lo[a] + (k as f64 + 0.5) * dx
+                    })
+                    .collect();
+                out.push(q);
+            }
+        }
+        BlockShape::Ball => {
+            let c = block.center.clone().unwrap_or_default();
+            let r = block.radius.unwrap_or(0.0);
+            let n = (r / dx).floor() as i64;
+            let side = (2 * n + 1) as usize;
+            for flat in 0..side.pow(d as u32) {
+                let mut rest = flat;
+                let offset: Vec<f64> = (0..d)
+                    .map(|_| {
+                        let k = (rest % side) as i64 - n;
+                        rest /= side;
+                        k as f64 * dx
+                    })
+                    .collect();
+                if offset.iter().map(|o| o * o).sum::<f64>() <= r * r * (1.0 + 1e-12) {
+                    out.push(offset.iter().zip(&c).map(|(o, c)| c + o).collect());
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The equation of state of the case.
+pub fn equation_of_state<R: Real>(case: &Case) -> Result<EquationOfState<R>, CliError> {
+    let (rho0, c0) = (R::of(case.fluid.density), R::of(case.sound_speed()));
+    Ok(match case.fluid.equation_of_state.kind {
+        EosKind::Cole => EquationOfState::cole(rho0, c0)?,
+        EosKind::Linear => EquationOfState::linear(rho0, c0)?,
+    })
+}
+
+/// The domain: `[domain]` bounds and periodic axes, or unbounded.
+pub fn domain<R: Real, const D: usize>(case: &Case) -> Result<Domain<R, D>, CliError> {
+    let Some(d) = &case.domain else {
+        return Ok(Domain::unbounded());
+    };
+    let axes: [Axis<R>; D] = std::array::from_fn(|a| {
+        let (lower, upper) = (R::of(d.lower[a]), R::of(d.upper[a]));
+        if d.periodic.get(a).copied().unwrap_or(false) {
+            Axis::Periodic { lower, upper }
+        } else {
+            Axis::Bounded { lower, upper }
+        }
+    });
+    Ok(Domain::new(axes)?)
+}
+
+/// The body force.
+pub fn body_force<R: Real, const D: usize>(case: &Case) -> BodyForce<R, D> {
+    let g = vector::<R, D>(&case.gravity());
+    if case.body_force.ramp_time > 0.0 {
+        BodyForce::Ramped {
+            g,
+            t_damp: R::of(case.body_force.ramp_time),
+        }
+    } else {
+        BodyForce::Constant(g)
+    }
+}
+
+/// The time-step control.
+pub fn time_step<R: Real>(case: &Case) -> TimeStep<R> {
+    let t = &case.time;
+    match t.dt {
+        Some(dt) => TimeStep::Fixed(R::of(dt)),
+        None => TimeStep::Adaptive(AdaptiveTimeStep {
+            cfl: R::of(t.cfl),
+            force: R::of(t.force),
+            viscous: R::of(t.viscous),
+            max_dt: t.max_dt.map(R::of),
+        }),
+    }
+}
+
+/// The integrator.
+pub fn integrator(case: &Case) -> Integrator {
+    match case.time.integrator {
+        IntegratorKind::KickDriftKick => Integrator::KickDriftKick,
+        IntegratorKind::PositionVerlet => Integrator::PositionVerlet,
+        IntegratorKind::PredictorCorrector => Integrator::PredictorCorrector,
+    }
+}
+
+/// The density filter and its interval, if any.
+pub fn density_filter(case: &Case) -> Option<(DensityFilter, u32)> {
+    case.density_filter.map(|f| {
+        let kind = match f.kind {
+            sph_io::FilterKind::Shepard => DensityFilter::Shepard,
+            sph_io::FilterKind::Mls => DensityFilter::Mls,
+        };
+        (kind, f.every)
+    })
+}
+
+/// The neighbour finder chosen by the case. It is called once per rate evaluation, so the
+/// enum's branch costs nothing measurable; the kernel and formulation, which run per pair,
+/// stay type parameters.
+pub enum AnyFinder<R: Real, const D: usize> {
+    /// [`CellGrid`].
+    Grid(CellGrid<R, D>),
+    /// [`KdTree`].
+    Tree(KdTree<R, D>),
+    /// [`BruteForce`].
+    Brute(BruteForce<R, D>),
+}
+
+impl<R: Real, const D: usize> AnyFinder<R, D> {
+    /// The finder of the case over `domain`.
+    pub fn new(kind: NeighborKind, domain: Domain<R, D>) -> Self {
+        match kind {
+            NeighborKind::CellGrid => AnyFinder::Grid(CellGrid::new(domain)),
+            NeighborKind::KdTree => AnyFinder::Tree(KdTree::new(domain)),
+            NeighborKind::BruteForce => AnyFinder::Brute(BruteForce::new(domain)),
+        }
+    }
+}
+
+// A macro, not a function: each arm binds a different concrete type.
+macro_rules! each_finder {
+    ($self:expr, $f:ident => $body:expr) => {
+        match $self {
+            AnyFinder::Grid($f) => $body,
+            AnyFinder::Tree($f) => $body,
+            AnyFinder::Brute($f) => $body,
+        }
+    };
+}
+
+impl<R: Real, const D: usize> NeighborSearch<R, D> for AnyFinder<R, D> {
+    fn build(&mut self, points: &[Vector<R, D>], radius: R) -> Result<(), sph_core::Error> {
+        each_finder!(self, f => f.build(points, radius))
+    }
+    fn domain(&self) -> &Domain<R, D> {
+        each_finder!(self, f => f.domain())
+    }
+    fn radius(&self) -> Option<R> {
+        each_finder!(self, f => f.radius())
+    }
+    fn num_points(&self) -> usize {
+        each_finder!(self, f => f.num_points())
+    }
+    fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, visit: F) {
+        each_finder!(self, f => f.for_each_within_radius(q, radius, visit))
+    }
+    fn visits_in_ascending_order(&self) -> bool {
+        each_finder!(self, f => f.visits_in_ascending_order())
+    }
+    fn locality_order(&self) -> Result<Option<Permutation>, sph_core::Error> {
+        each_finder!(self, f => f.locality_order())
+    }
+    fn fill(
+        &self,
+        queries: &[Vector<R, D>],
+        list: &mut sph_core::NeighborList,
+    ) -> Result<(), sph_core::Error> {
+        each_finder!(self, f => f.fill(queries, list))
+    }
+}
+
+/// The boundary model chosen by the case (its methods run once per evaluation; the pair
+/// sums read its contributors as plain slices).
+pub enum AnyBoundary<R: Real, const D: usize> {
+    /// Integral neglect.
+    None(IntegralNeglect),
+    /// Fixed ghosts.
+    Dummy(DummyParticles<R, D>),
+    /// Mirrored ghosts.
+    Mirrored(MirroredGhosts<R, D>),
+    /// The boundary integral.
+    Integral(BoundaryIntegral<R, D>),
+}
+
+macro_rules! each_boundary {
+    ($self:expr, $b:ident => $body:expr) => {
+        match $self {
+            AnyBoundary::None($b) => $body,
+            AnyBoundary::Dummy($b) => $body,
+            AnyBoundary::Mirrored($b) => $body,
+            AnyBoundary::Integral($b) => $body,
+        }
+    };
+}
+
+impl<R: Real, const D: usize> BoundaryModel<R, D> for AnyBoundary<R, D> {
+    const NAME: &'static str = "case boundary";
+
+    fn place(&mut self, fluid: &Particles<R, D>, time: R) -> Result<(), sph_core::Error> {
+        each_boundary!(self, b => BoundaryModel::<R, D>::place(b, fluid, time))
+    }
+    fn positions(&self) -> &[Vector<R, D>] {
+        each_boundary!(self, b => BoundaryModel::<R, D>::positions(b))
+    }
+    fn prepare<K: Kernel<R, D>>(
+        &mut self,
+        context: &BoundaryContext<'_, R, D, K>,
+    ) -> Result<(), sph_core::Error> {
+        each_boundary!(self, b => BoundaryModel::<R, D>::prepare(b, context))
+    }
+    fn contributors(&self) -> Contributors<'_, R, D> {
+        each_boundary!(self, b => BoundaryModel::<R, D>::contributors(b))
+    }
+    fn renormalisation(&self) -> Option<&[R]> {
+        each_boundary!(self, b => BoundaryModel::<R, D>::renormalisation(b))
+    }
+}
+
+/// Wall geometry in a given dimension: boxes in both, polylines in 2D, meshes in 3D.
+pub trait WallGeometry<R: Real, const D: usize> {
+    /// Wall-particle positions of one wall (fixed ghosts).
+    fn layers(case: &Case, wall: &Wall, thickness: f64) -> Result<Vec<Vector<R, D>>, CliError>;
+    /// Mirror planes of one wall.
+    fn planes(case: &Case, wall: &Wall) -> Result<Vec<Plane<R, D>>, CliError>;
+    /// Surface quadrature of one wall.
+    fn quadrature(
+        case: &Case,
+        wall: &Wall,
+        element: f64,
+    ) -> Result<SurfaceQuadrature<R, D>, CliError>;
+}
+
+/// The marker type the [`WallGeometry`] implementations hang on.
+pub struct Dim;
+
+fn wall_box<R: Real, const D: usize>(lower: &[f64], upper: &[f64], open: &[usize]) -> Result<WallBox<R, D>, CliError> {
+    let mut b = WallBox::new(vector::<R, D>(lower), vector::<R, D>(upper))?;
+    for &a in open {
+        b = b.open(a)?;
+    }
+    Ok(b)
+}
+
+fn dimension_error(wall: &Wall, d: usize) -> CliError {
+    CliError::Setup(format!("{wall:?} cannot be used in {d}D"))
+}
+
+fn lattice_origin(case: &Case) -> Vec<f64> {
+    case.fluid
+        .blocks
+        .iter()
+        .find_map(|b| b.lower.clone())
+        .unwrap_or_else(|| vec![0.0; case.simulation.dimension])
+}
+
+impl<R: Real> WallGeometry<R, 2> for Dim {
+    fn layers(case: &Case, wall: &Wall, thickness: f64) -> Result<Vec<Vector<R, 2>>, CliError> {
+        let dx = R::of(case.fluid.dx);
+        match wall {
+            Wall::Box { lower, upper, open } => {
+                Ok(wall_box::<R, 2>(lower, upper, open)?.layers(dx, R::of(thickness))?)
+            }
+            Wall::Polyline { points } => {
+                let line = Polyline::new(points.iter().map(|p| vector::<R, 2>(p)).collect())?;
+                let origin = vector::<R, 2>(&lattice_origin(case));
+                Ok(line.layers(origin, dx, R::of(thickness))?)
+            }
+            Wall::Mesh { .. } => Err(dimension_error(wall, 2)),
+        }
+    }
+    fn planes(_case: &Case, wall: &Wall) -> Result<Vec<Plane<R, 2>>, CliError> {
+        match wall {
+            Wall::Box { lower, upper, open } => Ok(wall_box::<R, 2>(lower, upper, open)?.planes()),
+            Wall::Polyline { points } => {
+                let line = Polyline::new(points.iter().map(|p| vector::<R, 2>(p)).collect())?;
+                Ok(line.segment_planes())
+            }
+            Wall::Mesh { .. } => Err(dimension_error(wall, 2)),
+        }
+    }
+    fn quadrature(
+        case: &Case,
+        wall: &Wall,
+        element: f64,
+    ) -> Result<SurfaceQuadrature<R, 2>, CliError> {
+        let e = R::of(element * case.fluid.dx);
+        match wall {
+            Wall::Box { lower, upper, open } => {
+                Ok(wall_box::<R, 2>(lower, upper, open)?.surface_quadrature(e, 3)?)
+            }
+            Wall::Polyline { points } => {
+                let line = Polyline::new(points.iter().map(|p| vector::<R, 2>(p)).collect())?;
+                Ok(line.surface_quadrature(e, 3)?)
+            }
+            Wall::Mesh { .. } => Err(dimension_error(wall, 2)),
+        }
+    }
+}
+
+fn mesh<R: Real>(case: &Case, file: &std::path::Path) -> Result<TriangleMesh<R>, CliError> {
+    let path = case.base_dir.join(file);
+    let obj = sph_io::read_obj(&path)?;
+    let vertices = obj.vertices.iter().map(|v| vector::<R, 3>(v)).collect();
+    Ok(TriangleMesh::new(vertices, obj.triangles)?)
+}
+
+impl<R: Real> WallGeometry<R, 3> for Dim {
+    fn layers(case: &Case, wall: &Wall, thickness: f64) -> Result<Vec<Vector<R, 3>>, CliError> {
+        match wall {
+            Wall::Box { lower, upper, open } => Ok(wall_box::<R, 3>(lower, upper, open)?
+                .layers(R::of(case.fluid.dx), R::of(thickness))?),
+            Wall::Mesh { .. } => Err(CliError::Setup(
+                "fixed ghosts (dummy_particles) need box walls in 3D: a triangle mesh has no \
+                 particle layers yet; use mirrored_ghosts or boundary_integral with meshes"
+                    .into(),
+            )),
+            Wall::Polyline { .. } => Err(dimension_error(wall, 3)),
+        }
+    }
+    fn planes(case: &Case, wall: &Wall) -> Result<Vec<Plane<R, 3>>, CliError> {
+        match wall {
+            Wall::Box { lower, upper, open } => Ok(wall_box::<R, 3>(lower, upper, open)?.planes()),
+            Wall::Mesh { file } => Ok(mesh::<R>(case, file)?.planes()),
+            Wall::Polyline { .. } => Err(dimension_error(wall, 3)),
+        }
+    }
+    fn quadrature(
+        case: &Case,
+        wall: &Wall,
+        element: f64,
+    ) -> Result<SurfaceQuadrature<R, 3>, CliError> {
+        let e = R::of(element * case.fluid.dx);
+        match wall {
+            Wall::Box { lower, upper, open } => {
+                Ok(wall_box::<R, 3>(lower, upper, open)?.surface_quadrature(e, 3)?)
+            }
+            Wall::Mesh { file } => Ok(mesh::<R>(case, file)?.surface_quadrature(e)?),
+            Wall::Polyline { .. } => Err(dimension_error(wall, 3)),
+        }
+    }
+}
+
+/// The boundary model of the case with its walls.
+pub fn boundary<R: Real, const D: usize>(
+    case: &Case,
+    support: f64,
+) -> Result<AnyBoundary<R, D>, CliError>
+where
+    Dim: WallGeometry<R, D>,
+{
+    Ok(match case.boundary {
+        BoundarySection::None => AnyBoundary::None(IntegralNeglect),
+        BoundarySection::DummyParticles { thickness } => {
+            let mut positions = Vec::new();
+            for w in &case.walls {
+                positions.extend(<Dim as WallGeometry<R, D>>::layers(case, w, thickness * support)?);
+            }
+            let volume = R::of(case.fluid.dx.powi(D as i32));
+            AnyBoundary::Dummy(DummyParticles::fixed(positions, volume)?)
+        }
+        BoundarySection::MirroredGhosts { slip, pressure } => {
+            let mut planes = Vec::new();
+            for w in &case.walls {
+                planes.extend(<Dim as WallGeometry<R, D>>::planes(case, w)?);
+            }
+            let slip = match slip {
+                SlipKind::NoSlip => WallSlip::NoSlip,
+                SlipKind::FreeSlip => WallSlip::FreeSlip,
+            };
+            let pressure = match pressure {
+                GhostPressureKind::Hydrostatic => GhostPressure::Hydrostatic,
+                GhostPressureKind::Copied => GhostPressure::Copied,
+            };
+            AnyBoundary::Mirrored(MirroredGhosts::new(planes, R::of(support), slip, pressure)?)
+        }
+        BoundarySection::BoundaryIntegral { element } => {
+            let mut walls = case.walls.iter();
+            let first = walls.next().ok_or_else(|| CliError::Setup("no walls".into()))?;
+            let mut surface = <Dim as WallGeometry<R, D>>::quadrature(case, first, element)?;
+            for w in walls {
+                surface.extend(<Dim as WallGeometry<R, D>>::quadrature(case, w, element)?);
+            }
+            AnyBoundary::Integral(BoundaryIntegral::new(surface)?)
+        }
+    })
+}
