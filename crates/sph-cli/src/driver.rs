@@ -6,12 +6,17 @@ use std::path::Path;
 
 use sph_core::operators::ArtificialViscosity;
 use sph_core::{BoundaryModel, EquationOfState, Kernel, Real};
-use sph_io::{Case, Checkpoint, DensityKind, FormulationSection, KernelKind, OutputState, PointCloud, Precision, ViscositySection};
+use sph_io::{
+    Case, Checkpoint, DensityKind, FormulationSection, KernelKind, OutputState, PointCloud,
+    Precision, ViscositySection,
+};
 use sph_kernels::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4};
-use sph_schemes::{DeltaSph, Formulation, RiemannSph, Simulation, SimulationBuilder, Viscosity, Wcsph};
+use sph_schemes::{
+    DeltaSph, Formulation, RiemannSph, Simulation, SimulationBuilder, Viscosity, Wcsph,
+};
 
-use crate::setup::{self, AnyBoundary, AnyFinder, Dim, WallGeometry};
 use crate::CliError;
+use crate::setup::{self, AnyBoundary, AnyFinder, Dim, WallGeometry};
 
 /// Global quantities of a state, dimension-free.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -70,7 +75,8 @@ pub trait Driver {
     fn restore(&mut self, path: &Path) -> Result<OutputState, CliError>;
 }
 
-type CaseSimulation<R, const D: usize, F, K> = Simulation<R, D, F, K, AnyFinder<R, D>, AnyBoundary<R, D>>;
+type CaseSimulation<R, const D: usize, F, K> =
+    Simulation<R, D, F, K, AnyFinder<R, D>, AnyBoundary<R, D>>;
 
 struct Typed<R: Real, const D: usize, F, K> {
     sim: CaseSimulation<R, D, F, K>,
@@ -107,7 +113,9 @@ where
             max_density_error: s.max_density_error,
             kinetic_energy: s.kinetic_energy,
             internal_energy: s.internal_energy,
-            linear_momentum: std::array::from_fn(|k| if k < D { s.linear_momentum[k] } else { 0.0 }),
+            linear_momentum: std::array::from_fn(
+                |k| if k < D { s.linear_momentum[k] } else { 0.0 },
+            ),
             angular_momentum: s.angular_momentum,
             mass: p.m().iter().map(|m| m.to_f64()).sum(),
             front: p.x().iter().map(|x| x[0].to_f64()).fold(f64::MIN, f64::max),
@@ -127,7 +135,10 @@ where
         let scalar = |s: &[R]| s.iter().map(|v| v.to_f64()).collect::<Vec<f64>>();
         let mut vectors = vec![("velocity".to_owned(), c.v.iter().map(sph_io::pad).collect())];
         if !c.normal.is_empty() {
-            vectors.push(("normal".to_owned(), c.normal.iter().map(sph_io::pad).collect()));
+            vectors.push((
+                "normal".to_owned(),
+                c.normal.iter().map(sph_io::pad).collect(),
+            ));
         }
         Some(PointCloud {
             points: c.x.iter().map(sph_io::pad).collect(),
@@ -250,7 +261,9 @@ where
     let kernel = K::default();
     let eos: EquationOfState<R> = setup::equation_of_state(case)?;
     let particles = setup::fluid_particles::<R, D>(case, &eos)?;
-    let support = kernel.support_radius(R::of(case.kernel.h_over_dx * case.fluid.dx)).to_f64();
+    let support = kernel
+        .support_radius(R::of(case.kernel.h_over_dx * case.fluid.dx))
+        .to_f64();
     let domain = setup::domain::<R, D>(case)?;
     let boundary = setup::boundary::<R, D>(case, support)?;
     let mut builder = SimulationBuilder::new(particles, formulation, eos)

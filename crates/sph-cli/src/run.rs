@@ -93,10 +93,17 @@ pub fn prepare_output(dir: &Path) -> Result<(), CliError> {
 fn series_header(case: &Case) -> Vec<String> {
     let axes = ["x", "y", "z"];
     let d = case.simulation.dimension;
-    let mut h: Vec<String> = ["step", "time", "dt", "kinetic_energy", "internal_energy", "mass"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let mut h: Vec<String> = [
+        "step",
+        "time",
+        "dt",
+        "kinetic_energy",
+        "internal_energy",
+        "mass",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     h.extend(axes[..d].iter().map(|a| format!("momentum_{a}")));
     if d == 2 {
         h.push("angular_momentum_z".into());
@@ -145,11 +152,19 @@ impl Output<'_> {
                 FrameFormat::Vtu => {
                     let file = self.layout.frame("fluid", k, "vtu");
                     sph_io::write_vtu(&self.layout.dir.join(&file), &fluid)?;
-                    self.pvd.entries.push(PvdEntry { time, part: 0, file });
+                    self.pvd.entries.push(PvdEntry {
+                        time,
+                        part: 0,
+                        file,
+                    });
                     if let Some(b) = &boundary {
                         let file = self.layout.frame("boundary", k, "vtu");
                         sph_io::write_vtu(&self.layout.dir.join(&file), b)?;
-                        self.pvd.entries.push(PvdEntry { time, part: 1, file });
+                        self.pvd.entries.push(PvdEntry {
+                            time,
+                            part: 1,
+                            file,
+                        });
                     }
                     self.pvd.write(&self.layout.pvd())?;
                 }
@@ -177,7 +192,11 @@ impl Output<'_> {
     }
 
     fn checkpoint(&self, driver: &dyn Driver) -> Result<(), CliError> {
-        let dir = self.case.base_dir.canonicalize().unwrap_or_else(|_| self.case.base_dir.clone());
+        let dir = self
+            .case
+            .base_dir
+            .canonicalize()
+            .unwrap_or_else(|_| self.case.base_dir.clone());
         let dir = dir.to_string_lossy();
         driver.write_checkpoint(&self.layout.checkpoint(), self.case_text, &dir, &self.state)?;
         if let Some(s) = &self.series {
@@ -194,10 +213,18 @@ impl Output<'_> {
         }
         for (k, &time) in self.state.frame_times.iter().enumerate() {
             let file = self.layout.frame("fluid", k, "vtu");
-            self.pvd.entries.push(PvdEntry { time, part: 0, file });
+            self.pvd.entries.push(PvdEntry {
+                time,
+                part: 0,
+                file,
+            });
             if self.state.boundary_part {
                 let file = self.layout.frame("boundary", k, "vtu");
-                self.pvd.entries.push(PvdEntry { time, part: 1, file });
+                self.pvd.entries.push(PvdEntry {
+                    time,
+                    part: 1,
+                    file,
+                });
             }
         }
     }
@@ -216,12 +243,20 @@ pub fn run(
     let layout = Layout {
         dir: options.out_dir.clone(),
     };
-    let end = options.until.unwrap_or(case.simulation.end_time);
+    let every = case.frame_interval();
+    // An end time on the frame grid (to rounding) is taken as that frame's time, so that a
+    // run stopped at `T` and restarted lands on exactly the times an uninterrupted run
+    // lands on, and continues bit for bit.
+    let end = snap_to_grid(options.until.unwrap_or(case.simulation.end_time), every);
     let start = driver.globals();
     let series = if case.output.series_every == 0 {
         None
     } else if resume.is_some() {
-        Some(Series::resume(&layout.series(), series_header(case), start.step)?)
+        Some(Series::resume(
+            &layout.series(),
+            series_header(case),
+            start.step,
+        )?)
     } else {
         Some(Series::new(&layout.series(), series_header(case)))
     };
@@ -236,7 +271,6 @@ pub fn run(
         probe_points: case.probes.iter().map(|p| p.position.clone()).collect(),
         frames_written: 0,
     };
-    let every = case.frame_interval();
     let checkpoint_every = case.output.checkpoint_every;
     if resumed {
         out.rebuild_pvd();
@@ -284,21 +318,34 @@ pub fn run(
         last = g;
         if last_draw.elapsed().as_millis() >= 100 {
             last_draw = Instant::now();
-            draw(&bar, &last, start.time, end, steps, clock.elapsed().as_secs_f64());
+            draw(
+                &bar,
+                &last,
+                start.time,
+                end,
+                steps,
+                clock.elapsed().as_secs_f64(),
+            );
         }
         if options.stop.load(Ordering::SeqCst) {
             interrupted = true;
             break;
         }
     }
-    if interrupted && out.state.frame_times.last() != Some(&last.time) {
+    if out.state.frame_times.last() != Some(&last.time) {
         out.frame(driver, last.time)?;
     }
     out.checkpoint(driver)?;
     bar.finish_and_clear();
     let wall = clock.elapsed().as_secs_f64();
     let n = driver.fluid_count();
-    let scale = (2.0 * last.kinetic_energy.max(start.kinetic_energy).max(f64::MIN_POSITIVE) * start.mass).sqrt();
+    let scale = (2.0
+        * last
+            .kinetic_energy
+            .max(start.kinetic_energy)
+            .max(f64::MIN_POSITIVE)
+        * start.mass)
+        .sqrt();
     let dp: f64 = (0..3)
         .map(|k| (last.linear_momentum[k] - start.linear_momentum[k]).powi(2))
         .sum::<f64>()
@@ -309,7 +356,11 @@ pub fn run(
         particles: n,
         boundary_points: driver.boundary_count(),
         wall_seconds: wall,
-        ns_per_particle_step: if steps > 0 { wall * 1e9 / (steps as f64 * n as f64) } else { 0.0 },
+        ns_per_particle_step: if steps > 0 {
+            wall * 1e9 / (steps as f64 * n as f64)
+        } else {
+            0.0
+        },
         mass_drift: (last.mass - start.mass) / start.mass,
         momentum_drift: dp / scale,
         max_density_error,
@@ -317,6 +368,17 @@ pub fn run(
         interrupted,
         checkpoint: out.layout.checkpoint(),
     })
+}
+
+/// `k every` when `t` is within `1e-9 every` of it, else `t`.
+fn snap_to_grid(t: f64, every: f64) -> f64 {
+    let k = (t / every).round();
+    let on_grid = k * every;
+    if (on_grid - t).abs() <= 1e-9 * every {
+        on_grid
+    } else {
+        t
+    }
 }
 
 fn progress_bar(enabled: bool, start: f64, end: f64) -> ProgressBar {
@@ -335,7 +397,11 @@ fn progress_bar(enabled: bool, start: f64, end: f64) -> ProgressBar {
 fn draw(bar: &ProgressBar, g: &Globals, start: f64, end: f64, steps: u64, wall: f64) {
     let fraction = ((g.time - start) / (end - start)).clamp(0.0, 1.0);
     let rate = steps as f64 / wall.max(1e-9);
-    let left = if fraction > 0.0 { wall * (1.0 - fraction) / fraction } else { f64::NAN };
+    let left = if fraction > 0.0 {
+        wall * (1.0 - fraction) / fraction
+    } else {
+        f64::NAN
+    };
     bar.set_position((g.time / end * 1000.0) as u64);
     bar.set_message(format!(
         "t = {:.4} / {:.4} s  step {}  {:.0} steps/s  {} left",

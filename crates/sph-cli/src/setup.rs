@@ -11,8 +11,8 @@ use sph_core::{
     Real, SmoothingLength, Vector,
 };
 use sph_io::{
-    BlockShape, BoundarySection, Case, EosKind, GhostPressureKind, InitialPressure,
-    IntegratorKind, NeighborKind, SlipKind, Wall,
+    BlockShape, BoundarySection, Case, EosKind, GhostPressureKind, InitialPressure, IntegratorKind,
+    NeighborKind, SlipKind, Wall,
 };
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
 use sph_schemes::{AdaptiveTimeStep, BodyForce, DensityFilter, Integrator, TimeStep};
@@ -49,7 +49,9 @@ pub fn fluid_particles<R: Real, const D: usize>(
             }
             let pressure = match block.pressure {
                 InitialPressure::Zero => 0.0,
-                InitialPressure::Hydrostatic => case.fluid.density * g_norm * (surface - height(&q)),
+                InitialPressure::Hydrostatic => {
+                    case.fluid.density * g_norm * (surface - height(&q))
+                }
                 InitialPressure::Paraboloid { peak } => {
                     let c = block.center.as_deref().unwrap_or(&[]);
                     let r = block.radius.unwrap_or(1.0);
@@ -318,7 +320,11 @@ pub trait WallGeometry<R: Real, const D: usize> {
 /// The marker type the [`WallGeometry`] implementations hang on.
 pub struct Dim;
 
-fn wall_box<R: Real, const D: usize>(lower: &[f64], upper: &[f64], open: &[usize]) -> Result<WallBox<R, D>, CliError> {
+fn wall_box<R: Real, const D: usize>(
+    lower: &[f64],
+    upper: &[f64],
+    open: &[usize],
+) -> Result<WallBox<R, D>, CliError> {
     let mut b = WallBox::new(vector::<R, D>(lower), vector::<R, D>(upper))?;
     for &a in open {
         b = b.open(a)?;
@@ -438,7 +444,11 @@ where
         BoundarySection::DummyParticles { thickness } => {
             let mut positions = Vec::new();
             for w in &case.walls {
-                positions.extend(<Dim as WallGeometry<R, D>>::layers(case, w, thickness * support)?);
+                positions.extend(<Dim as WallGeometry<R, D>>::layers(
+                    case,
+                    w,
+                    thickness * support,
+                )?);
             }
             let volume = R::of(case.fluid.dx.powi(D as i32));
             AnyBoundary::Dummy(DummyParticles::fixed(positions, volume)?)
@@ -460,7 +470,9 @@ where
         }
         BoundarySection::BoundaryIntegral { element } => {
             let mut walls = case.walls.iter();
-            let first = walls.next().ok_or_else(|| CliError::Setup("no walls".into()))?;
+            let first = walls
+                .next()
+                .ok_or_else(|| CliError::Setup("no walls".into()))?;
             let mut surface = <Dim as WallGeometry<R, D>>::quadrature(case, first, element)?;
             for w in walls {
                 surface.extend(<Dim as WallGeometry<R, D>>::quadrature(case, w, element)?);

@@ -1012,15 +1012,15 @@ impl Case {
                             && (corner[a] < dom.lower[a] - 1e-9 || corner[a] > dom.upper[a] + 1e-9)
                     });
                     if outside {
-                        return Err(invalid(
-                            &key(if b.shape == BlockShape::Box {
-                                "upper"
-                            } else {
-                                "center"
-                            }),
-                            format!("{corner:?}"),
-                            "fluid inside [domain]",
-                        ));
+                        return Err(Error::Invalid {
+                            at: at.of(&format!("fluid.block[{k}]")),
+                            key: format!("fluid.block[{k}]"),
+                            value: format!("a block reaching {corner:?}"),
+                            expected: format!(
+                                "fluid inside [domain] ({:?} to {:?})",
+                                dom.lower, dom.upper
+                            ),
+                        });
                     }
                 }
             }
@@ -1055,8 +1055,11 @@ impl Case {
                             if overlaps {
                                 return Err(invalid(
                                     &format!("fluid.block[{b}]"),
-                                    format!("{corner:?}"),
-                                    &format!("fluid inside wall[{k}] (it would overlap the wall)"),
+                                    format!("a block reaching {corner:?}"),
+                                    &format!(
+                                        "fluid inside wall[{k}] ({lower:?} to {upper:?}); it \
+                                         would overlap the wall"
+                                    ),
                                 ));
                             }
                         }
@@ -1088,12 +1091,14 @@ impl Case {
             }
         }
         if !self.walls.is_empty() && self.boundary == BoundarySection::None {
-            return Err(invalid(
-                "boundary.kind",
-                "\"none\"".into(),
-                "a boundary model for the [[wall]]s (dummy_particles, mirrored_ghosts or \
-                 boundary_integral)",
-            ));
+            return Err(Error::Invalid {
+                at: at.of("wall[0]"),
+                key: "boundary.kind".into(),
+                value: "\"none\" (the default)".into(),
+                expected: "a boundary model for the [[wall]]s (dummy_particles, mirrored_ghosts \
+                           or boundary_integral)"
+                    .into(),
+            });
         }
         if self.walls.is_empty() && self.boundary != BoundarySection::None {
             return Err(invalid(

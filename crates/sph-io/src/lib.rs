@@ -8,11 +8,11 @@ mod case;
 mod error;
 
 pub use case::{
-    BlockShape, BodyForceSection, apply_overrides, BoundarySection, Case, DensityKind, DomainSection, EosKind,
+    BlockShape, BodyForceSection, BoundarySection, Case, DensityKind, DomainSection, EosKind,
     EosSection, Estimate, FilterKind, FilterSection, FluidBlock, FluidSection, FormulationSection,
     FrameFormat, GhostPressureKind, InitialPressure, IntegratorKind, KernelKind, KernelSection,
     MAX_PARTICLES, NeighborKind, NeighborSection, OutputSection, Precision, Probe,
-    SimulationSection, SlipKind, TimeSection, ViscositySection, Wall,
+    SimulationSection, SlipKind, TimeSection, ViscositySection, Wall, apply_overrides,
 };
 pub use error::{Error, Location};
 mod checkpoint;

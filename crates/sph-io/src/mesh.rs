@@ -56,7 +56,10 @@ pub fn parse_obj(text: &str) -> Result<ObjMesh, (usize, String)> {
                         if (0..n).contains(&i) {
                             Ok(i as u32)
                         } else {
-                            Err((number, format!("face index `{w}` names no vertex read so far")))
+                            Err((
+                                number,
+                                format!("face index `{w}` names no vertex read so far"),
+                            ))
                         }
                     })
                     .collect::<Result<Vec<u32>, _>>()?;
@@ -64,7 +67,8 @@ pub fn parse_obj(text: &str) -> Result<ObjMesh, (usize, String)> {
                     return Err((number, "a face needs at least three vertices".to_owned()));
                 }
                 for w in 1..corners.len() - 1 {
-                    mesh.triangles.push([corners[0], corners[w], corners[w + 1]]);
+                    mesh.triangles
+                        .push([corners[0], corners[w], corners[w + 1]]);
                 }
             }
             _ => {}

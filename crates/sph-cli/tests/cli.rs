@@ -1,0 +1,623 @@
+//! The `sph` command end to end: bundled cases, bad input, output read by a real reader,
+//! checkpoint/restart, thread-count independence, Ctrl-C, blow-ups, the memory guard.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use sph_io::Checkpoint;
+
+fn sph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sph"))
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn case(name: &str) -> PathBuf {
+    workspace().join("cases").join(name)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sph-cli-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    sph().args(args).output().expect("the sph binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// The 2D dam break at H/10 (20 x 10 fluid particles): seconds, not minutes.
+const COARSE: &[&str] = &["--set", "fluid.dx=0.03", "--quiet"];
+
+#[test]
+fn every_bundled_case_passes_check() {
+    let mut names: Vec<_> = std::fs::read_dir(workspace().join("cases"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 5, "bundled cases: {names:?}");
+    for path in names {
+        let o = run(&["check", path.to_str().unwrap()]);
+        assert!(o.status.success(), "{}: {}", path.display(), text(&o));
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            out.contains("fluid particles") && out.contains("first dt"),
+            "{out}"
+        );
+    }
+}
+
+#[test]
+fn dam_break_runs_end_to_end_at_reduced_resolution() {
+    let dir = scratch("dam");
+    let o = run(&[
+        "run",
+        case("dam_break_2d.toml").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--set",
+        "fluid.dx=0.02",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(summary.contains("to t = 1.050000 s"), "{summary}");
+    // 30 x 15 fluid particles; the column must have collapsed and surged to the far wall
+    // (x = 1.61 m) by t sqrt(g/H) = 6.
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
+    let last: Vec<f64> = series
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    assert!(
+        last[col("front_x")] > 1.5,
+        "front at {}",
+        last[col("front_x")]
+    );
+    let max_rho_error = series
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .nth(col("max_density_error"))
+                .unwrap()
+                .parse::<f64>()
+                .unwrap()
+        })
+        .fold(0.0, f64::max);
+    assert!(max_rho_error < 0.05, "max density error {max_rho_error}");
+    let frames = std::fs::read_dir(dir.join("frames")).unwrap().count();
+    // 53 frames (t = 0, 0.02, ..., 1.04, 1.05), fluid and boundary.
+    assert_eq!(frames, 2 * 54, "frames written");
+}
+
+/// One malformed input: what to run, and the words its error must contain.
+struct Bad {
+    what: &'static str,
+    /// The case file's bytes, or `None` to run `args` alone.
+    case: Option<Vec<u8>>,
+    args: Vec<String>,
+    expect: &'static [&'static str],
+}
+
+const BASE: &str = r#"[simulation]
+dimension = 2
+end_time = 0.1
+[fluid]
+dx = 0.05
+[[fluid.block]]
+lower = [0.0, 0.0]
+upper = [0.5, 0.5]
+"#;
+
+fn with_base(extra: &str) -> String {
+    format!("{BASE}{extra}")
+}
+
+#[test]
+fn malformed_cases_fail_cleanly_and_name_the_problem() {
+    let dir = scratch("bad");
+    let base_case = |replace: &str, by: &str| BASE.replace(replace, by);
+    let cases: Vec<(&str, String, &[&str])> = vec![
+        ("syntax error", "[simulation\ndimension = 2\n".into(), &["bad.toml:1:", "unclosed table"]),
+        ("unknown top-level key", format!("colour = \"blue\"\n{BASE}"), &["bad.toml:1:", "unknown field `colour`"]),
+        ("unknown key in a block", with_base("colour = \"blue\"\n"), &["bad.toml:9:", "unknown field `colour`"]),
+        ("unknown key in a section", with_base("[kernel]\nsize = 2\n"), &["bad.toml:10:", "unknown field `size`"]),
+        ("wrong type", base_case("dx = 0.05", "dx = \"small\""), &["bad.toml:5:", "invalid type", "string \"small\""]),
+        ("negative h", with_base("[kernel]\nh_over_dx = -1.3\n"), &["bad.toml:10:", "kernel.h_over_dx", "-1.3"]),
+        ("zero dx", base_case("dx = 0.05", "dx = 0.0"), &["bad.toml:5:", "fluid.dx", "positive"]),
+        ("no fluid", "[simulation]\ndimension = 2\nend_time = 0.1\n[fluid]\ndx = 0.05\n".into(), &["fluid.block", "at least one"]),
+        ("empty block", base_case("upper = [0.5, 0.5]", "upper = [0.5, 0.0]"), &["fluid.block[0].upper", "empty block"]),
+        ("fluid outside the domain", with_base("[domain]\nlower = [0.0, 0.0]\nupper = [0.3, 1.0]\n"), &["bad.toml:6:", "fluid.block[0]", "fluid inside [domain]"]),
+        ("walls overlapping the fluid", with_base("[boundary]\nkind = \"dummy_particles\"\n[[wall]]\nkind = \"box\"\nlower = [0.0, 0.0]\nupper = [0.4, 1.0]\n"), &["fluid.block[0]", "overlap the wall"]),
+        ("dimension 4", base_case("dimension = 2", "dimension = 4"), &["simulation.dimension", "2 or 3"]),
+        ("gravity of the wrong length", with_base("[body_force]\ngravity = [0.0, -9.81, 0.0]\n"), &["body_force.gravity", "2 components"]),
+        ("unknown kernel", with_base("[kernel]\nkind = \"gaussian_bell\"\n"), &["unknown variant `gaussian_bell`"]),
+        ("unknown formulation", with_base("[formulation]\nkind = \"isph\"\n"), &["unknown variant `isph`"]),
+        ("walls without a boundary model", with_base("[[wall]]\nkind = \"box\"\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n"), &["bad.toml:9:", "boundary.kind", "a boundary model"]),
+        ("negative end time", base_case("end_time = 0.1", "end_time = -1.0"), &["simulation.end_time", "-1"]),
+        ("polyline in 3D", "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.05\n[[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [0.5, 0.5, 0.5]\n[boundary]\nkind = \"mirrored_ghosts\"\n[[wall]]\nkind = \"polyline\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n".into(), &["wall[0].kind", "2D only"]),
+        ("hydrostatic start without gravity", base_case("upper = [0.5, 0.5]", "upper = [0.5, 0.5]\npressure = \"hydrostatic\""), &["fluid.block[0].pressure", "needs body_force.gravity"]),
+        ("missing mesh file", "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.05\n[[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [0.5, 0.5, 0.5]\n[boundary]\nkind = \"boundary_integral\"\n[[wall]]\nkind = \"mesh\"\nfile = \"no_such_tank.obj\"\n".into(), &["no_such_tank.obj", "No such file"]),
+        ("malformed mesh file", "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.05\n[[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [0.5, 0.5, 0.5]\n[boundary]\nkind = \"boundary_integral\"\n[[wall]]\nkind = \"mesh\"\nfile = \"broken.obj\"\n".into(), &["broken.obj:2:", "names no vertex"]),
+        ("a particle count that would exhaust the machine", base_case("dx = 0.05", "dx = 1e-5"), &["fluid.dx", "at most"]),
+    ];
+    std::fs::write(dir.join("broken.obj"), "v 0 0 0\nf 1 2 3\n").unwrap();
+    let mut table: Vec<Bad> = cases
+        .into_iter()
+        .map(|(what, case, expect)| Bad {
+            what,
+            case: Some(case.into_bytes()),
+            args: Vec::new(),
+            expect,
+        })
+        .collect();
+    table.push(Bad {
+        what: "not UTF-8",
+        case: Some(vec![0xff, 0xfe, b'x']),
+        args: Vec::new(),
+        expect: &["not UTF-8"],
+    });
+    table.push(Bad {
+        what: "missing case file",
+        case: None,
+        args: vec!["run".into(), dir.join("absent.toml").display().to_string()],
+        expect: &["absent.toml", "No such file"],
+    });
+    table.push(Bad {
+        what: "unwritable output directory",
+        case: Some(BASE.as_bytes().to_vec()),
+        args: vec!["--out".into(), "/proc/sph-cannot-write-here".into()],
+        expect: &["/proc/sph-cannot-write-here"],
+    });
+    table.push(Bad {
+        what: "override of a non-table",
+        case: Some(BASE.as_bytes().to_vec()),
+        args: vec!["--set".into(), "fluid.dx.value=3".into()],
+        expect: &["--set fluid.dx.value=3", "not a table"],
+    });
+    table.push(Bad {
+        what: "override with a bad value",
+        case: Some(BASE.as_bytes().to_vec()),
+        args: vec!["--set".into(), "fluid.dx=-2".into()],
+        expect: &["fluid.dx", "-2", "positive"],
+    });
+    assert!(table.len() >= 15);
+    let file = dir.join("bad.toml");
+    for bad in &table {
+        let mut args: Vec<String> = Vec::new();
+        if let Some(c) = &bad.case {
+            std::fs::write(&file, c).unwrap();
+            args.push("run".into());
+            args.push(file.display().to_string());
+            args.push("--quiet".into());
+        }
+        args.extend(bad.args.iter().cloned());
+        let o = sph().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        println!("{:<45} {}", bad.what, err.trim());
+        assert_eq!(o.status.code(), Some(1), "{}: {}", bad.what, text(&o));
+        assert!(!err.contains("panicked"), "{}: {}", bad.what, text(&o));
+        for word in bad.expect {
+            assert!(err.contains(word), "{}: `{word}` not in\n{err}", bad.what);
+        }
+    }
+}
+
+#[test]
+fn memory_guard_refuses_before_allocating() {
+    // 1e8 particles fit under the count guard but not in this machine's memory.
+    let dir = scratch("memory");
+    let file = dir.join("huge.toml");
+    std::fs::write(&file, BASE.replace("dx = 0.05", "dx = 5e-5")).unwrap();
+    let o = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        err.contains("needs about") && err.contains("--force"),
+        "{err}"
+    );
+}
+
+fn python_read(kind: &str, path: &Path) -> serde_json::Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_output.py");
+    let o = Command::new("python3")
+        .arg(script)
+        .arg(kind)
+        .arg(path)
+        .output()
+        .expect("python3 runs (the README's test command installs meshio)");
+    assert!(o.status.success(), "python reader: {}", text(&o));
+    serde_json::from_slice(&o.stdout).expect("json from the reader")
+}
+
+fn parse_repr(v: &serde_json::Value) -> f64 {
+    v.as_str().unwrap().parse().unwrap()
+}
+
+#[test]
+fn meshio_reads_our_vtu_and_ply_exactly() {
+    let dir = scratch("meshio");
+    let cloud = sph_io::PointCloud {
+        points: vec![
+            [0.1, -2.5, 0.0],
+            [1.0 / 3.0, 1e-300, 7.0],
+            [f64::MAX, 0.0, -0.0],
+        ],
+        scalars: vec![("density".into(), vec![1000.0, 999.875, 1.0 / 7.0])],
+        vectors: vec![(
+            "velocity".into(),
+            vec![[1.0, 2.0, 3.0], [0.0, -1e-9, 0.0], [5.5, 6.5, 7.5]],
+        )],
+        integers: vec![("id".into(), vec![2, 0, 1])],
+    };
+    for kind in ["vtu", "ply"] {
+        let path = dir.join(format!("cloud.{kind}"));
+        if kind == "vtu" {
+            sph_io::write_vtu(&path, &cloud).unwrap();
+        } else {
+            sph_io::write_ply(&path, &cloud).unwrap();
+        }
+        let read = python_read(kind, &path);
+        let points = read["points"].as_array().unwrap();
+        assert_eq!(points.len(), 3, "{kind}");
+        for (p, q) in points.iter().zip(&cloud.points) {
+            let p: Vec<f64> = p.as_array().unwrap().iter().map(parse_repr).collect();
+            assert_eq!(p, q.to_vec(), "{kind} points");
+        }
+        let data = &read["point_data"];
+        let density: Vec<f64> = data["density"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(parse_repr)
+            .collect();
+        assert_eq!(density, cloud.scalars[0].1, "{kind} density");
+        if kind == "vtu" {
+            let v: Vec<Vec<f64>> = data["velocity"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| r.as_array().unwrap().iter().map(parse_repr).collect())
+                .collect();
+            assert_eq!(
+                v,
+                cloud.vectors[0]
+                    .1
+                    .iter()
+                    .map(|a| a.to_vec())
+                    .collect::<Vec<_>>()
+            );
+            assert_eq!(read["cells"]["vertex"], 3, "one vertex cell per point");
+        } else {
+            let vy: Vec<f64> = data["velocity_y"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(parse_repr)
+                .collect();
+            assert_eq!(vy, vec![2.0, -1e-9, 6.5]);
+        }
+        let ids: Vec<f64> = data["id"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(parse_repr)
+            .collect();
+        assert_eq!(ids, vec![2.0, 0.0, 1.0], "{kind} ids");
+    }
+}
+
+#[test]
+fn meshio_reads_the_pvd_series_of_a_run() {
+    let dir = scratch("series");
+    let o = run(&[
+        "run",
+        case("dam_break_2d.toml").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--set",
+        "fluid.dx=0.03",
+        "--set",
+        "simulation.end_time=0.1",
+        "--set",
+        "output.every=0.05",
+        "--set",
+        "output.formats=[\"vtu\", \"ply\"]",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let series = python_read("pvd", &dir.join("particles.pvd"));
+    let sets = series.as_array().unwrap();
+    // Frames at t = 0, 0.05, 0.1, each with a fluid and a boundary part.
+    assert_eq!(sets.len(), 6, "{series}");
+    let n_fluid = 20 * 10;
+    for (k, set) in sets.iter().enumerate() {
+        let t = set["timestep"].as_f64().unwrap();
+        assert!((t - 0.05 * (k / 2) as f64).abs() < 1e-12, "timestep {t}");
+        let fields: Vec<&str> = set["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f.as_str().unwrap())
+            .collect();
+        if set["part"] == 0 {
+            assert_eq!(set["points"], n_fluid);
+            assert_eq!(fields, ["density", "id", "mass", "pressure", "velocity"]);
+            let ids: Vec<u64> = set["ids"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|i| i.as_u64().unwrap())
+                .collect();
+            assert_eq!(
+                ids,
+                (0..n_fluid as u64).collect::<Vec<_>>(),
+                "ids are a permutation"
+            );
+            assert!(set["min_density"].as_f64().unwrap() > 950.0);
+        } else {
+            assert_eq!(set["part"], 1);
+            assert!(set["points"].as_u64().unwrap() > 100);
+            assert_eq!(fields, ["density", "measure", "pressure", "velocity"]);
+        }
+    }
+    let ply = python_read("ply", &dir.join("frames/fluid_000002.ply"));
+    assert_eq!(ply["points"].as_array().unwrap().len(), n_fluid as usize);
+}
+
+fn final_state(dir: &Path) -> sph_schemes::SimulationState<f64, 2> {
+    Checkpoint::<f64, 2>::read(&dir.join("checkpoint.sphc"))
+        .unwrap()
+        .state
+}
+
+#[test]
+fn restart_continues_bit_for_bit() {
+    let (full, split) = (scratch("full"), scratch("split"));
+    let c = case("dam_break_2d.toml");
+    let common = [
+        "--set",
+        "output.every=0.05",
+        "--set",
+        "fluid.dx=0.03",
+        "--quiet",
+    ];
+    let mut args = vec![
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        full.to_str().unwrap(),
+        "--set",
+        "simulation.end_time=0.3",
+    ];
+    args.extend(common);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let mut args = vec![
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        split.to_str().unwrap(),
+        "--set",
+        "simulation.end_time=0.15",
+    ];
+    args.extend(common);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let half = final_state(&split);
+    let o = run(&[
+        "restart",
+        split.join("checkpoint.sphc").to_str().unwrap(),
+        "--until",
+        "0.3",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (a, b) = (final_state(&full), final_state(&split));
+    assert!(
+        half.step > 100 && a.step == b.step,
+        "steps: half {}, full {}, split {}",
+        half.step,
+        a.step,
+        b.step
+    );
+    assert_eq!(a.time.to_bits(), b.time.to_bits());
+    assert_eq!(a.original_index, b.original_index);
+    // Bit for bit: positions, velocities, densities and the carried rates.
+    assert_eq!(a, b, "the restarted run differs from the uninterrupted one");
+    // The series and the PVD index are the same files.
+    for name in ["series.csv", "particles.pvd"] {
+        assert_eq!(
+            std::fs::read(full.join(name)).unwrap(),
+            std::fs::read(split.join(name)).unwrap(),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let c = case("dam_break_2d.toml");
+    let mut files = Vec::new();
+    for threads in ["1", "2"] {
+        let dir = scratch(&format!("threads{threads}"));
+        let mut args = vec![
+            "run",
+            c.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--threads",
+            threads,
+        ];
+        args.extend(["--set", "simulation.end_time=0.1"]);
+        args.extend(COARSE);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        files.push((
+            std::fs::read(dir.join("checkpoint.sphc")).unwrap(),
+            std::fs::read(dir.join("series.csv")).unwrap(),
+        ));
+    }
+    assert!(
+        files[0].0 == files[1].0,
+        "checkpoints differ between 1 and 2 threads"
+    );
+    assert!(
+        files[0].1 == files[1].1,
+        "series differ between 1 and 2 threads"
+    );
+}
+
+#[test]
+fn a_checkpoint_of_another_format_version_is_refused() {
+    let dir = scratch("version");
+    let c = case("dam_break_2d.toml");
+    let mut args = vec!["run", c.to_str().unwrap(), "--out", dir.to_str().unwrap()];
+    args.extend(["--set", "simulation.end_time=0.01"]);
+    args.extend(COARSE);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let path = dir.join("checkpoint.sphc");
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[8..12].copy_from_slice(&(sph_io::FORMAT_VERSION + 1).to_le_bytes());
+    let other = dir.join("future.sphc");
+    std::fs::write(&other, &bytes).unwrap();
+    let o = run(&["restart", other.to_str().unwrap(), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        err.contains(&format!("format version {}", sph_io::FORMAT_VERSION + 1)),
+        "{err}"
+    );
+    // A damaged one too.
+    let mut bytes = std::fs::read(&path).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x40;
+    std::fs::write(&other, &bytes).unwrap();
+    let o = run(&["restart", other.to_str().unwrap(), "--quiet"]);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("checksum"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_blow_up_exits_with_the_scheme_error_and_keeps_the_output() {
+    let dir = scratch("blowup");
+    // A fixed step 50 times the acoustic limit.
+    let o = run(&[
+        "run",
+        case("elliptical_drop.toml").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--set",
+        "time.dt=2.5e-4",
+        "--set",
+        "fluid.dx=0.1",
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        err.contains("blow-up at step") && err.contains("particle"),
+        "{err}"
+    );
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    assert!(
+        series.lines().count() >= 2,
+        "the series up to the blow-up is kept"
+    );
+    assert!(dir.join("particles.pvd").exists() && dir.join("frames/fluid_000000.vtu").exists());
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
+    let dir = scratch("sigint");
+    let mut child = sph()
+        .args([
+            "run",
+            case("dam_break_2d.toml").to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--set",
+            "simulation.end_time=100",
+            "--set",
+            "output.every=0.01",
+            "--quiet",
+        ])
+        .spawn()
+        .unwrap();
+    // Wait for a few frames, then interrupt.
+    let third = dir.join("frames/fluid_000003.vtu");
+    let start = std::time::Instant::now();
+    while !third.exists() {
+        assert!(start.elapsed().as_secs() < 120, "no frames written");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let exit = child.wait().unwrap();
+    assert_eq!(exit.code(), Some(130), "exit after Ctrl-C");
+    let state = final_state(&dir);
+    assert!(
+        state.time > 0.03 && state.time < 100.0,
+        "stopped at t = {}",
+        state.time
+    );
+    // The PVD lists only complete frames, the last at the stop time.
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    assert!(pvd.trim_end().ends_with("</VTKFile>"));
+    for line in pvd.lines().filter(|l| l.contains("<DataSet")) {
+        let file = line
+            .split("file=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        let vtu = std::fs::read_to_string(dir.join(file)).unwrap();
+        assert!(vtu.trim_end().ends_with("</VTKFile>"), "{file} is complete");
+    }
+    assert!(
+        pvd.contains(&format!("timestep=\"{}\"", state.time)),
+        "last frame at the stop time"
+    );
+    // And the run continues from the checkpoint.
+    let until = format!("{}", state.time + 0.005);
+    let o = run(&[
+        "restart",
+        dir.join("checkpoint.sphc").to_str().unwrap(),
+        "--until",
+        &until,
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
