@@ -31,7 +31,7 @@ enum Command {
     Run {
         /// The case file.
         case: PathBuf,
-        /// Output directory (default: out/<case name>).
+        /// Output directory (default: `out/` and the case file name without `.toml`).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Override a case key, e.g. `--set fluid.dx=0.02` (repeatable).

@@ -757,19 +757,19 @@ impl Case {
             };
         }
         if !(fluid.is_finite() && boundary.is_finite()) || fluid + boundary > MAX_PARTICLES {
-            return Err(Error::Invalid {
-                at: Location {
+            return Err(Error::invalid(
+                Location {
                     origin: "case".into(),
                     line: None,
                     column: None,
                 },
-                key: "fluid.dx".into(),
-                value: format!("{dx}"),
-                expected: format!(
+                "fluid.dx".into(),
+                format!("{dx}"),
+                format!(
                     "a spacing giving at most {MAX_PARTICLES:.0e} particles (this gives {:.2e})",
                     fluid + boundary
                 ),
-            });
+            ));
         }
         let ball = if d == 2 {
             std::f64::consts::PI * (support / dx).powi(2)
@@ -805,11 +805,8 @@ impl Case {
 
     fn validate(&self, at: &Locator<'_>) -> Result<(), Error> {
         let d = self.simulation.dimension;
-        let invalid = |path: &str, value: String, expected: &str| Error::Invalid {
-            at: at.of(path),
-            key: path.to_owned(),
-            value,
-            expected: expected.to_owned(),
+        let invalid = |path: &str, value: String, expected: &str| {
+            Error::invalid(at.of(path), path.to_owned(), value, expected.to_owned())
         };
         let positive = |path: &str, value: f64| {
             if value.is_finite() && value > 0.0 {
@@ -925,12 +922,12 @@ impl Case {
             None => None,
         };
         if self.fluid.blocks.is_empty() {
-            return Err(Error::Invalid {
-                at: at.of("fluid"),
-                key: "fluid.block".into(),
-                value: "none".into(),
-                expected: "at least one [[fluid.block]]".into(),
-            });
+            return Err(Error::invalid(
+                at.of("fluid"),
+                "fluid.block".into(),
+                "none".into(),
+                "at least one [[fluid.block]]".into(),
+            ));
         }
         for (k, b) in self.fluid.blocks.iter().enumerate() {
             let key = |name: &str| format!("fluid.block[{k}].{name}");
@@ -986,14 +983,14 @@ impl Case {
                 ));
             }
             match b.pressure {
-                InitialPressure::Paraboloid { peak } => {
-                    if b.shape != BlockShape::Ball || !peak.is_finite() {
-                        return Err(invalid(
-                            &key("pressure"),
-                            format!("paraboloid peak {}", fmt(peak)),
-                            "a finite peak on a ball block",
-                        ));
-                    }
+                InitialPressure::Paraboloid { peak }
+                    if b.shape != BlockShape::Ball || !peak.is_finite() =>
+                {
+                    return Err(invalid(
+                        &key("pressure"),
+                        format!("paraboloid peak {}", fmt(peak)),
+                        "a finite peak on a ball block",
+                    ));
                 }
                 InitialPressure::Hydrostatic if self.body_force.gravity.is_none() => {
                     return Err(invalid(
@@ -1012,15 +1009,12 @@ impl Case {
                             && (corner[a] < dom.lower[a] - 1e-9 || corner[a] > dom.upper[a] + 1e-9)
                     });
                     if outside {
-                        return Err(Error::Invalid {
-                            at: at.of(&format!("fluid.block[{k}]")),
-                            key: format!("fluid.block[{k}]"),
-                            value: format!("a block reaching {corner:?}"),
-                            expected: format!(
-                                "fluid inside [domain] ({:?} to {:?})",
-                                dom.lower, dom.upper
-                            ),
-                        });
+                        return Err(Error::invalid(
+                            at.of(&format!("fluid.block[{k}]")),
+                            format!("fluid.block[{k}]"),
+                            format!("a block reaching {corner:?}"),
+                            format!("fluid inside [domain] ({:?} to {:?})", dom.lower, dom.upper),
+                        ));
                     }
                 }
             }
@@ -1091,14 +1085,14 @@ impl Case {
             }
         }
         if !self.walls.is_empty() && self.boundary == BoundarySection::None {
-            return Err(Error::Invalid {
-                at: at.of("wall[0]"),
-                key: "boundary.kind".into(),
-                value: "\"none\" (the default)".into(),
-                expected: "a boundary model for the [[wall]]s (dummy_particles, mirrored_ghosts \
+            return Err(Error::invalid(
+                at.of("wall[0]"),
+                "boundary.kind".into(),
+                "\"none\" (the default)".into(),
+                "a boundary model for the [[wall]]s (dummy_particles, mirrored_ghosts \
                            or boundary_integral)"
                     .into(),
-            });
+            ));
         }
         if self.walls.is_empty() && self.boundary != BoundarySection::None {
             return Err(invalid(
@@ -1122,17 +1116,10 @@ impl Case {
             }
         }
         self.estimate().map_err(|e| match e {
-            Error::Invalid {
-                key,
-                value,
-                expected,
-                ..
-            } => Error::Invalid {
-                at: at.of(&key),
-                key,
-                value,
-                expected,
-            },
+            Error::Invalid(mut v) => {
+                v.at = at.of(&v.key);
+                Error::Invalid(v)
+            }
             other => other,
         })?;
         Ok(())

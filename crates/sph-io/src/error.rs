@@ -23,6 +23,29 @@ impl std::fmt::Display for Location {
     }
 }
 
+/// A key whose value is outside what it accepts.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InvalidValue {
+    /// Where.
+    pub at: Location,
+    /// The dotted key, e.g. `fluid.block[0].upper`.
+    pub key: String,
+    /// The value found, as written.
+    pub value: String,
+    /// What it must be.
+    pub expected: String,
+}
+
+impl std::fmt::Display for InvalidValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: `{}` = {}: {}",
+            self.at, self.key, self.value, self.expected
+        )
+    }
+}
+
 /// Everything that can go wrong reading a case, writing output or restarting.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -35,17 +58,8 @@ pub enum Error {
         message: String,
     },
     /// A key has a value outside what it accepts.
-    #[error("{at}: `{key}` = {value}: {expected}")]
-    Invalid {
-        /// Where.
-        at: Location,
-        /// The dotted key, e.g. `fluid.block[0].upper`.
-        key: String,
-        /// The value found, as written.
-        value: String,
-        /// What it must be.
-        expected: String,
-    },
+    #[error("{0}")]
+    Invalid(Box<InvalidValue>),
     /// A `--set key=value` override that cannot be applied.
     #[error("--set {assignment}: {reason}")]
     Override {
@@ -109,6 +123,16 @@ pub enum Error {
 }
 
 impl Error {
+    /// An invalid-value error.
+    pub fn invalid(at: Location, key: String, value: String, expected: String) -> Self {
+        Error::Invalid(Box::new(InvalidValue {
+            at,
+            key,
+            value,
+            expected,
+        }))
+    }
+
     /// A file error with its path.
     pub fn file(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::File {

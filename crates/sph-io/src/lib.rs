@@ -14,7 +14,7 @@ pub use case::{
     MAX_PARTICLES, NeighborKind, NeighborSection, OutputSection, Precision, Probe,
     SimulationSection, SlipKind, TimeSection, ViscositySection, Wall, apply_overrides,
 };
-pub use error::{Error, Location};
+pub use error::{Error, InvalidValue, Location};
 mod checkpoint;
 mod mesh;
 mod ply;
