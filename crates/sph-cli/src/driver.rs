@@ -33,6 +33,8 @@ pub struct Globals {
     pub kinetic_energy: f64,
     /// Internal (EOS) energy.
     pub internal_energy: f64,
+    /// Potential energy in the final (constant) body force, `-sum m g . x`.
+    pub potential_energy: f64,
     /// Linear momentum, padded to 3 components.
     pub linear_momentum: [f64; 3],
     /// Angular momentum.
@@ -81,6 +83,8 @@ type CaseSimulation<R, const D: usize, F, K> =
 struct Typed<R: Real, const D: usize, F, K> {
     sim: CaseSimulation<R, D, F, K>,
     support: f64,
+    /// The body force after any ramp, for the potential energy.
+    gravity: Vec<f64>,
 }
 
 impl<R: Real, const D: usize, F, K> Driver for Typed<R, D, F, K>
@@ -113,6 +117,14 @@ where
             max_density_error: s.max_density_error,
             kinetic_energy: s.kinetic_energy,
             internal_energy: s.internal_energy,
+            potential_energy: -p
+                .x()
+                .iter()
+                .zip(p.m())
+                .map(|(x, m)| {
+                    m.to_f64() * (0..D).map(|k| self.gravity[k] * x[k].to_f64()).sum::<f64>()
+                })
+                .sum::<f64>(),
             linear_momentum: std::array::from_fn(
                 |k| if k < D { s.linear_momentum[k] } else { 0.0 },
             ),
@@ -277,5 +289,9 @@ where
         builder = builder.density_filter(filter, every);
     }
     let sim = builder.build()?;
-    Ok(Box::new(Typed { sim, support }))
+    Ok(Box::new(Typed {
+        sim,
+        support,
+        gravity: case.gravity(),
+    }))
 }

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Parser, Subcommand};
 use sph_cli::run::{RunOptions, Summary};
 use sph_cli::{CliError, bytes, check_memory, driver, plan, run};
-use sph_io::Case;
+use sph_io::{BoundarySection, Case, FormulationSection};
 
 /// Smoothed-particle hydrodynamics from case files.
 #[derive(Parser, Debug)]
@@ -204,13 +204,28 @@ fn default_out(case: &Path) -> PathBuf {
 }
 
 fn describe(case: &Case) -> String {
+    let formulation = match case.formulation {
+        FormulationSection::Wcsph { density, viscosity } => {
+            format!("WCSPH ({density:?} density, {viscosity:?} viscosity)")
+        }
+        FormulationSection::DeltaSph { delta, alpha } => {
+            format!("delta-SPH (delta {delta}, alpha {alpha})")
+        }
+        FormulationSection::RiemannSph { eta } => format!("Riemann-SPH (eta {eta})"),
+    };
+    let boundary = match case.boundary {
+        BoundarySection::None => "integral neglect".to_owned(),
+        BoundarySection::DummyParticles { .. } => "fixed ghosts".to_owned(),
+        BoundarySection::MirroredGhosts { slip, .. } => format!("mirrored ghosts ({slip:?})"),
+        BoundarySection::BoundaryIntegral { .. } => "boundary integral".to_owned(),
+    };
+    let precision = match case.simulation.precision {
+        sph_io::Precision::F32 => "f32",
+        sph_io::Precision::F64 => "f64",
+    };
     format!(
-        "{}D {:?}, {:?} + {:?} + {:?}",
-        case.simulation.dimension,
-        case.simulation.precision,
-        case.formulation,
-        case.kernel.kind,
-        case.boundary
+        "{}D {precision}, {formulation}, {:?} h = {} dx, {boundary}",
+        case.simulation.dimension, case.kernel.kind, case.kernel.h_over_dx
     )
 }
 
@@ -261,8 +276,10 @@ fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
         s.steps, s.time, s.wall_seconds, s.ns_per_particle_step, s.particles, s.boundary_points
     );
     println!(
-        "  mass drift {:.1e}, momentum drift {:.2e} (of M v_max), max density error {:.3} %",
+        "  mass drift {:.1e}, energy change {:+.3} % (kinetic + internal + potential), \
+         momentum change {:.2e} of M v_max, max density error {:.3} %",
         s.mass_drift,
+        100.0 * s.energy_drift,
         s.momentum_drift,
         100.0 * s.max_density_error
     );

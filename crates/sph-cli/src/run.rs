@@ -43,8 +43,12 @@ pub struct Summary {
     pub ns_per_particle_step: f64,
     /// Relative change of the total mass over the run.
     pub mass_drift: f64,
-    /// Change of the linear momentum, relative to `M sqrt(2 E_k,max / M)`.
+    /// Change of the linear momentum, relative to `M sqrt(2 E_k,max / M)` (walls and body
+    /// forces exchange momentum with the fluid: zero only for free, unforced flows).
     pub momentum_drift: f64,
+    /// Change of the total energy (kinetic + internal + potential), relative to the largest
+    /// of its parts at the start or end: what the scheme's dissipation took.
+    pub energy_drift: f64,
     /// Largest `max |rho/rho0 - 1|` over the steps.
     pub max_density_error: f64,
     /// Frames written in this run.
@@ -99,6 +103,7 @@ fn series_header(case: &Case) -> Vec<String> {
         "dt",
         "kinetic_energy",
         "internal_energy",
+        "potential_energy",
         "mass",
     ]
     .iter()
@@ -118,7 +123,14 @@ fn series_header(case: &Case) -> Vec<String> {
 
 fn series_row(case: &Case, g: &Globals, probes: &[f64]) -> Vec<f64> {
     let d = case.simulation.dimension;
-    let mut row = vec![g.time, g.dt, g.kinetic_energy, g.internal_energy, g.mass];
+    let mut row = vec![
+        g.time,
+        g.dt,
+        g.kinetic_energy,
+        g.internal_energy,
+        g.potential_energy,
+        g.mass,
+    ];
     row.extend(&g.linear_momentum[..d]);
     if d == 2 {
         row.push(g.angular_momentum[2]);
@@ -211,20 +223,15 @@ impl Output<'_> {
         if !vtu {
             return;
         }
+        // Frames restarted into another directory are not there: list only what is.
         for (k, &time) in self.state.frame_times.iter().enumerate() {
-            let file = self.layout.frame("fluid", k, "vtu");
-            self.pvd.entries.push(PvdEntry {
-                time,
-                part: 0,
-                file,
-            });
-            if self.state.boundary_part {
-                let file = self.layout.frame("boundary", k, "vtu");
-                self.pvd.entries.push(PvdEntry {
-                    time,
-                    part: 1,
-                    file,
-                });
+            let parts = [("fluid", 0), ("boundary", 1)];
+            let present = 1 + usize::from(self.state.boundary_part);
+            for (name, part) in parts.into_iter().take(present) {
+                let file = self.layout.frame(name, k, "vtu");
+                if self.layout.dir.join(&file).exists() {
+                    self.pvd.entries.push(PvdEntry { time, part, file });
+                }
             }
         }
     }
@@ -362,6 +369,15 @@ pub fn run(
             0.0
         },
         mass_drift: (last.mass - start.mass) / start.mass,
+        energy_drift: {
+            let total = |g: &Globals| g.kinetic_energy + g.internal_energy + g.potential_energy;
+            let scale = [start, last]
+                .iter()
+                .flat_map(|g| [g.kinetic_energy, g.internal_energy, g.potential_energy])
+                .map(f64::abs)
+                .fold(f64::MIN_POSITIVE, f64::max);
+            (total(&last) - total(&start)) / scale
+        },
         momentum_drift: dp / scale,
         max_density_error,
         frames: out.frames_written,

@@ -781,10 +781,14 @@ impl Case {
             Precision::F64 => 8.0,
         };
         // Particles: x, v, saved x and v, acceleration (5 vectors), m, rho, p, saved rho,
-        // rates, volume, sound speed, scratch (8 scalars) and a u32 index; lists: the fluid
-        // CSR (u32 per neighbour, offsets) and the fluid-boundary lists both ways.
-        let per_fluid = real * (5.0 * d as f64 + 8.0) + 4.0 + 4.0 * ball + 8.0;
-        let per_boundary = real * (3.0 * d as f64 + 4.0) + 2.0 * 4.0 * ball / 2.0 + 8.0;
+        // rates, volume, sound speed, scratch (8 scalars) and a u32 index; the fluid CSR list
+        // (u32 per neighbour) twice, for the parallel fill's chunk buffers; about 40 f64 per
+        // particle while a frame is encoded (point cloud, bytes, base64) or a checkpoint
+        // written. Boundary points: their states and both fluid-boundary lists. Checked
+        // against the peak resident size of dam breaks (2D, 80k and 320k particles: 4 and
+        // 13 % above it; 3D f32, 27k fluid + 78k wall particles: 33 % above).
+        let per_fluid = real * (5.0 * d as f64 + 8.0) + 4.0 + 8.0 * ball + 8.0 + 320.0;
+        let per_boundary = real * (3.0 * d as f64 + 4.0) + 4.0 * ball + 8.0;
         let memory = fluid * per_fluid + boundary * per_boundary;
         Ok(Estimate {
             fluid_particles: fluid.round() as usize,
