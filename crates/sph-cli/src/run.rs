@@ -284,10 +284,11 @@ pub fn run(
     } else {
         out.row(driver, &start)?;
         out.frame(driver, start.time)?;
+        out.state.next_grid_frame = (start.time / every).floor() as u64 + 1;
         out.state.next_checkpoint = checkpoint_every;
     }
     // Frame k lands on k * every exactly: the step before it is shortened.
-    let mut next_frame = (out.state.frame_times.len() as f64) * every;
+    let mut next_frame = out.state.next_grid_frame as f64 * every;
     let bar = progress_bar(options.progress, start.time, end);
     let clock = Instant::now();
     let (mut steps, mut max_density_error) = (0u64, start.max_density_error);
@@ -314,7 +315,8 @@ pub fn run(
         }
         if g.time >= next_frame {
             out.frame(driver, g.time)?;
-            next_frame = out.state.frame_times.len() as f64 * every;
+            out.state.next_grid_frame += 1;
+            next_frame = out.state.next_grid_frame as f64 * every;
         }
         if let Some(due) = out.state.next_checkpoint
             && g.time >= due

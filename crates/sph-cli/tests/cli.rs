@@ -610,8 +610,10 @@ fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
         pvd.contains(&format!("timestep=\"{}\"", state.time)),
         "last frame at the stop time"
     );
-    // And the run continues from the checkpoint.
-    let until = format!("{}", state.time + 0.005);
+    // The run continues from the checkpoint, bit for bit with a run never stopped: the stop
+    // came between two steps, and the frame it wrote is off the frame grid.
+    let k = (state.time / 0.01).floor() as u64 + 2;
+    let until = format!("{}", k as f64 * 0.01);
     let o = run(&[
         "restart",
         dir.join("checkpoint.sphc").to_str().unwrap(),
@@ -620,4 +622,28 @@ fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", text(&o));
+    let straight = scratch("sigint-straight");
+    let end_time = format!("simulation.end_time={until}");
+    let o = run(&[
+        "run",
+        case("dam_break_2d.toml").to_str().unwrap(),
+        "--out",
+        straight.to_str().unwrap(),
+        "--set",
+        &end_time,
+        "--set",
+        "output.every=0.01",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (a, b) = (final_state(&dir), final_state(&straight));
+    assert_eq!(
+        a.step, b.step,
+        "steps after the restart (stopped at step {})",
+        state.step
+    );
+    assert!(
+        a == b,
+        "the run stopped by Ctrl-C and restarted differs from one never stopped"
+    );
 }

@@ -37,6 +37,9 @@ const MAGIC: &[u8; 8] = b"SPHCKPT\0";
 pub struct OutputState {
     /// Frames written so far: their times (the PVD series is rebuilt from them).
     pub frame_times: Vec<f64>,
+    /// The next frame on the grid `k every` (frames written at a stop or at an end off the
+    /// grid do not advance it).
+    pub next_grid_frame: u64,
     /// Whether the frames had a boundary part.
     pub boundary_part: bool,
     /// The simulated time of the next checkpoint, if periodic checkpoints are on.
@@ -81,6 +84,7 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
         for &t in &out.frame_times {
             payload.f64(t);
         }
+        payload.u64(out.next_grid_frame);
         payload.u8(u8::from(out.boundary_part));
         payload.u8(u8::from(out.next_checkpoint.is_some()));
         payload.f64(out.next_checkpoint.unwrap_or(0.0));
@@ -149,11 +153,13 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
         let (case_text, case_dir) = (header.case_text, header.case_dir);
         let frames = d.len(8)?;
         let frame_times = (0..frames).map(|_| d.f64()).collect::<Result<_, _>>()?;
+        let next_grid_frame = d.u64()?;
         let boundary_part = d.u8()? == 1;
         let has_next = d.u8()? == 1;
         let next = d.f64()?;
         let output = OutputState {
             frame_times,
+            next_grid_frame,
             boundary_part,
             next_checkpoint: has_next.then_some(next),
         };

@@ -290,6 +290,7 @@ fn checkpoints_round_trip_and_refuse_damage() {
         case_dir: "/somewhere".to_owned(),
         output: OutputState {
             frame_times: vec![0.0, 0.1, 0.2],
+            next_grid_frame: 3,
             boundary_part: true,
             next_checkpoint: Some(0.5),
         },
