@@ -5,40 +5,27 @@
 use std::path::Path;
 
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{BoundaryModel, EquationOfState, Kernel, Real};
+use sph_core::{BoundaryModel, EquationOfState, Kernel, Real, Vector};
 use sph_io::{
     Case, Checkpoint, DensityKind, FormulationSection, KernelKind, OutputState, PointCloud,
     Precision, ViscositySection,
 };
 use sph_kernels::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4};
 use sph_schemes::{
-    DeltaSph, Formulation, RiemannSph, Simulation, SimulationBuilder, Viscosity, Wcsph,
+    DeltaSph, Formulation, RiemannSph, Simulation, SimulationBuilder, StepStats, Viscosity, Wcsph,
 };
 
 use crate::CliError;
 use crate::setup::{self, AnyBoundary, AnyFinder, Dim, WallGeometry};
 
-/// Global quantities of a state, dimension-free.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// Global quantities of a state: the scheme's [`StepStats`] (padded to three dimensions)
+/// and what the run loop adds.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Globals {
-    /// Steps taken.
-    pub step: u64,
-    /// Simulated time.
-    pub time: f64,
-    /// Last step size.
-    pub dt: f64,
-    /// `max |rho/rho0 - 1|`.
-    pub max_density_error: f64,
-    /// Kinetic energy.
-    pub kinetic_energy: f64,
-    /// Internal (EOS) energy.
-    pub internal_energy: f64,
+    /// Step, time, dt, density error, energies, momenta.
+    pub stats: StepStats<3>,
     /// Potential energy in the final (constant) body force, `-sum m g . x`.
     pub potential_energy: f64,
-    /// Linear momentum, padded to 3 components.
-    pub linear_momentum: [f64; 3],
-    /// Angular momentum.
-    pub angular_momentum: [f64; 3],
     /// Total mass.
     pub mass: f64,
     /// Largest fluid coordinate along axis 0 (the surge front of a dam break).
@@ -87,6 +74,40 @@ struct Typed<R: Real, const D: usize, F, K> {
     gravity: Vec<f64>,
 }
 
+impl<R: Real, const D: usize, F, K> Typed<R, D, F, K>
+where
+    F: Formulation<R, D>,
+    K: Kernel<R, D>,
+{
+    fn globals_of(&self, s: StepStats<D>) -> Globals {
+        let p = self.sim.particles();
+        let stats = StepStats {
+            linear_momentum: Vector::<f64, 3>::from_fn(|k, _| {
+                if k < D { s.linear_momentum[k] } else { 0.0 }
+            }),
+            step: s.step,
+            time: s.time,
+            dt: s.dt,
+            max_density_error: s.max_density_error,
+            kinetic_energy: s.kinetic_energy,
+            internal_energy: s.internal_energy,
+            angular_momentum: s.angular_momentum,
+        };
+        let potential_energy = -p
+            .x()
+            .iter()
+            .zip(p.m())
+            .map(|(x, m)| m.to_f64() * (0..D).map(|k| self.gravity[k] * x[k].to_f64()).sum::<f64>())
+            .sum::<f64>();
+        Globals {
+            stats,
+            potential_energy,
+            mass: p.m().iter().map(|m| m.to_f64()).sum(),
+            front: p.x().iter().map(|x| x[0].to_f64()).fold(f64::MIN, f64::max),
+        }
+    }
+}
+
 impl<R: Real, const D: usize, F, K> Driver for Typed<R, D, F, K>
 where
     F: Formulation<R, D>,
@@ -103,35 +124,10 @@ where
     }
     fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error> {
         let s = self.sim.step_towards(R::of(end))?;
-        let mut g = self.globals();
-        g.dt = s.dt;
-        Ok(g)
+        Ok(self.globals_of(s))
     }
     fn globals(&self) -> Globals {
-        let s = self.sim.stats();
-        let p = self.sim.particles();
-        Globals {
-            step: s.step,
-            time: s.time,
-            dt: 0.0,
-            max_density_error: s.max_density_error,
-            kinetic_energy: s.kinetic_energy,
-            internal_energy: s.internal_energy,
-            potential_energy: -p
-                .x()
-                .iter()
-                .zip(p.m())
-                .map(|(x, m)| {
-                    m.to_f64() * (0..D).map(|k| self.gravity[k] * x[k].to_f64()).sum::<f64>()
-                })
-                .sum::<f64>(),
-            linear_momentum: std::array::from_fn(
-                |k| if k < D { s.linear_momentum[k] } else { 0.0 },
-            ),
-            angular_momentum: s.angular_momentum,
-            mass: p.m().iter().map(|m| m.to_f64()).sum(),
-            front: p.x().iter().map(|x| x[0].to_f64()).fold(f64::MIN, f64::max),
-        }
+        self.globals_of(self.sim.stats())
     }
     fn next_dt(&mut self) -> Result<f64, sph_schemes::Error> {
         Ok(self.sim.next_dt()?.to_f64())

@@ -124,20 +124,20 @@ fn series_header(case: &Case) -> Vec<String> {
 fn series_row(case: &Case, g: &Globals, probes: &[f64]) -> Vec<f64> {
     let d = case.simulation.dimension;
     let mut row = vec![
-        g.time,
-        g.dt,
-        g.kinetic_energy,
-        g.internal_energy,
+        g.stats.time,
+        g.stats.dt,
+        g.stats.kinetic_energy,
+        g.stats.internal_energy,
         g.potential_energy,
         g.mass,
     ];
-    row.extend(&g.linear_momentum[..d]);
+    row.extend(g.stats.linear_momentum.iter().take(d));
     if d == 2 {
-        row.push(g.angular_momentum[2]);
+        row.push(g.stats.angular_momentum[2]);
     } else {
-        row.extend(&g.angular_momentum);
+        row.extend(&g.stats.angular_momentum);
     }
-    row.push(g.max_density_error);
+    row.push(g.stats.max_density_error);
     row.push(g.front);
     row.extend(probes);
     row
@@ -198,7 +198,7 @@ impl Output<'_> {
     fn row(&mut self, driver: &dyn Driver, g: &Globals) -> Result<(), CliError> {
         if let Some(series) = &mut self.series {
             let probes = driver.probe_pressures(&self.probe_points);
-            series.push(g.step, &series_row(self.case, g, &probes)[..])?;
+            series.push(g.stats.step, &series_row(self.case, g, &probes)[..])?;
         }
         Ok(())
     }
@@ -262,7 +262,7 @@ pub fn run(
         Some(Series::resume(
             &layout.series(),
             series_header(case),
-            start.step,
+            start.stats.step,
         )?)
     } else {
         Some(Series::new(&layout.series(), series_header(case)))
@@ -283,19 +283,19 @@ pub fn run(
         out.rebuild_pvd();
     } else {
         out.row(driver, &start)?;
-        out.frame(driver, start.time)?;
-        out.state.next_grid_frame = (start.time / every).floor() as u64 + 1;
+        out.frame(driver, start.stats.time)?;
+        out.state.next_grid_frame = (start.stats.time / every).floor() as u64 + 1;
         out.state.next_checkpoint = checkpoint_every;
     }
     // Frame k lands on k * every exactly: the step before it is shortened.
     let mut next_frame = out.state.next_grid_frame as f64 * every;
-    let bar = progress_bar(options.progress, start.time, end);
+    let bar = progress_bar(options.progress, start.stats.time, end);
     let clock = Instant::now();
-    let (mut steps, mut max_density_error) = (0u64, start.max_density_error);
+    let (mut steps, mut max_density_error) = (0u64, start.stats.max_density_error);
     let mut last = start;
     let mut interrupted = false;
     let mut last_draw = Instant::now();
-    while last.time < end {
+    while last.stats.time < end {
         let target = next_frame.min(end);
         let g = match driver.step_towards(target) {
             Ok(g) => g,
@@ -309,17 +309,17 @@ pub fn run(
             }
         };
         steps += 1;
-        max_density_error = max_density_error.max(g.max_density_error);
-        if g.step.is_multiple_of(case.output.series_every.max(1)) {
+        max_density_error = max_density_error.max(g.stats.max_density_error);
+        if g.stats.step.is_multiple_of(case.output.series_every.max(1)) {
             out.row(driver, &g)?;
         }
-        if g.time >= next_frame {
-            out.frame(driver, g.time)?;
+        if g.stats.time >= next_frame {
+            out.frame(driver, g.stats.time)?;
             out.state.next_grid_frame += 1;
             next_frame = out.state.next_grid_frame as f64 * every;
         }
         if let Some(due) = out.state.next_checkpoint
-            && g.time >= due
+            && g.stats.time >= due
         {
             out.state.next_checkpoint = Some(due + checkpoint_every.unwrap_or(f64::INFINITY));
             out.checkpoint(driver)?;
@@ -330,7 +330,7 @@ pub fn run(
             draw(
                 &bar,
                 &last,
-                start.time,
+                start.stats.time,
                 end,
                 steps,
                 clock.elapsed().as_secs_f64(),
@@ -341,8 +341,8 @@ pub fn run(
             break;
         }
     }
-    if out.state.frame_times.last() != Some(&last.time) {
-        out.frame(driver, last.time)?;
+    if out.state.frame_times.last() != Some(&last.stats.time) {
+        out.frame(driver, last.stats.time)?;
     }
     out.checkpoint(driver)?;
     bar.finish_and_clear();
@@ -350,18 +350,19 @@ pub fn run(
     let n = driver.fluid_count();
     let scale = (2.0
         * last
+            .stats
             .kinetic_energy
-            .max(start.kinetic_energy)
+            .max(start.stats.kinetic_energy)
             .max(f64::MIN_POSITIVE)
         * start.mass)
         .sqrt();
     let dp: f64 = (0..3)
-        .map(|k| (last.linear_momentum[k] - start.linear_momentum[k]).powi(2))
+        .map(|k| (last.stats.linear_momentum[k] - start.stats.linear_momentum[k]).powi(2))
         .sum::<f64>()
         .sqrt();
     Ok(Summary {
         steps,
-        time: last.time,
+        time: last.stats.time,
         particles: n,
         boundary_points: driver.boundary_count(),
         wall_seconds: wall,
@@ -372,10 +373,17 @@ pub fn run(
         },
         mass_drift: (last.mass - start.mass) / start.mass,
         energy_drift: {
-            let total = |g: &Globals| g.kinetic_energy + g.internal_energy + g.potential_energy;
+            let total =
+                |g: &Globals| g.stats.kinetic_energy + g.stats.internal_energy + g.potential_energy;
             let scale = [start, last]
                 .iter()
-                .flat_map(|g| [g.kinetic_energy, g.internal_energy, g.potential_energy])
+                .flat_map(|g| {
+                    [
+                        g.stats.kinetic_energy,
+                        g.stats.internal_energy,
+                        g.potential_energy,
+                    ]
+                })
                 .map(f64::abs)
                 .fold(f64::MIN_POSITIVE, f64::max);
             (total(&last) - total(&start)) / scale
@@ -413,19 +421,19 @@ fn progress_bar(enabled: bool, start: f64, end: f64) -> ProgressBar {
 }
 
 fn draw(bar: &ProgressBar, g: &Globals, start: f64, end: f64, steps: u64, wall: f64) {
-    let fraction = ((g.time - start) / (end - start)).clamp(0.0, 1.0);
+    let fraction = ((g.stats.time - start) / (end - start)).clamp(0.0, 1.0);
     let rate = steps as f64 / wall.max(1e-9);
     let left = if fraction > 0.0 {
         wall * (1.0 - fraction) / fraction
     } else {
         f64::NAN
     };
-    bar.set_position((g.time / end * 1000.0) as u64);
+    bar.set_position((g.stats.time / end * 1000.0) as u64);
     bar.set_message(format!(
         "t = {:.4} / {:.4} s  step {}  {:.0} steps/s  {} left",
-        g.time,
+        g.stats.time,
         end,
-        g.step,
+        g.stats.step,
         rate,
         duration(left)
     ));

@@ -38,8 +38,20 @@ fn text(o: &Output) -> String {
     )
 }
 
+/// `sph run cases/NAME --out OUT --set S (for each of sets) EXTRA...`.
+fn run_case(name: &str, out: &Path, sets: &[&str], extra: &[&str]) -> Output {
+    let mut cmd = sph();
+    cmd.arg("run").arg(case(name)).arg("--out").arg(out);
+    for s in sets {
+        cmd.arg("--set").arg(s);
+    }
+    cmd.args(extra).output().expect("the sph binary runs")
+}
+
+const QUIET: &[&str] = &["--quiet"];
+
 /// The 2D dam break at H/10 (20 x 10 fluid particles): seconds, not minutes.
-const COARSE: &[&str] = &["--set", "fluid.dx=0.03", "--quiet"];
+const COARSE: &str = "fluid.dx=0.03";
 
 #[test]
 fn every_bundled_case_passes_check() {
@@ -64,14 +76,7 @@ fn every_bundled_case_passes_check() {
 #[test]
 fn dam_break_runs_end_to_end_at_reduced_resolution() {
     let dir = scratch("dam");
-    let o = run(&[
-        "run",
-        case("dam_break_2d.toml").to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-        "--set",
-        "fluid.dx=0.02",
-    ]);
+    let o = run_case("dam_break_2d.toml", &dir, &["fluid.dx=0.02"], &[]);
     assert!(o.status.success(), "{}", text(&o));
     let summary = String::from_utf8_lossy(&o.stdout);
     assert!(summary.contains("to t = 1.050000 s"), "{summary}");
@@ -334,21 +339,13 @@ fn meshio_reads_our_vtu_and_ply_exactly() {
 #[test]
 fn meshio_reads_the_pvd_series_of_a_run() {
     let dir = scratch("series");
-    let o = run(&[
-        "run",
-        case("dam_break_2d.toml").to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-        "--set",
-        "fluid.dx=0.03",
-        "--set",
+    let sets = [
+        COARSE,
         "simulation.end_time=0.1",
-        "--set",
         "output.every=0.05",
-        "--set",
         "output.formats=[\"vtu\", \"ply\"]",
-        "--quiet",
-    ]);
+    ];
+    let o = run_case("dam_break_2d.toml", &dir, &sets, QUIET);
     assert!(o.status.success(), "{}", text(&o));
     let series = python_read("pvd", &dir.join("particles.pvd"));
     let sets = series.as_array().unwrap();
@@ -398,35 +395,20 @@ fn final_state(dir: &Path) -> sph_schemes::SimulationState<f64, 2> {
 #[test]
 fn restart_continues_bit_for_bit() {
     let (full, split) = (scratch("full"), scratch("split"));
-    let c = case("dam_break_2d.toml");
-    let common = [
-        "--set",
-        "output.every=0.05",
-        "--set",
-        "fluid.dx=0.03",
-        "--quiet",
-    ];
-    let mut args = vec![
-        "run",
-        c.to_str().unwrap(),
-        "--out",
-        full.to_str().unwrap(),
-        "--set",
-        "simulation.end_time=0.3",
-    ];
-    args.extend(common);
-    let o = run(&args);
+    let common = ["output.every=0.05", COARSE];
+    let o = run_case(
+        "dam_break_2d.toml",
+        &full,
+        &[&common[..], &["simulation.end_time=0.3"]].concat(),
+        QUIET,
+    );
     assert!(o.status.success(), "{}", text(&o));
-    let mut args = vec![
-        "run",
-        c.to_str().unwrap(),
-        "--out",
-        split.to_str().unwrap(),
-        "--set",
-        "simulation.end_time=0.15",
-    ];
-    args.extend(common);
-    let o = run(&args);
+    let o = run_case(
+        "dam_break_2d.toml",
+        &split,
+        &[&common[..], &["simulation.end_time=0.15"]].concat(),
+        QUIET,
+    );
     assert!(o.status.success(), "{}", text(&o));
     let half = final_state(&split);
     let o = run(&[
@@ -461,21 +443,16 @@ fn restart_continues_bit_for_bit() {
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let c = case("dam_break_2d.toml");
     let mut files = Vec::new();
     for threads in ["1", "2"] {
         let dir = scratch(&format!("threads{threads}"));
-        let mut args = vec![
-            "run",
-            c.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--threads",
-            threads,
-        ];
-        args.extend(["--set", "simulation.end_time=0.1"]);
-        args.extend(COARSE);
-        let o = run(&args);
+        let sets = ["simulation.end_time=0.1", COARSE];
+        let o = run_case(
+            "dam_break_2d.toml",
+            &dir,
+            &sets,
+            &["--threads", threads, "--quiet"],
+        );
         assert!(o.status.success(), "{}", text(&o));
         files.push((
             std::fs::read(dir.join("checkpoint.sphc")).unwrap(),
@@ -495,11 +472,12 @@ fn results_do_not_depend_on_the_thread_count() {
 #[test]
 fn a_checkpoint_of_another_format_version_is_refused() {
     let dir = scratch("version");
-    let c = case("dam_break_2d.toml");
-    let mut args = vec!["run", c.to_str().unwrap(), "--out", dir.to_str().unwrap()];
-    args.extend(["--set", "simulation.end_time=0.01"]);
-    args.extend(COARSE);
-    let o = run(&args);
+    let o = run_case(
+        "dam_break_2d.toml",
+        &dir,
+        &["simulation.end_time=0.01", COARSE],
+        QUIET,
+    );
     assert!(o.status.success(), "{}", text(&o));
     let path = dir.join("checkpoint.sphc");
     let mut bytes = std::fs::read(&path).unwrap();
@@ -529,18 +507,13 @@ fn a_checkpoint_of_another_format_version_is_refused() {
 #[test]
 fn a_blow_up_exits_with_the_scheme_error_and_keeps_the_output() {
     let dir = scratch("blowup");
-    // A fixed step 50 times the acoustic limit.
-    let o = run(&[
-        "run",
-        case("elliptical_drop.toml").to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-        "--set",
-        "time.dt=2.5e-4",
-        "--set",
-        "fluid.dx=0.1",
-        "--quiet",
-    ]);
+    // A fixed step about 10 times the acoustic limit (0.25 h / c0 = 2.3e-5 s).
+    let o = run_case(
+        "elliptical_drop.toml",
+        &dir,
+        &["time.dt=2.5e-4", "fluid.dx=0.1"],
+        QUIET,
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(
@@ -624,17 +597,12 @@ fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
     assert!(o.status.success(), "{}", text(&o));
     let straight = scratch("sigint-straight");
     let end_time = format!("simulation.end_time={until}");
-    let o = run(&[
-        "run",
-        case("dam_break_2d.toml").to_str().unwrap(),
-        "--out",
-        straight.to_str().unwrap(),
-        "--set",
-        &end_time,
-        "--set",
-        "output.every=0.01",
-        "--quiet",
-    ]);
+    let o = run_case(
+        "dam_break_2d.toml",
+        &straight,
+        &[&end_time, "output.every=0.01"],
+        QUIET,
+    );
     assert!(o.status.success(), "{}", text(&o));
     let (a, b) = (final_state(&dir), final_state(&straight));
     assert_eq!(

@@ -17,7 +17,10 @@ fn particles() -> Particles<f64, 3> {
     let x: Vec<Vector<f64, 3>> = (0..N)
         .map(|k| Vector::<f64, 3>::new((k % 46) as f64, (k / 46 % 46) as f64, (k / 2116) as f64))
         .collect();
-    let v = x.iter().map(|p| Vector::<f64, 3>::new(p[1], -p[0], 0.1)).collect();
+    let v = x
+        .iter()
+        .map(|p| Vector::<f64, 3>::new(p[1], -p[0], 0.1))
+        .collect();
     let rho = (0..N).map(|k| 1000.0 + (k % 7) as f64).collect();
     Particles::new(x, v, vec![1.0; N], rho, SmoothingLength::Uniform(1.3)).expect("valid")
 }
