@@ -1295,7 +1295,7 @@ impl Locator<'_> {
 }
 
 /// Applies `key=value` overrides to case text (values in TOML syntax, a bare word taken as
-/// a string); returns the edited text.
+/// a string; `wall[1].upper` addresses the second `[[wall]]`); returns the edited text.
 pub fn apply_overrides(text: &str, origin: &str, overrides: &[String]) -> Result<String, Error> {
     if overrides.is_empty() {
         return Ok(text.to_owned());
@@ -1325,14 +1325,45 @@ pub fn apply_overrides(text: &str, origin: &str, overrides: &[String]) -> Result
         }
         let mut table = doc.as_table_mut() as &mut dyn toml_edit::TableLike;
         for segment in &segments[..segments.len() - 1] {
-            let entry = table
-                .entry(segment)
-                .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
-            table = entry
-                .as_table_like_mut()
-                .ok_or_else(|| refuse(&format!("`{segment}` is not a table")))?;
+            // `wall[1]`: the second `[[wall]]` table (or inline-array element).
+            let (name, index) = match segment.split_once('[') {
+                Some((name, rest)) => {
+                    let index = rest
+                        .strip_suffix(']')
+                        .and_then(|i| i.parse::<usize>().ok())
+                        .ok_or_else(|| refuse(&format!("bad index in `{segment}`")))?;
+                    (name, Some(index))
+                }
+                None => (*segment, None),
+            };
+            table = match index {
+                None => table
+                    .entry(name)
+                    .or_insert(toml_edit::Item::Table(toml_edit::Table::new()))
+                    .as_table_like_mut()
+                    .ok_or_else(|| refuse(&format!("`{name}` is not a table")))?,
+                Some(k) => {
+                    let missing = || refuse(&format!("`{name}` has no element {k}"));
+                    let item = table.get_mut(name).ok_or_else(missing)?;
+                    if item.is_array_of_tables() {
+                        let tables = item.as_array_of_tables_mut().ok_or_else(missing)?;
+                        tables.get_mut(k).ok_or_else(missing)? as &mut dyn toml_edit::TableLike
+                    } else {
+                        item.as_array_mut()
+                            .and_then(|a| a.get_mut(k))
+                            .and_then(|v| v.as_inline_table_mut())
+                            .ok_or_else(missing)?
+                            as &mut dyn toml_edit::TableLike
+                    }
+                }
+            };
         }
         let last = segments[segments.len() - 1];
+        if last.contains('[') {
+            return Err(refuse(
+                "set a key of an array element (`wall[0].upper=...`), not the element",
+            ));
+        }
         table.insert(last, toml_edit::Item::Value(value));
     }
     Ok(doc.to_string())

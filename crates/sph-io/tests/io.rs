@@ -99,6 +99,25 @@ fn overrides_replace_and_create_keys() {
     assert_eq!(c.output.formats.len(), 2);
     assert_eq!(c.estimate().unwrap().fluid_particles, 400);
     assert_eq!(c.base_dir, dir);
+    // Elements of arrays of tables.
+    let c = Case::read_with(
+        &path,
+        &[
+            "fluid.block[0].upper=[1.0, 0.5]".into(),
+            "fluid.block[0].velocity=[1.0, 0.0]".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(c.fluid.blocks[0].upper, Some(vec![1.0, 0.5]));
+    assert_eq!(c.fluid.blocks[0].velocity, Some(vec![1.0, 0.0]));
+    for (bad, says) in [
+        ("fluid.block[3].upper=[1.0, 1.0]", "no element 3"),
+        ("fluid.block[x].upper=[1.0, 1.0]", "bad index"),
+        ("fluid.block[0]=1", "not the element"),
+    ] {
+        let e = Case::read_with(&path, &[bad.into()]).unwrap_err();
+        assert!(e.to_string().contains(says), "{bad}: {e}");
+    }
     let e = Case::read_with(&path, &["nonsense".into()]).unwrap_err();
     assert!(e.to_string().contains("expected key=value"), "{e}");
 }
