@@ -577,6 +577,18 @@ fn a_triangle_mesh_cube_matches_the_wall_box() {
             "triangle {t}"
         );
     }
+    // The two halves of each face give one mirror plane: the box's six.
+    let planes = mesh.planes();
+    let box_planes = WallBox::new(Vector::<f64, 3>::zeros(), Vector::<f64, 3>::repeat(1.0))
+        .unwrap()
+        .planes();
+    assert_eq!(planes.len(), box_planes.len(), "distinct mesh planes");
+    for p in &box_planes {
+        let found = planes
+            .iter()
+            .any(|q| (q.normal() - p.normal()).norm() < 1e-12 && q.depth(&p.point()).abs() < 1e-12);
+        assert!(found, "box plane {:?} among the mesh's", p.normal());
+    }
     let h = 0.05;
     let mesh_surface = mesh.surface_quadrature(0.5 * h).unwrap();
     assert!(

@@ -612,15 +612,33 @@ impl<R: Real> TriangleMesh<R> {
         cross(&(b - a), &(c - a)).normalize()
     }
 
-    /// The triangles' planes (unbounded), for mirrored ghosts.
+    /// The mesh's distinct planes (unbounded), for mirrored ghosts: coplanar triangles with
+    /// the same outward normal (the two halves of a box face) give one plane, so a particle
+    /// near that face gets one ghost, not one per triangle. Unbounded planes mirror correctly
+    /// only for convex fluid regions.
     pub fn planes(&self) -> Vec<Plane<R, 3>> {
-        (0..self.triangles.len())
-            .map(|t| Plane {
-                point: self.corners(t)[0],
-                normal: self.normal(t),
-                segment: None,
-            })
-            .collect()
+        let tolerance = R::of(1e-9);
+        let scale = self
+            .vertices
+            .iter()
+            .map(|v| v.norm())
+            .fold(R::one(), R::max);
+        let mut planes: Vec<Plane<R, 3>> = Vec::new();
+        for t in 0..self.triangles.len() {
+            let (point, normal) = (self.corners(t)[0], self.normal(t));
+            let known = planes.iter().any(|p| {
+                p.normal.dot(&normal) > R::one() - tolerance
+                    && p.normal.dot(&(point - p.point)).abs() <= tolerance * scale
+            });
+            if !known {
+                planes.push(Plane {
+                    point,
+                    normal,
+                    segment: None,
+                });
+            }
+        }
+        planes
     }
 
     /// Quadrature: each triangle cut into `m^2` similar triangles, `m` the smallest whole

@@ -46,6 +46,7 @@ pub trait Driver {
     fn globals(&self) -> Globals;
     /// The step size the control would take now.
     fn next_dt(&mut self) -> Result<f64, sph_schemes::Error>;
+
     /// The fluid as a point cloud.
     fn fluid_cloud(&self) -> PointCloud;
     /// The boundary contributors as a point cloud (none for integral neglect).
@@ -132,6 +133,7 @@ where
     fn next_dt(&mut self) -> Result<f64, sph_schemes::Error> {
         Ok(self.sim.next_dt()?.to_f64())
     }
+
     fn fluid_cloud(&self) -> PointCloud {
         PointCloud::from_particles(self.sim.particles(), self.sim.original_indices())
     }

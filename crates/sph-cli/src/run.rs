@@ -254,7 +254,10 @@ pub fn run(
     // An end time on the frame grid (to rounding) is taken as that frame's time, so that a
     // run stopped at `T` and restarted lands on exactly the times an uninterrupted run
     // lands on, and continues bit for bit.
-    let end = snap_to_grid(options.until.unwrap_or(case.simulation.end_time), every);
+    let end = representable(
+        case,
+        snap_to_grid(options.until.unwrap_or(case.simulation.end_time), every),
+    );
     let start = driver.globals();
     let series = if case.output.series_every == 0 {
         None
@@ -288,7 +291,8 @@ pub fn run(
         out.state.next_checkpoint = checkpoint_every;
     }
     // Frame k lands on k * every exactly: the step before it is shortened.
-    let mut next_frame = out.state.next_grid_frame as f64 * every;
+    let frame_time = |k: u64| representable(case, k as f64 * every);
+    let mut next_frame = frame_time(out.state.next_grid_frame);
     let bar = progress_bar(options.progress, start.stats.time, end);
     let clock = Instant::now();
     let (mut steps, mut max_density_error) = (0u64, start.stats.max_density_error);
@@ -316,7 +320,7 @@ pub fn run(
         if g.stats.time >= next_frame {
             out.frame(driver, g.stats.time)?;
             out.state.next_grid_frame += 1;
-            next_frame = out.state.next_grid_frame as f64 * every;
+            next_frame = frame_time(out.state.next_grid_frame);
         }
         if let Some(due) = out.state.next_checkpoint
             && g.stats.time >= due
@@ -394,6 +398,15 @@ pub fn run(
         interrupted,
         checkpoint: out.layout.checkpoint(),
     })
+}
+
+/// `t` rounded to the run's precision: the time a step towards `t` lands on (an f32 run
+/// cannot land on the f64 value of 0.05).
+fn representable(case: &Case, t: f64) -> f64 {
+    match case.simulation.precision {
+        sph_io::Precision::F32 => f64::from(t as f32),
+        sph_io::Precision::F64 => t,
+    }
 }
 
 /// `k every` when `t` is within `1e-9 every` of it, else `t`.

@@ -114,6 +114,99 @@ fn dam_break_runs_end_to_end_at_reduced_resolution() {
     assert_eq!(frames, 2 * 54, "frames written");
 }
 
+#[test]
+fn the_3d_dam_break_runs_in_f32() {
+    // Frame times like 0.05 are not f32 values: the run must land on their f32 roundings.
+    let dir = scratch("dam3d");
+    let sets = [
+        "fluid.dx=0.05",
+        "simulation.end_time=0.1",
+        "output.every=0.05",
+    ];
+    let o = run_case("dam_break_3d.toml", &dir, &sets, QUIET);
+    assert!(o.status.success(), "{}", text(&o));
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    assert_eq!(pvd.matches("part=\"0\"").count(), 3, "{pvd}");
+}
+
+/// A tank whose walls come from an OBJ mesh: a unit cube, two triangles a face, normals by
+/// the right-hand rule pointing out of the fluid.
+const CUBE_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0 0 1\nv 1 0 1\nv 0 1 1\nv 1 1 1\n\
+                        f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+
+#[test]
+fn mesh_walls_hold_a_3d_tank() {
+    let dir = scratch("mesh");
+    std::fs::write(dir.join("cube.obj"), CUBE_OBJ).unwrap();
+    let case_text = "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.1\n\
+                     [[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [1.0, 1.0, 0.5]\n\
+                     pressure = \"hydrostatic\"\n[body_force]\ngravity = [0.0, 0.0, -9.81]\n\
+                     [output]\nevery = 0.05\n[[wall]]\nkind = \"mesh\"\nfile = \"cube.obj\"\n";
+    for model in ["mirrored_ghosts", "boundary_integral"] {
+        let file = dir.join(format!("{model}.toml"));
+        std::fs::write(
+            &file,
+            format!("{case_text}[boundary]\nkind = \"{model}\"\n"),
+        )
+        .unwrap();
+        let out = dir.join(model);
+        let o = run(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{model}: {}", text(&o));
+        // At rest under gravity for 0.1 s: nobody crossed a wall.
+        let state = Checkpoint::<f64, 3>::read(&out.join("checkpoint.sphc"))
+            .unwrap()
+            .state;
+        let worst = state
+            .particles
+            .x()
+            .iter()
+            .map(|x| {
+                (0..3)
+                    .map(|k| x[k].min(1.0 - x[k]))
+                    .fold(f64::MAX, f64::min)
+            })
+            .fold(f64::MAX, f64::min);
+        assert!(worst > 0.0, "{model}: a particle {worst} outside the mesh");
+        let summary = String::from_utf8_lossy(&o.stdout);
+        assert!(summary.contains("(500 fluid"), "{model}: {summary}");
+        if model != "mirrored_ghosts" {
+            continue;
+        }
+        // The same tank from a box wall: as many ghosts (a mesh's two triangles a face must
+        // mirror once, not twice).
+        let boxed = case_text.replace(
+            "kind = \"mesh\"\nfile = \"cube.obj\"",
+            "kind = \"box\"\nlower = [0.0, 0.0, 0.0]\nupper = [1.0, 1.0, 1.0]",
+        );
+        let file = dir.join(format!("{model}-box.toml"));
+        std::fs::write(&file, format!("{boxed}[boundary]\nkind = \"{model}\"\n")).unwrap();
+        let o_box = run(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            dir.join("box").to_str().unwrap(),
+        ]);
+        assert!(o_box.status.success(), "{model} box: {}", text(&o_box));
+        let count = |o: &Output| {
+            let s = String::from_utf8_lossy(&o.stdout).into_owned();
+            s.split(" fluid, ")
+                .nth(1)
+                .and_then(|r| r.split(' ').next())
+                .map(str::to_owned)
+        };
+        assert_eq!(
+            count(&o),
+            count(&o_box),
+            "{model}: boundary points, mesh vs box"
+        );
+    }
+}
+
 /// One malformed input: what to run, and the words its error must contain.
 struct Bad {
     what: &'static str,
