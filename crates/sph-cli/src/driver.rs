@@ -47,6 +47,8 @@ pub trait Driver {
     /// The step size the control would take now.
     fn next_dt(&mut self) -> Result<f64, sph_schemes::Error>;
 
+    /// The initial-set index (the `id` field of the output) of current particle `i`.
+    fn original_index(&self, i: usize) -> Option<u32>;
     /// The fluid as a point cloud.
     fn fluid_cloud(&self) -> PointCloud;
     /// The boundary contributors as a point cloud (none for integral neglect).
@@ -134,6 +136,9 @@ where
         Ok(self.sim.next_dt()?.to_f64())
     }
 
+    fn original_index(&self, i: usize) -> Option<u32> {
+        self.sim.original_indices().get(i).copied()
+    }
     fn fluid_cloud(&self) -> PointCloud {
         PointCloud::from_particles(self.sim.particles(), self.sim.original_indices())
     }

@@ -24,6 +24,19 @@ pub enum CliError {
     /// The scheme refused the input or blew up.
     #[error(transparent)]
     Scheme(#[from] sph_schemes::Error),
+    /// The run blew up; the state it reached was written as the last frame.
+    #[error(
+        "{error} (particle {particle} is id {id} in the output files; the state at the \
+         blow-up is the last frame)"
+    )]
+    BlowUp {
+        /// The scheme's error.
+        error: sph_schemes::Error,
+        /// The particle's current index.
+        particle: usize,
+        /// Its id in the output.
+        id: u32,
+    },
     /// The case needs more memory than the machine has.
     #[error(
         "the case needs about {needed} of memory and {available} is available; \

@@ -304,12 +304,27 @@ pub fn run(
         let g = match driver.step_towards(target) {
             Ok(g) => g,
             Err(e) => {
-                // Keep what was written: the series up to the failing step, the frames.
+                // Keep what was written (the series up to the failing step, the frames) and
+                // add the state the blow-up left, for inspection.
+                bar.abandon();
                 if let Some(s) = &out.series {
                     s.flush()?;
                 }
-                bar.abandon();
-                return Err(CliError::Scheme(e));
+                let blown_up = match &e {
+                    sph_schemes::Error::BlowUp { particle, time, .. } => Some((*particle, *time)),
+                    _ => None,
+                };
+                return Err(match blown_up {
+                    Some((particle, time)) => {
+                        out.frame(driver, time)?;
+                        CliError::BlowUp {
+                            error: e,
+                            particle,
+                            id: driver.original_index(particle).unwrap_or(u32::MAX),
+                        }
+                    }
+                    None => CliError::Scheme(e),
+                });
             }
         };
         steps += 1;

@@ -618,7 +618,17 @@ fn a_blow_up_exits_with_the_scheme_error_and_keeps_the_output() {
         series.lines().count() >= 2,
         "the series up to the blow-up is kept"
     );
-    assert!(dir.join("particles.pvd").exists() && dir.join("frames/fluid_000000.vtu").exists());
+    // The frames so far, then the blown-up state; the message names the particle's id.
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    let frames = pvd.matches("<DataSet").count();
+    assert!(frames >= 2, "{pvd}");
+    let id: u32 = err
+        .split(" is id ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no id in {err}"));
+    assert!(id < 1000, "id {id}");
 }
 
 #[test]
