@@ -491,7 +491,8 @@ pub struct DomainSection {
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BodyForceSection {
-    /// Gravity (per unit mass), m/s^2 (default zero).
+    /// The body force per unit mass, m/s^2 (default zero): gravity, or any constant drive
+    /// (the Poiseuille case pushes its channel with it).
     #[serde(default)]
     pub gravity: Option<Vec<f64>>,
     /// Ramp-in time of Adami, Hu & Adams (2012), s (default 0: gravity from the start).
@@ -665,7 +666,18 @@ impl Case {
             message: e.message().to_owned(),
         })?;
         let case: Case = toml_edit::de::from_document(doc.clone()).map_err(|e| {
-            let message = e.message().to_owned();
+            // The key path is only in the error's display ("in `fluid.dx`"), and only when
+            // the display has no source excerpt to show.
+            let mut bare = e.clone();
+            bare.set_input(None);
+            let shown = bare.to_string();
+            let key = shown
+                .lines()
+                .find_map(|l| l.strip_prefix("in `").and_then(|r| r.strip_suffix('`')));
+            let message = match key {
+                Some(key) => format!("`{key}`: {}", e.message()),
+                None => e.message().to_owned(),
+            };
             Error::Syntax {
                 at: located.at(e.span()),
                 message,
