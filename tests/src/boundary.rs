@@ -3,7 +3,7 @@
 //! no-penetration check, for any formulation, kernel and boundary model.
 
 use sph_core::{BoundaryModel, EquationOfState, Kernel, Particles, SmoothingLength, Vector};
-use sph_schemes::{BodyForce, Formulation, SimulationBuilder};
+use sph_schemes::{BodyForce, Formulation, SimulationBuilder, StepKind};
 
 use crate::validation::{ReferenceTable, settled_surface};
 
@@ -53,7 +53,8 @@ pub struct TankGeometry<const D: usize> {
 /// What a hydrostatic-tank run measured. Pressure errors are `|p - p_exact| / (rho0 g H)`
 /// over the particles within `dx` of the tank's vertical centre line, against the Tait
 /// profile of `hydrostatic_profiles.csv` read at the depth below the settled surface
-/// ([`settled_surface`]: the column keeps its mass `rho0 H`).
+/// ([`settled_surface`]: the column keeps its mass `rho0 H`), or, for an incompressible
+/// ([`StepKind::Projection`]) scheme, against `rho0 g (H - y)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HydrostaticReport {
     /// Formulation, boundary model and kernel.
@@ -204,6 +205,9 @@ where
     let c0 = 10.0 * (g * depth).sqrt();
     let eos = EquationOfState::cole(rho0, c0).map_err(|e| e.to_string())?;
     let name = format!("{} + {} + {}", formulation.name(), B::NAME, K::NAME);
+    // An incompressible scheme's exact state is the linear profile under the surface at H;
+    // a weakly compressible one's is the Tait profile under the settled surface.
+    let incompressible = formulation.step_kind() == StepKind::Projection;
     let mut gravity = Vector::<f64, D>::zeros();
     gravity[vertical] = -g;
     let mut sim = SimulationBuilder::new(particles, formulation, eos)
@@ -247,7 +251,11 @@ where
         }
     }
     let table = ReferenceTable::read("hydrostatic_profiles.csv")?;
-    let surface = settled_surface(&table)? * depth;
+    let (surface, column) = if incompressible {
+        (depth, "p_incompressible")
+    } else {
+        (settled_surface(&table)? * depth, "p_tait7")
+    };
     let p = sim.particles();
     let errors = |pressure: &dyn Fn(usize) -> f64| -> Result<ProfileErrors, String> {
         let (mut linf, mut sum2, mut count, mut wall_linf) = (0.0_f64, 0.0, 0usize, 0.0_f64);
@@ -265,7 +273,7 @@ where
             // The table is a function of depth below the surface: read it at the settled
             // column's depth, 1 - (H' - y) / H.
             let at = (1.0 - (surface - y) / depth).clamp(0.0, 1.0);
-            let exact = table.interpolate("y_over_H", "p_tait7", at)?;
+            let exact = table.interpolate("y_over_H", column, at)?;
             let e = (pressure(i) / (rho0 * g * depth) - exact).abs();
             if near_wall {
                 wall_linf = wall_linf.max(e);

@@ -1,8 +1,12 @@
-//! The trait the weakly compressible formulations implement, and the choices they share.
+//! The trait every formulation implements, and the choices they share.
 
 use serde::{Deserialize, Serialize};
 use sph_core::operators::{ArtificialViscosity, Interactions};
 use sph_core::{Kernel, Real, Vector};
+
+use crate::Error;
+use crate::integrator::TimeStep;
+use crate::projection::{PressureProblem, ProjectionOutput, SolveReport, StepKind};
 
 /// The time rates of one particle: acceleration (without the body force) and density rate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,10 +96,37 @@ pub trait Formulation<R: Real, const D: usize>: Send + Sync {
     /// renormalised density gradients here). Buffers are kept between calls.
     fn pre_pass<K: Kernel<R, D>>(&mut self, _interactions: &Interactions<'_, R, D, K>) {}
 
-    /// The rates of particle `i`.
+    /// The rates of particle `i` (for a [`StepKind::Projection`] formulation, the
+    /// non-pressure rates: the viscous acceleration, no density rate).
     fn rates<K: Kernel<R, D>>(
         &self,
         interactions: &Interactions<'_, R, D, K>,
         i: usize,
     ) -> Rates<R, D>;
+
+    /// How the formulation advances a step (default [`StepKind::Explicit`]).
+    fn step_kind(&self) -> StepKind {
+        StepKind::Explicit
+    }
+
+    /// The time-step control a simulation starts with unless told otherwise.
+    fn default_time_step(&self) -> TimeStep<R> {
+        TimeStep::default()
+    }
+
+    /// For [`StepKind::Projection`] formulations: solves the step's pressures so that the
+    /// predicted density is the rest density, and writes pressures, predicted densities and
+    /// total accelerations to `out`. The driver calls it once per step, at `x^n`, after
+    /// the non-pressure rates; an explicit formulation is never asked and refuses.
+    fn project<K: Kernel<R, D>>(
+        &mut self,
+        _problem: &PressureProblem<'_, R, D, K>,
+        _out: ProjectionOutput<'_, R, D>,
+    ) -> Result<SolveReport, Error> {
+        Err(Error::Parameter {
+            name: "projection",
+            value: 0.0,
+            expected: "a formulation of the incompressible family (PCISPH, IISPH)",
+        })
+    }
 }

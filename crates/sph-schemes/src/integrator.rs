@@ -85,6 +85,18 @@ impl<R: Real> Default for AdaptiveTimeStep<R> {
     }
 }
 
+impl<R: Real> AdaptiveTimeStep<R> {
+    /// The defaults of the incompressible family: Courant number 0.4 on the distance
+    /// travelled (`v dt + |a_np| dt^2 / 2 <= 0.4 h`, no sound speed), the viscous criterion
+    /// kept because the viscous term is explicit.
+    pub fn projection() -> Self {
+        AdaptiveTimeStep {
+            cfl: R::of(0.4),
+            ..AdaptiveTimeStep::default()
+        }
+    }
+}
+
 /// How the step size is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

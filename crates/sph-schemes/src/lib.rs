@@ -1,10 +1,11 @@
-//! Weakly compressible SPH formulations and the driver that steps them.
+//! SPH formulations, weakly compressible and incompressible, and the driver that steps them.
 //!
 //! A [`Simulation`] composes, at compile time, a [`Formulation`] (the pair sums giving
 //! `dv/dt` and `drho/dt`), a kernel ([`sph_core::Kernel`]), a neighbour finder
 //! ([`sph_neighbors::NeighborSearch`]) and a boundary model
 //! ([`sph_core::BoundaryModel`]), and advances them with one of the shared
-//! [`Integrator`]s under a [`TimeStep`] control. Formulations, one file per paper:
+//! [`Integrator`]s under a [`TimeStep`] control, or, for the incompressible family, by the
+//! symplectic Euler projection step of [`projection`]. Formulations, one file per paper:
 //!
 //! - [`Wcsph`]: Monaghan (1994), continuity or summation density, artificial or Morris
 //!   viscosity (`wcsph_monaghan1994.rs`);
@@ -12,6 +13,10 @@
 //!   renormalised density gradients (`delta_sph_antuono2010.rs`);
 //! - [`RiemannSph`]: Zhang, Hu & Adams (2017), the linearised Riemann solver with the
 //!   low-dissipation limiter (`riemann_zhang2017.rs`);
+//! - [`Pcisph`]: Solenthaler & Pajarola (2009), predictive-corrective pressure iterations
+//!   (`pcisph_solenthaler2009.rs`);
+//! - [`Iisph`]: Ihmsen et al. (2014), the pressure Poisson equation solved by relaxed
+//!   Jacobi or, assembled with faer, by conjugate gradients (`iisph_ihmsen2014.rs`);
 //!
 //! and the density filters of Colagrossi & Landrini (2003) ([`DensityFilter`]). Every
 //! formulation reads only [`sph_core::operators::Interactions`], so it works with every
@@ -22,7 +27,10 @@ mod delta_sph_antuono2010;
 mod error;
 mod filters_colagrossi2003;
 mod formulation;
+mod iisph_ihmsen2014;
 mod integrator;
+mod pcisph_solenthaler2009;
+pub mod projection;
 mod riemann_zhang2017;
 mod simulation;
 mod wcsph_monaghan1994;
@@ -31,7 +39,10 @@ pub use delta_sph_antuono2010::DeltaSph;
 pub use error::{BlowUpCause, Error};
 pub use filters_colagrossi2003::{DensityFilter, FilterSchedule};
 pub use formulation::{DensityEvolution, Formulation, Rates, Viscosity};
+pub use iisph_ihmsen2014::{Iisph, IisphSolver};
 pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
+pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
+pub use projection::{DensityErrors, PressureTolerance, SolveReport, StepKind};
 pub use riemann_zhang2017::RiemannSph;
 pub use simulation::{
     CachedRates, Simulation, SimulationBuilder, SimulationState, StepStats, global_quantities,

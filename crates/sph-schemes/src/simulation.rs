@@ -15,6 +15,9 @@ use sph_neighbors::{CellGrid, NeighborSearch};
 use crate::filters_colagrossi2003::{DensityFilter, FilterSchedule};
 use crate::formulation::{DensityEvolution, Formulation};
 use crate::integrator::{BodyForce, Integrator, StepLimits, TimeStep};
+use crate::projection::{
+    PressureProblem, ProjectionOutput, SolveReport, StepKind, displacement_step,
+};
 use crate::{BlowUpCause, Error};
 
 /// Global quantities after a step, in `f64` whatever the simulation's precision.
@@ -102,6 +105,14 @@ impl<R: Real, const D: usize, F: Formulation<R, D>>
 {
     /// Starts a builder from the particles, the formulation and the equation of state.
     pub fn new(particles: Particles<R, D>, formulation: F, eos: EquationOfState<R>) -> Self {
+        let time_step = formulation.default_time_step();
+        // A projection's densities are summations: a splash droplet alone keeps only its
+        // own kernel weight (0.2-0.35 rho0 for the usual kernels), which is no blow-up.
+        let density_bounds = if formulation.step_kind() == StepKind::Projection {
+            (R::of(0.05), R::of(2.0))
+        } else {
+            (R::of(0.5), R::of(2.0))
+        };
         SimulationBuilder {
             particles,
             formulation,
@@ -111,9 +122,9 @@ impl<R: Real, const D: usize, F: Formulation<R, D>>
             boundary: IntegralNeglect,
             body_force: BodyForce::default(),
             integrator: Integrator::default(),
-            time_step: TimeStep::default(),
+            time_step,
             filter: None,
-            density_bounds: (R::of(0.5), R::of(2.0)),
+            density_bounds,
             reorder_interval: Some(25),
         }
     }
@@ -192,13 +203,15 @@ where
         self
     }
 
-    /// Sets the integrator (default kick-drift-kick).
+    /// Sets the integrator (default kick-drift-kick). Projection formulations (PCISPH,
+    /// IISPH) always advance by their symplectic Euler step and ignore it.
     pub fn integrator(mut self, integrator: Integrator) -> Self {
         self.integrator = integrator;
         self
     }
 
-    /// Sets the time-step control (default adaptive with the usual coefficients).
+    /// Sets the time-step control (default: the formulation's
+    /// [`Formulation::default_time_step`], adaptive with the usual coefficients).
     pub fn time_step(mut self, time_step: TimeStep<R>) -> Self {
         self.time_step = time_step;
         self
@@ -211,7 +224,8 @@ where
     }
 
     /// The band of `rho / rho0` outside which a run is stopped as blown up (default
-    /// `[0.5, 2]`).
+    /// `[0.5, 2]`, `[0.05, 2]` for projection formulations, whose summation densities fall
+    /// to a kernel's self-weight on a lone droplet).
     pub fn density_bounds(mut self, min: R, max: R) -> Self {
         self.density_bounds = (min, max);
         self
@@ -269,6 +283,7 @@ where
             original_index: (0..n as u32).collect(),
             buffers: Buffers::new(n),
             rates_valid: false,
+            last_solve: None,
             time: R::zero(),
             step: 0,
         };
@@ -331,6 +346,10 @@ struct Buffers<R: Real, const D: usize> {
     x0: Vec<Vector<R, D>>,
     v0: Vec<Vector<R, D>>,
     rho0: Vec<R>,
+    /// A projection's pressures and total accelerations (overwritten at every step, so
+    /// never permuted).
+    pressure: Vec<R>,
+    total_acceleration: Vec<Vector<R, D>>,
 }
 
 impl<R: Real, const D: usize> OperatorInputs<R, D> {
@@ -397,6 +416,8 @@ impl<R: Real, const D: usize> Buffers<R, D> {
             x0: vec![Vector::<R, D>::zeros(); n],
             v0: vec![Vector::<R, D>::zeros(); n],
             rho0: vec![R::zero(); n],
+            pressure: vec![R::zero(); n],
+            total_acceleration: vec![Vector::<R, D>::zeros(); n],
         }
     }
 }
@@ -449,6 +470,7 @@ pub struct Simulation<
     original_index: Vec<u32>,
     buffers: Buffers<R, D>,
     rates_valid: bool,
+    last_solve: Option<SolveReport>,
     time: R,
     step: u64,
 }
@@ -507,6 +529,16 @@ where
     /// The fluid-fluid neighbour list of the last evaluation.
     pub fn neighbor_list(&self) -> &NeighborList {
         &self.buffers.inputs.fluid_pairs
+    }
+
+    /// What the last pressure solve of a projection formulation did (iterations, density
+    /// errors), `None` for explicit formulations and before the first step.
+    pub fn last_solve(&self) -> Option<SolveReport> {
+        self.last_solve
+    }
+
+    fn projection(&self) -> bool {
+        self.formulation.step_kind() == StepKind::Projection
     }
 
     /// The simulated time.
@@ -643,7 +675,9 @@ where
         if !self.lists_current {
             self.refresh_neighbours()?;
         }
-        if self.formulation.density_evolution() == DensityEvolution::Summation {
+        // A projection sums its densities itself, with rest-density walls.
+        if self.formulation.density_evolution() == DensityEvolution::Summation && !self.projection()
+        {
             // The summation reads the contributors and gamma_i: prepare them for the
             // current positions first (with the wall states of the fluid's last densities,
             // the usual one-evaluation lag), then again below from the new densities.
@@ -686,8 +720,10 @@ where
         Ok(())
     }
 
-    /// Pressure, sound speed and volume from density.
+    /// Pressure, sound speed and volume from density (a projection's pressures are its
+    /// solve's, kept).
     fn update_state_functions(&mut self) {
+        let projection = self.projection();
         let eos = self.eos;
         let (rho, m) = (self.particles.rho(), self.particles.m());
         let b = &mut self.buffers;
@@ -700,6 +736,9 @@ where
                 *c = eos.sound_speed(rho[i]);
                 *v = m[i] / rho[i];
             });
+        if projection {
+            return;
+        }
         let f = self.particles.fields_mut();
         f.p.par_iter_mut()
             .zip(f.rho.par_iter())
@@ -742,12 +781,16 @@ where
                 .fold(R::max_value().unwrap_or(R::one()), R::min),
         };
         let fold_max = |it: &mut dyn Iterator<Item = R>| it.fold(R::zero(), R::max);
-        let c_max = fold_max(&mut self.buffers.inputs.c.iter().copied());
+        let c_max = if self.projection() {
+            R::zero()
+        } else {
+            fold_max(&mut self.buffers.inputs.c.iter().copied()).max(self.eos.c0())
+        };
         let v_max = fold_max(&mut self.particles.v().iter().map(|v| v.norm()));
         let a_max = fold_max(&mut self.buffers.acceleration.iter().map(|a| a.norm()));
         StepLimits {
             h_min,
-            c_max: c_max.max(self.eos.c0()),
+            c_max,
             v_max,
             a_max,
             nu: self
@@ -761,7 +804,39 @@ where
         if !self.rates_valid {
             self.evaluate()?;
         }
-        Ok(self.time_step.dt(&self.limits()))
+        let limits = self.limits();
+        match self.time_step {
+            TimeStep::Adaptive(a) if self.projection() => {
+                // The Courant condition alone, on the distance travelled with the
+                // non-pressure acceleration; no sound speed, no force criterion.
+                // The fastest signal of a free-surface incompressible flow besides the
+                // flow itself is the gravity wave, sqrt(|g| H) with H the fluid's extent
+                // along g (the final g of a ramp): without it a tank at rest would step
+                // without bound. The distance travelled under a_np bounds the step too.
+                let h = limits.h_min;
+                let g = self.body_force.max_norm();
+                let wave = if g > R::zero() {
+                    let dir = self.body_force.at(R::max_value().unwrap_or(R::one())) / g;
+                    let (lo, hi) = self.particles.x().iter().fold(
+                        (
+                            R::max_value().unwrap_or(R::one()),
+                            R::min_value().unwrap_or(-R::one()),
+                        ),
+                        |(lo, hi), x| (lo.min(x.dot(&dir)), hi.max(x.dot(&dir))),
+                    );
+                    (g * (hi - lo).max(R::zero())).sqrt()
+                } else {
+                    R::zero()
+                };
+                let mut dt = displacement_step(a.cfl, h, limits.v_max, limits.a_max)
+                    .min(a.cfl * h / (limits.v_max + wave));
+                if let Some(nu) = limits.nu.filter(|nu| *nu > R::zero()) {
+                    dt = dt.min(a.viscous * h * h / nu);
+                }
+                Ok(a.max_dt.map_or(dt, |m| dt.min(m)))
+            }
+            _ => Ok(self.time_step.dt(&limits)),
+        }
     }
 
     /// Advances one step; returns the global quantities after it, or a blow-up error
@@ -785,6 +860,15 @@ where
         let continuity = self.formulation.density_evolution() == DensityEvolution::Continuity;
         let half = dt * R::of(0.5);
         self.step += 1;
+        if self.projection() {
+            self.projection_step(dt)?;
+            self.time = t0 + dt;
+            self.update_state_functions();
+            self.check_blow_up()?;
+            let mut stats = self.stats();
+            stats.dt = dt.to_f64();
+            return Ok(stats);
+        }
         match self.integrator {
             Integrator::KickDriftKick => {
                 if !self.rates_valid {
@@ -911,6 +995,49 @@ where
             dt
         };
         self.step_with(dt)
+    }
+
+    /// One symplectic Euler step of a projection formulation: the non-pressure rates at
+    /// `x^n`, the pressure solve, `v += dt (a_np + a_p)`, `x += dt v`.
+    fn projection_step(&mut self, dt: R) -> Result<(), Error> {
+        if !self.rates_valid {
+            self.evaluate()?;
+        }
+        let n = self.particles.len();
+        let b = &mut self.buffers;
+        b.pressure.resize(n, R::zero());
+        b.scratch.resize(n, R::zero());
+        b.total_acceleration.resize(n, Vector::<R, D>::zeros());
+        let report = {
+            let problem = PressureProblem {
+                interactions: b.inputs.interactions(
+                    self.kernel,
+                    self.finder.domain(),
+                    &self.eos,
+                    &self.particles,
+                    &self.boundary,
+                ),
+                non_pressure_acceleration: &b.acceleration,
+                dt,
+            };
+            let out = ProjectionOutput {
+                pressure: &mut b.pressure,
+                density: &mut b.scratch,
+                acceleration: &mut b.total_acceleration,
+            };
+            self.formulation.project(&problem, out)?
+        };
+        self.last_solve = Some(report);
+        let b = &self.buffers;
+        let f = self.particles.fields_mut();
+        f.p.copy_from_slice(&b.pressure);
+        f.rho.copy_from_slice(&b.scratch);
+        f.v.par_iter_mut()
+            .zip(b.total_acceleration.par_iter())
+            .for_each(|(v, a)| *v += a * dt);
+        self.drift(dt);
+        self.rates_valid = false;
+        Ok(())
     }
 
     /// `v += dt a`.

@@ -1,0 +1,603 @@
+//! Implicit incompressible SPH (Ihmsen, Cornelis, Solenthaler, Horvath & Teschner 2014,
+//! "Implicit incompressible SPH", IEEE TVCG 20(3), 426-435).
+//!
+//! The pressure Poisson equation is the discretised continuity equation over one step:
+//! with `rho_i` the summation density at `x^n`, `v_adv = v + dt a_np` and the pressure
+//! acceleration `a_p` of [`crate::projection`],
+//!
+//! ```text
+//! rho_adv,i = rho_i + dt / gamma_i sum_j Psi_j (v_adv,i - v_adv,j) . grad W_ij
+//! rho_adv,i + dt^2 / gamma_i sum_j Psi_j (a_p,i - a_p,j) . grad W_ij = rho0     (A p = rho0 - rho_adv)
+//! d_ii = -dt / gamma_i sum_j Psi_j / rho_i^2 grad W_ij,   d_ji = dt / gamma_j m_i / rho_i^2 grad W_ij
+//! a_ii = dt / gamma_i [ sum_j m_j (d_ii - d_ji) . grad W_ij + sum_b Psi_b d_ii . grad W_ib ]
+//! ```
+//!
+//! (`Psi_j = m_j` for fluid partners, `rho0 V_b` for boundary contributors; the paper's
+//! `d_ii` carries `dt^2`, split here as `dt` in `d` and `dt` outside). Solved two ways:
+//!
+//! - [`IisphSolver::RelaxedJacobi`], the paper's loop, matrix-free: from `p^0 = p^{n-1}/2`,
+//!   `p_i <- max(0, p_i + omega (rho0 - rho_pred,i) / a_ii)` with `omega = 0.5`, each sweep
+//!   two pair passes (`a_p`, then `rho_pred`), which is the paper's
+//!   `sum_j d_ij p_j` form evaluated without storing `d_ij`; stopped when the average density
+//!   error is below `eta`.
+//! - [`IisphSolver::Bicgstab`], the same system assembled with `faer`. With
+//!   `sigma_i = gamma_i m_i / rho_i^2`, `sigma A = -dt^2 G^T diag(m/gamma) G` where
+//!   `G` (`D N x N`, row block `i`: `m_j / rho_j^2 grad W_ij` in column `j`,
+//!   `sum_j Psi_j / rho_i^2 grad W_ij` in column `i`) is the pressure-gradient matrix, so
+//!   `M = -sigma A` is symmetric positive semi-definite: the skew-adjointness of the
+//!   symmetric gradient and the divergence, kept by the mirrored wall pressure. `G` is
+//!   assembled as a `faer` sparse row matrix, `M` applied as `G^T (w . (G p))`, and solved by
+//!   faer's preconditioned conjugate gradient (Jacobi preconditioner `diag M`): CG because
+//!   `M` is symmetric and positive definite on the particles that carry pressure, it needs
+//!   no fill-in (`M` itself couples neighbours of neighbours, about 8x the entries of `G` in
+//!   3D), and the previous step's pressures are a good start. The clamp `p >= 0` makes the
+//!   solve a complementarity problem; it is solved by a primal-dual active set: solve on the
+//!   free set, drop the particles whose pressure came out negative, readmit the clamped ones
+//!   the solution compresses (`rho_pred > rho0`), until the set repeats.
+//!
+//! Both solve the same complementarity problem; a step solved either way gives the same
+//! pressures to the solver tolerance (tested).
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::matrix_free::bicgstab::{BicgParams, bicgstab, bicgstab_scratch};
+use faer::matrix_free::{InitialGuessStatus, LinOp};
+use faer::reborrow::ReborrowMut;
+use faer::sparse::linalg::matmul::sparse_dense_matmul;
+use faer::sparse::{SparseRowMat, SymbolicSparseRowMat};
+use faer::{Accum, Col, Mat, MatMut, MatRef, Par};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sph_core::operators::{Interactions, Partner};
+use sph_core::{Kernel, Real, Vector};
+
+use crate::Error;
+use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
+use crate::integrator::{AdaptiveTimeStep, TimeStep};
+use crate::projection::{
+    DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput, SolveReport, StepKind,
+    advected_density, fill_predicted_density, fill_pressure_acceleration, fill_rest_wall_density,
+    partner_mass,
+};
+
+/// How the IISPH pressure system is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum IisphSolver {
+    /// The paper's relaxed Jacobi loop with relaxation `omega` (0.5 in the paper).
+    RelaxedJacobi {
+        /// The relaxation factor, in `(0, 1]`.
+        omega: f64,
+    },
+    /// The system assembled as a faer sparse matrix and solved by preconditioned conjugate
+    /// gradients inside a primal-dual active set for the clamp.
+    Bicgstab,
+}
+
+impl Default for IisphSolver {
+    fn default() -> Self {
+        IisphSolver::RelaxedJacobi { omega: 0.5 }
+    }
+}
+
+/// Ihmsen et al. (2014) IISPH.
+#[derive(Clone, Debug)]
+pub struct Iisph<R: Real, const D: usize> {
+    viscosity: Viscosity<R>,
+    solver: IisphSolver,
+    tolerance: PressureTolerance<R>,
+    buffers: IisphBuffers<R, D>,
+}
+
+#[derive(Clone, Debug, Default)]
+struct IisphBuffers<R: Real, const D: usize> {
+    rho: Vec<R>,
+    v_adv: Vec<Vector<R, D>>,
+    rho_adv: Vec<R>,
+    a_ii: Vec<R>,
+    p: Vec<R>,
+    a_p: Vec<Vector<R, D>>,
+    rho_pred: Vec<R>,
+}
+
+impl<R: Real, const D: usize> Iisph<R, D> {
+    /// IISPH with the paper's parameters: relaxed Jacobi, `omega = 0.5`, average density
+    /// error `eta = 0.1 %`, at least 2 and at most 100 iterations.
+    pub fn new(viscosity: Viscosity<R>) -> Self {
+        Iisph {
+            viscosity,
+            solver: IisphSolver::default(),
+            tolerance: PressureTolerance {
+                average: R::of(1e-3),
+                maximum: None,
+                min_iterations: 2,
+                max_iterations: 100,
+            },
+            buffers: IisphBuffers::default(),
+        }
+    }
+
+    /// Chooses the solver.
+    pub fn with_solver(mut self, solver: IisphSolver) -> Result<Self, Error> {
+        if let IisphSolver::RelaxedJacobi { omega } = solver
+            && !(omega > 0.0 && omega <= 1.0)
+        {
+            return Err(Error::Parameter {
+                name: "omega",
+                value: omega,
+                expected: "in (0, 1]",
+            });
+        }
+        self.solver = solver;
+        Ok(self)
+    }
+
+    /// Sets the stopping rule.
+    pub fn with_tolerance(mut self, tolerance: PressureTolerance<R>) -> Result<Self, Error> {
+        tolerance.validate()?;
+        self.tolerance = tolerance;
+        Ok(self)
+    }
+
+    /// The solver.
+    pub fn solver(&self) -> IisphSolver {
+        self.solver
+    }
+
+    /// The diagonal `a_ii` of the last solve.
+    pub fn diagonal(&self) -> &[R] {
+        &self.buffers.a_ii
+    }
+
+    /// The densities `rho_i` (summation at `x^n`) of the last solve.
+    pub fn step_densities(&self) -> &[R] {
+        &self.buffers.rho
+    }
+}
+
+impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
+    fn name(&self) -> &'static str {
+        match self.solver {
+            IisphSolver::RelaxedJacobi { .. } => "IISPH (relaxed Jacobi)",
+            IisphSolver::Bicgstab => "IISPH (faer BiCGSTAB)",
+        }
+    }
+
+    fn density_evolution(&self) -> DensityEvolution {
+        DensityEvolution::Summation
+    }
+
+    fn step_kind(&self) -> StepKind {
+        StepKind::Projection
+    }
+
+    fn default_time_step(&self) -> TimeStep<R> {
+        TimeStep::Adaptive(AdaptiveTimeStep::projection())
+    }
+
+    fn kinematic_viscosity(&self, rho0: R, h: R, c0: R) -> Option<R> {
+        self.viscosity.kinematic::<D>(rho0, h, c0)
+    }
+
+    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
+        non_pressure_rates(&self.viscosity, it, i)
+    }
+
+    fn project<K: Kernel<R, D>>(
+        &mut self,
+        problem: &PressureProblem<'_, R, D, K>,
+        out: ProjectionOutput<'_, R, D>,
+    ) -> Result<SolveReport, Error> {
+        let it = &problem.interactions;
+        let (n, dt) = (it.len(), problem.dt);
+        let rho0 = it.eos.rho0();
+        let b = &mut self.buffers;
+        for v in [
+            &mut b.rho,
+            &mut b.rho_adv,
+            &mut b.a_ii,
+            &mut b.p,
+            &mut b.rho_pred,
+        ] {
+            v.resize(n, R::zero());
+        }
+        b.v_adv.resize(n, Vector::<R, D>::zeros());
+        b.a_p.resize(n, Vector::<R, D>::zeros());
+
+        fill_rest_wall_density(it, &mut b.rho);
+        let (v, a_np) = (it.fluid.v, problem.non_pressure_acceleration);
+        b.v_adv
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, va)| *va = v[i] + a_np[i] * dt);
+        {
+            let (rho, v_adv) = (&b.rho, &b.v_adv);
+            b.rho_adv.par_iter_mut().enumerate().for_each(|(i, r)| {
+                *r = advected_density(it, i, rho[i], v_adv, rho0, dt);
+            });
+            b.a_ii
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, a)| *a = diagonal(it, i, rho, rho0, dt));
+        }
+        // The paper's warm start.
+        let half = R::of(0.5);
+        b.p.iter_mut()
+            .zip(it.fluid.p)
+            .for_each(|(p, &last)| *p = (last * half).max(R::zero()));
+
+        let report = match self.solver {
+            IisphSolver::RelaxedJacobi { omega } => {
+                relaxed_jacobi(it, b, R::of(omega), dt, &self.tolerance)
+            }
+            IisphSolver::Bicgstab => krylov_solve(it, b, dt, &self.tolerance),
+        };
+        out.pressure.copy_from_slice(&b.p);
+        out.density.copy_from_slice(&b.rho_pred);
+        out.acceleration
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, a)| *a = a_np[i] + b.a_p[i]);
+        Ok(report)
+    }
+}
+
+/// The non-pressure pair rates of the incompressible schemes: the viscous term only.
+pub(crate) fn non_pressure_rates<R: Real, const D: usize, K: Kernel<R, D>>(
+    viscosity: &Viscosity<R>,
+    it: &Interactions<'_, R, D, K>,
+    i: usize,
+) -> Rates<R, D> {
+    let f = &it.fluid;
+    let (vi, rho_i, ci) = (f.v[i], f.rho[i], f.c[i]);
+    let mut a = Vector::<R, D>::zeros();
+    if !matches!(viscosity, Viscosity::None) {
+        it.for_each_pair(i, |pair| {
+            a += viscosity.pair_acceleration(pair, &vi, rho_i, ci);
+        });
+    }
+    Rates {
+        acceleration: a / it.gamma(i),
+        density_rate: R::zero(),
+    }
+}
+
+/// `a_ii` of the module docs.
+fn diagonal<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    i: usize,
+    rho: &[R],
+    rho0: R,
+    dt: R,
+) -> R {
+    let inv_rho2 = R::one() / (rho[i] * rho[i]);
+    let gamma_i = it.gamma(i);
+    let wall = inv_rho2 + R::one() / (rho0 * rho0);
+    let mut d_ii = Vector::<R, D>::zeros();
+    it.for_each_pair(i, |pair| {
+        let coefficient = match pair.partner {
+            Partner::Fluid(_) => pair.mass * inv_rho2,
+            Partner::Boundary(_) => rho0 * pair.weight * wall,
+        };
+        d_ii -= pair.grad_w * coefficient;
+    });
+    d_ii *= dt / gamma_i;
+    let m_i = it.fluid.m[i];
+    let mut s = R::zero();
+    it.for_each_pair(i, |pair| {
+        let psi = partner_mass(pair, rho0);
+        let d_ji = match pair.partner {
+            Partner::Fluid(j) => pair.grad_w * (dt / it.gamma(j as usize) * m_i * inv_rho2),
+            Partner::Boundary(_) => Vector::<R, D>::zeros(),
+        };
+        s += psi * (d_ii - d_ji).dot(&pair.grad_w);
+    });
+    dt * s / gamma_i
+}
+
+/// Below this `|a_ii|` (relative to the filled-support value) a particle has too few
+/// neighbours to be pressurised: it keeps `p = 0`, as in the paper.
+fn isolated<R: Real>(a_ii: R, scale: R) -> bool {
+    a_ii.abs() <= scale * R::of(1e-9)
+}
+
+fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    b: &mut IisphBuffers<R, D>,
+    omega: R,
+    dt: R,
+    tolerance: &PressureTolerance<R>,
+) -> SolveReport {
+    let rho0 = it.eos.rho0();
+    let scale = b.a_ii.iter().fold(R::zero(), |m, a| m.max(a.abs()));
+    let mut report = SolveReport {
+        rounds: 1,
+        ..SolveReport::default()
+    };
+    loop {
+        fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.a_p);
+        fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
+        report.iterations += 1;
+        report.errors = DensityErrors::measure(&b.rho_pred, &b.p, rho0);
+        report.converged = tolerance.met(&report.errors);
+        if (report.converged && report.iterations >= tolerance.min_iterations)
+            || report.iterations >= tolerance.max_iterations
+        {
+            return report;
+        }
+        let (a_ii, rho_pred) = (&b.a_ii, &b.rho_pred);
+        b.p.par_iter_mut().enumerate().for_each(|(i, p)| {
+            *p = if isolated(a_ii[i], scale) {
+                R::zero()
+            } else {
+                (*p + omega * (rho0 - rho_pred[i]) / a_ii[i]).max(R::zero())
+            };
+        });
+    }
+}
+
+/// `M = dt^2 G^T diag(w) (G + E)` restricted to the free particles, as a faer operator.
+#[derive(Debug)]
+struct ReducedSystem<'a> {
+    g: &'a SparseRowMat<usize, f64>,
+    /// The wall's mirrored-pressure term, `E`: row `D i + k` times `p_i`.
+    wall: &'a [f64],
+    /// `m_i / gamma_i`, one per row of `G` (repeated over the `D` components).
+    w: &'a [f64],
+    free: &'a [bool],
+    dt2: f64,
+}
+
+impl ReducedSystem<'_> {
+    fn apply_to(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
+        let n = self.free.len();
+        let mut masked = Mat::<f64>::zeros(n, rhs.ncols());
+        for c in 0..rhs.ncols() {
+            for i in 0..n {
+                if self.free[i] {
+                    masked[(i, c)] = rhs[(i, c)];
+                }
+            }
+        }
+        let mut t = Mat::<f64>::zeros(self.g.nrows(), rhs.ncols());
+        sparse_dense_matmul(
+            t.as_mut(),
+            Accum::Replace,
+            self.g.as_ref(),
+            masked.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let d = self.g.nrows() / n.max(1);
+        for c in 0..rhs.ncols() {
+            for (k, w) in self.w.iter().enumerate() {
+                t[(k, c)] = (t[(k, c)] + self.wall[k] * masked[(k / d, c)]) * w;
+            }
+        }
+        sparse_dense_matmul(
+            out.rb_mut(),
+            Accum::Replace,
+            self.g.as_ref().transpose(),
+            t.as_ref(),
+            self.dt2,
+            Par::Seq,
+        );
+        for c in 0..rhs.ncols() {
+            for i in 0..n {
+                if !self.free[i] {
+                    out[(i, c)] = 0.0;
+                }
+            }
+        }
+    }
+}
+
+impl LinOp<f64> for ReducedSystem<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.free.len()
+    }
+    fn ncols(&self) -> usize {
+        self.free.len()
+    }
+    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        self.apply_to(out, rhs);
+    }
+    fn conj_apply(
+        &self,
+        out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        _par: Par,
+        _stack: &mut MemStack,
+    ) {
+        // Real: the conjugate is the operator itself.
+        self.apply_to(out, rhs);
+    }
+}
+
+/// Particle `i`'s rows of `G`: its columns (neighbours and itself, ascending), the `D`
+/// components of each entry, and its wall term `E_i`.
+struct RowBlock<const D: usize> {
+    cols: Vec<usize>,
+    vals: Vec<[f64; D]>,
+    wall: [f64; D],
+}
+
+/// Assembles `G` (row `D i + k`, component `k` of particle `i`'s pressure gradient) in
+/// `f64`: each row holds particle `i`'s fluid neighbours and `i` itself, in column order.
+fn assemble_gradient<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    rho: &[R],
+) -> (SparseRowMat<usize, f64>, Vec<f64>) {
+    let n = it.len();
+    let rho0 = it.eos.rho0();
+    // One block of rows per particle, built in parallel, joined in particle order.
+    let blocks: Vec<RowBlock<D>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let inv_rho2_i = 1.0 / (rho[i].to_f64() * rho[i].to_f64());
+            let mut cols = Vec::new();
+            let mut vals: Vec<[f64; D]> = Vec::new();
+            let mut diag = [0.0; D];
+            let mut wall = [0.0; D];
+            let inv_rho0_2 = 1.0 / (rho0.to_f64() * rho0.to_f64());
+            it.for_each_pair(i, |pair| {
+                let g = pair.grad_w.map(|c| c.to_f64());
+                let psi = partner_mass(pair, rho0).to_f64();
+                for k in 0..D {
+                    diag[k] += psi * inv_rho2_i * g[k];
+                }
+                if let Partner::Boundary(_) = pair.partner {
+                    for k in 0..D {
+                        wall[k] += psi * inv_rho0_2 * g[k];
+                    }
+                }
+                if let Partner::Fluid(j) = pair.partner {
+                    let j = j as usize;
+                    let c = pair.mass.to_f64() / (rho[j].to_f64() * rho[j].to_f64());
+                    cols.push(j);
+                    vals.push(std::array::from_fn(|k| c * g[k]));
+                }
+            });
+            // Neighbour rows are sorted; a periodic image may repeat a column, which faer
+            // sums, so only the diagonal needs placing.
+            let at = cols.partition_point(|&j| j < i);
+            cols.insert(at, i);
+            vals.insert(at, diag);
+            RowBlock { cols, vals, wall }
+        })
+        .collect();
+    let nnz: usize = blocks.iter().map(|b| b.cols.len()).sum::<usize>() * D;
+    let wall: Vec<f64> = blocks.iter().flat_map(|b| b.wall.iter().copied()).collect();
+    let mut row_ptr = Vec::with_capacity(n * D + 1);
+    let mut col_idx = Vec::with_capacity(nnz);
+    let mut values = Vec::with_capacity(nnz);
+    row_ptr.push(0);
+    for block in &blocks {
+        for k in 0..D {
+            col_idx.extend_from_slice(&block.cols);
+            values.extend(block.vals.iter().map(|v| v[k]));
+            row_ptr.push(col_idx.len());
+        }
+    }
+    let symbolic = SymbolicSparseRowMat::new_checked(n * D, n, row_ptr, None, col_idx);
+    (SparseRowMat::new(symbolic, values), wall)
+}
+
+fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    b: &mut IisphBuffers<R, D>,
+    dt: R,
+    tolerance: &PressureTolerance<R>,
+) -> SolveReport {
+    let n = it.len();
+    let rho0 = it.eos.rho0();
+    let (g, wall) = assemble_gradient(it, &b.rho);
+    let w: Vec<f64> = (0..n * D)
+        .map(|k| (it.fluid.m[k / D] / it.gamma(k / D)).to_f64())
+        .collect();
+    // sigma_i = gamma_i m_i / rho_i^2; M_ii = -sigma_i a_ii; r = sigma (rho_adv - rho0).
+    let sigma: Vec<f64> = (0..n)
+        .map(|i| (it.gamma(i) * it.fluid.m[i] / (b.rho[i] * b.rho[i])).to_f64())
+        .collect();
+    let diag: Vec<f64> = (0..n).map(|i| -sigma[i] * b.a_ii[i].to_f64()).collect();
+    let scale = diag.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+    let r: Vec<f64> = (0..n)
+        .map(|i| sigma[i] * (b.rho_adv[i] - rho0).to_f64())
+        .collect();
+    // A residual of sigma_i rho0 eta per particle is a root-mean-square density error of
+    // eta, the Jacobi loop's stopping point (solving much tighter gives a noisier
+    // pressure field; measured on the hydrostatic tank).
+    let sigma_min = sigma.iter().fold(f64::INFINITY, |m, s| m.min(*s));
+    let abs_tolerance = tolerance.average.to_f64() * rho0.to_f64() * sigma_min * (n as f64).sqrt();
+
+    let mut p = Col::<f64>::from_fn(n, |i| b.p[i].to_f64());
+    let mut free: Vec<bool> = (0..n).map(|i| diag[i] > scale * 1e-9).collect();
+    let mut report = SolveReport::default();
+    let max_rounds = 64;
+    let mut readmit = true;
+    loop {
+        report.rounds += 1;
+        let system = ReducedSystem {
+            g: &g,
+            wall: &wall,
+            w: &w,
+            free: &free,
+            dt2: (dt * dt).to_f64(),
+        };
+        let rhs = Col::<f64>::from_fn(n, |i| if free[i] { r[i] } else { 0.0 });
+        let precond =
+            Col::<f64>::from_fn(n, |i| if free[i] { 1.0 / diag[i] } else { 0.0 }).into_diagonal();
+        for i in 0..n {
+            if !free[i] {
+                p[i] = 0.0;
+            }
+        }
+        let params = BicgParams {
+            initial_guess: InitialGuessStatus::MaybeNonZero,
+            abs_tolerance,
+            rel_tolerance: 0.0,
+            max_iters: tolerance.max_iterations as usize,
+            ..BicgParams::default()
+        };
+        let identity = faer::matrix_free::IdentityPrecond { dim: n };
+        let mut buffer = MemBuffer::new(bicgstab_scratch(&precond, identity, &system, 1, Par::Seq));
+        let result = bicgstab(
+            p.as_mat_mut(),
+            &precond,
+            identity,
+            &system,
+            rhs.as_mat(),
+            params,
+            |_| {},
+            Par::Seq,
+            MemStack::new(&mut buffer),
+        );
+        report.iterations += match result {
+            Ok(info) => info.iter_count as u32,
+            Err(_) => tolerance.max_iterations,
+        };
+        // w = M p - r over all particles: negative where a clamped particle is compressed.
+        let all = vec![true; n];
+        let full = ReducedSystem {
+            free: &all,
+            ..system
+        };
+        let mut mp = Mat::<f64>::zeros(n, 1);
+        full.apply_to(mp.as_mut(), p.as_mat());
+        // Readmission needs a compression beyond the solve's own residual per particle,
+        // or round-off in the residual makes the set cycle.
+        let slack = abs_tolerance / (n.max(1) as f64).sqrt();
+        let mut next = vec![false; n];
+        for i in 0..n {
+            let admissible = diag[i] > scale * 1e-9;
+            next[i] = admissible
+                && if free[i] {
+                    p[i] > 0.0
+                } else {
+                    readmit && mp[(i, 0)] - r[i] < -slack
+                };
+        }
+        let settled = next == free;
+        // Readmitting as well as dropping can cycle; after a few rounds the set only
+        // shrinks, which terminates.
+        readmit = report.rounds < 16;
+        free = next;
+        if settled || report.rounds >= max_rounds {
+            break;
+        }
+    }
+    for i in 0..n {
+        b.p[i] = if free[i] {
+            R::of(p[i].max(0.0))
+        } else {
+            R::zero()
+        };
+    }
+    fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.a_p);
+    fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
+    report.errors = DensityErrors::measure(&b.rho_pred, &b.p, rho0);
+    report.converged = tolerance.met(&report.errors);
+    report
+}

@@ -1,0 +1,336 @@
+//! What the incompressible family (PCISPH, IISPH) shares: the pressure problem a
+//! [`crate::Simulation`] hands to a projection formulation, the pair sums both schemes
+//! write their solves in, and the density-error measure their convergence tests read.
+//!
+//! A projection step is the symplectic Euler step of both papers (Solenthaler & Pajarola
+//! 2009; Ihmsen et al. 2014):
+//!
+//! ```text
+//! v_adv = v^n + dt a_np                  (viscosity and body force, at x^n)
+//! p     = solve(rho_pred(p) = rho0, p >= 0)
+//! v^{n+1} = v_adv + dt a_p(p),   x^{n+1} = x^n + dt v^{n+1}
+//! ```
+//!
+//! Boundary contributors (of any [`sph_core::BoundaryModel`]) enter as the rigid boundary
+//! particles of Akinci et al. (2012), the treatment of the IISPH paper: rest-density mass
+//! `Psi_b = rho0 V_b` (`rho0 S_b` for wall elements) in the density sums, the wall's own
+//! velocity in the continuity sum, and the pressure force with the fluid particle's own
+//! pressure mirrored onto the wall,
+//!
+//! ```text
+//! rho_i    = (m_i W_ii + sum_j m_j W_ij + sum_b Psi_b W_ib) / gamma_i
+//! a_p,i    = -1/gamma_i [ sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij
+//!                       + sum_b Psi_b p_i/rho_i^2 grad W_ib ]
+//! rho_pred = rho_adv,i + dt^2/gamma_i [ sum_j m_j (a_p,i - a_p,j) . grad W_ij
+//!                                     + sum_b Psi_b a_p,i . grad W_ib ]
+//! ```
+//!
+//! so the boundary adds to the diagonal `a_ii` and, through its velocity, to the source
+//! term. The mirrored wall pressure keeps the system symmetric in the weighted inner
+//! product `<q, p> = sum_i gamma_i m_i / rho_i^2 q_i p_i` (see [`crate::Iisph`]); the
+//! models' own wall pressures (the Adami extrapolation) would couple the rows of different
+//! fluid particles through the wall and break that symmetry. `gamma_i` is the boundary
+//! integral's renormalisation (1 for particle walls), frozen over the step.
+//!
+//! Negative pressures are clamped: the pressure is the multiplier of the constraint
+//! "not compressed", so a free-surface particle that is too light keeps `p = 0`. The solve
+//! is the linear complementarity problem `p >= 0`, `rho_pred(p) <= rho0`,
+//! `p_i (rho0 - rho_pred,i) = 0`.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sph_core::operators::{Interactions, Pair, Partner};
+use sph_core::{Kernel, Real, Vector};
+
+use crate::Error;
+
+/// How a formulation advances a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepKind {
+    /// Rates `dv/dt`, `drho/dt` from pair sums, advanced by the shared integrators.
+    Explicit,
+    /// Non-pressure rates, then a pressure solve that enforces the rest density
+    /// ([`crate::Formulation::project`]), advanced by symplectic Euler.
+    Projection,
+}
+
+/// When a pressure iteration stops.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PressureTolerance<R> {
+    /// `eta`: the largest average density error `mean_i e_i` accepted (default 1e-3, the
+    /// 0.1 % of both papers).
+    pub average: R,
+    /// The largest single-particle error `max_i e_i` accepted, if any.
+    pub maximum: Option<R>,
+    /// At least this many iterations (predictions of the density).
+    pub min_iterations: u32,
+    /// At most this many; a solve that reaches it is reported as not converged and the
+    /// step goes on with its last pressures, as both papers do.
+    pub max_iterations: u32,
+}
+
+impl<R: Real> PressureTolerance<R> {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), Error> {
+        let positive = |name: &'static str, value: R| {
+            if value.finite() && value > R::zero() {
+                Ok(())
+            } else {
+                Err(Error::Parameter {
+                    name,
+                    value: value.to_f64(),
+                    expected: "positive and finite",
+                })
+            }
+        };
+        positive("pressure tolerance", self.average)?;
+        if let Some(m) = self.maximum {
+            positive("maximum pressure tolerance", m)?;
+        }
+        if self.max_iterations == 0 || self.min_iterations > self.max_iterations {
+            return Err(Error::Parameter {
+                name: "max iterations",
+                value: f64::from(self.max_iterations),
+                expected: "at least 1 and at least min iterations",
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether measured errors meet the tolerance.
+    pub fn met(&self, errors: &DensityErrors) -> bool {
+        errors.average <= self.average.to_f64()
+            && self.maximum.is_none_or(|m| errors.maximum <= m.to_f64())
+    }
+}
+
+/// The density error of a prediction, as fractions of `rho0`: `e_i = |rho_i/rho0 - 1|`
+/// where `p_i > 0`, and only compression, `max(rho_i/rho0 - 1, 0)`, where the pressure is
+/// clamped at zero (a free-surface particle may be light).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct DensityErrors {
+    /// `mean_i e_i`.
+    pub average: f64,
+    /// `max_i e_i`.
+    pub maximum: f64,
+}
+
+impl DensityErrors {
+    /// Measures the errors of `density` under `pressure` (sums in particle order).
+    pub fn measure<R: Real>(density: &[R], pressure: &[R], rho0: R) -> Self {
+        let mut sum = 0.0;
+        let mut maximum = 0.0_f64;
+        for (rho, p) in density.iter().zip(pressure) {
+            let e = rho.to_f64() / rho0.to_f64() - 1.0;
+            let e = if *p > R::zero() { e.abs() } else { e.max(0.0) };
+            sum += e;
+            maximum = maximum.max(e);
+        }
+        let n = density.len().max(1) as f64;
+        DensityErrors {
+            average: sum / n,
+            maximum,
+        }
+    }
+}
+
+/// What one pressure solve did.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct SolveReport {
+    /// Iterations: density predictions (PCISPH), Jacobi sweeps (IISPH), or conjugate
+    /// gradient iterations over all active-set rounds (IISPH with faer).
+    pub iterations: u32,
+    /// Active-set rounds of the complementarity solve (1 for the iterative schemes).
+    pub rounds: u32,
+    /// The density errors of the prediction whose pressure forces the step applies.
+    pub errors: DensityErrors,
+    /// Whether the tolerance was met.
+    pub converged: bool,
+}
+
+/// The pressure problem of one step, at the state `x^n, v^n`.
+#[derive(Clone, Copy, Debug)]
+pub struct PressureProblem<'a, R: Real, const D: usize, K> {
+    /// The pair sums at `x^n` (fluid `p` holds the last step's pressures, the warm start;
+    /// fluid `rho` the last step's predicted densities).
+    pub interactions: Interactions<'a, R, D, K>,
+    /// `a_np`: the non-pressure acceleration of each particle, body force included.
+    pub non_pressure_acceleration: &'a [Vector<R, D>],
+    /// The step size.
+    pub dt: R,
+}
+
+/// Where a projection writes its result.
+#[derive(Debug)]
+pub struct ProjectionOutput<'a, R: Real, const D: usize> {
+    /// The pressures solved for.
+    pub pressure: &'a mut [R],
+    /// The densities predicted for `t + dt` under those pressures.
+    pub density: &'a mut [R],
+    /// The total acceleration `a_np + a_p` the step applies.
+    pub acceleration: &'a mut [Vector<R, D>],
+}
+
+/// `m_j` for a fluid partner, `Psi_b = rho0 V_b` (or `rho0 S_b`) for a boundary one.
+#[inline(always)]
+pub(crate) fn partner_mass<R: Real, const D: usize>(pair: &Pair<R, D>, rho0: R) -> R {
+    match pair.partner {
+        Partner::Fluid(_) => pair.mass,
+        Partner::Boundary(_) => rho0 * pair.weight,
+    }
+}
+
+/// `rho_i = (m_i W_ii + sum_j m_j W_ij + sum_b Psi_b W_ib) / gamma_i`.
+pub(crate) fn rest_wall_density<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    i: usize,
+    rho0: R,
+) -> R {
+    let mut rho = it.fluid.m[i] * it.kernel.w(R::zero(), it.h(i));
+    it.for_each_pair(i, |pair| rho += partner_mass(pair, rho0) * pair.w);
+    rho / it.gamma(i)
+}
+
+/// `rho_i + dt / gamma_i sum_j Psi_j (v_i - v_j) . grad W_ij` with the fluid's velocities
+/// `v` (the advected ones) and the walls' own.
+pub(crate) fn advected_density<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    i: usize,
+    rho_i: R,
+    v: &[Vector<R, D>],
+    rho0: R,
+    dt: R,
+) -> R {
+    let vi = v[i];
+    let mut s = R::zero();
+    it.for_each_pair(i, |pair| {
+        let vj = match pair.partner {
+            Partner::Fluid(j) => v[j as usize],
+            Partner::Boundary(_) => pair.v,
+        };
+        s += partner_mass(pair, rho0) * (vi - vj).dot(&pair.grad_w);
+    });
+    rho_i + dt * s / it.gamma(i)
+}
+
+/// The pressure acceleration `a_p,i` of the module docs, with the densities `rho` in the
+/// denominators.
+pub(crate) fn pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    i: usize,
+    p: &[R],
+    rho: &[R],
+    rho0: R,
+) -> Vector<R, D> {
+    let pi = p[i] / (rho[i] * rho[i]);
+    let mut a = Vector::<R, D>::zeros();
+    it.for_each_pair(i, |pair| {
+        let coefficient = match pair.partner {
+            Partner::Fluid(j) => {
+                let j = j as usize;
+                pair.mass * (pi + p[j] / (rho[j] * rho[j]))
+            }
+            Partner::Boundary(_) => rho0 * pair.weight * (pi + p[i] / (rho0 * rho0)),
+        };
+        a -= pair.grad_w * coefficient;
+    });
+    a / it.gamma(i)
+}
+
+/// `dt^2 / gamma_i [sum_j m_j (a_i - a_j) . grad W_ij + sum_b Psi_b a_i . grad W_ib]`: the
+/// density change the accelerations `a` cause over a step.
+pub(crate) fn density_change<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    i: usize,
+    a: &[Vector<R, D>],
+    rho0: R,
+    dt: R,
+) -> R {
+    let ai = a[i];
+    let mut s = R::zero();
+    it.for_each_pair(i, |pair| {
+        let aj = match pair.partner {
+            Partner::Fluid(j) => a[j as usize],
+            Partner::Boundary(_) => Vector::<R, D>::zeros(),
+        };
+        s += partner_mass(pair, rho0) * (ai - aj).dot(&pair.grad_w);
+    });
+    dt * dt * s / it.gamma(i)
+}
+
+/// Fills `rho` with [`rest_wall_density`] for every particle.
+pub(crate) fn fill_rest_wall_density<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    rho: &mut [R],
+) {
+    let rho0 = it.eos.rho0();
+    rho.par_iter_mut()
+        .enumerate()
+        .for_each(|(i, r)| *r = rest_wall_density(it, i, rho0));
+}
+
+/// Fills `a` with [`pressure_acceleration`] for every particle.
+pub(crate) fn fill_pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    p: &[R],
+    rho: &[R],
+    a: &mut [Vector<R, D>],
+) {
+    let rho0 = it.eos.rho0();
+    a.par_iter_mut()
+        .enumerate()
+        .for_each(|(i, ai)| *ai = pressure_acceleration(it, i, p, rho, rho0));
+}
+
+/// Fills `predicted` with `rho_adv + density_change(a)`.
+pub(crate) fn fill_predicted_density<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    rho_adv: &[R],
+    a: &[Vector<R, D>],
+    dt: R,
+    predicted: &mut [R],
+) {
+    let rho0 = it.eos.rho0();
+    predicted
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, r)| *r = rho_adv[i] + density_change(it, i, a, rho0, dt));
+}
+
+/// The largest step with `v dt + |a| dt^2 / 2 <= C h`: the Courant condition on the
+/// distance a particle travels in a step, which stays finite for a fluid at rest under a
+/// body force, `dt = 2 C h / (v + sqrt(v^2 + 2 |a| C h))` (infinite when both are zero).
+pub fn displacement_step<R: Real>(courant: R, h: R, v_max: R, a_max: R) -> R {
+    let reach = courant * h;
+    let denominator = v_max + (v_max * v_max + R::of(2.0) * a_max * reach).sqrt();
+    if denominator > R::zero() {
+        R::of(2.0) * reach / denominator
+    } else {
+        R::max_value().unwrap_or(R::one())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_displacement_step_reduces_to_both_limits() {
+        let (c, h) = (0.4_f64, 0.01);
+        assert!((displacement_step(c, h, 2.0, 0.0) - c * h / 2.0).abs() < 1e-15);
+        assert!((displacement_step(c, h, 0.0, 9.81) - (2.0 * c * h / 9.81).sqrt()).abs() < 1e-15);
+        let dt = displacement_step(c, h, 1.0, 50.0);
+        assert!((dt + 25.0 * dt * dt - c * h).abs() < 1e-15, "{dt}");
+        assert!(displacement_step(c, h, 0.0, 0.0) > 1e300);
+    }
+
+    #[test]
+    fn clamped_particles_count_only_compression() {
+        let rho = [1001.0_f64, 999.0, 999.0];
+        let p = [5.0, 5.0, 0.0];
+        let e = DensityErrors::measure(&rho, &p, 1000.0);
+        assert!((e.average - 2e-3 / 3.0).abs() < 1e-12, "{e:?}");
+        assert!((e.maximum - 1e-3).abs() < 1e-12);
+    }
+}

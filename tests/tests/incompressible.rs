@@ -1,0 +1,284 @@
+//! PCISPH and IISPH (both solver paths): the reusable conservation suite, the two IISPH
+//! solvers against each other, a dam break, determinism across thread counts.
+
+use sph_boundaries::{DummyParticles, WallBox};
+use sph_core::operators::ArtificialViscosity;
+use sph_core::{EquationOfState, Kernel, Vector};
+use sph_kernels::{QuinticSpline, WendlandC2};
+use sph_schemes::{
+    BodyForce, Formulation, Iisph, IisphSolver, Pcisph, PressureTolerance, SimulationBuilder,
+    Viscosity,
+};
+use sph_tests::{SchemeCheckConfig, check_scheme_conservation, lattice_points, particles_at};
+
+fn av() -> Viscosity<f64> {
+    Viscosity::Artificial(ArtificialViscosity::new(0.02, 0.0))
+}
+
+fn jacobi() -> Iisph<f64, 2> {
+    Iisph::new(av())
+}
+
+fn bicgstab() -> Iisph<f64, 2> {
+    Iisph::new(av()).with_solver(IisphSolver::Bicgstab).unwrap()
+}
+
+#[test]
+fn incompressible_schemes_conserve_momentum_and_are_galilean_invariant() {
+    // Pressure forces are antisymmetric pair forces and the step is symplectic Euler, so
+    // linear and angular momentum are conserved to round-off over a projection step.
+    let c = SchemeCheckConfig {
+        cases: 12,
+        ..SchemeCheckConfig::default()
+    };
+    for report in [
+        check_scheme_conservation::<_, _, 2>(|| Pcisph::<f64, 2>::new(av()), WendlandC2, &c),
+        check_scheme_conservation::<_, _, 2>(jacobi, QuinticSpline, &c),
+        check_scheme_conservation::<_, _, 2>(bicgstab, WendlandC2, &c),
+    ] {
+        println!("{}", report.unwrap());
+    }
+}
+
+/// A water column `a x 2a` (`a = 1`) at the left of a tank 4 wide and 3 tall, `g = 9.81`,
+/// fixed ghosts, quintic spline, `h = 1.2 dx`, `dx = a / 20`, run to `t sqrt(g / H) = end`
+/// (`H = 2a`). Returns the largest average and maximum density errors of the solves, the
+/// number of steps and of solves that missed the tolerance, and the final particles.
+struct DamBreak {
+    steps: u64,
+    worst_average: f64,
+    worst_maximum: f64,
+    unconverged: u64,
+    mean_iterations: f64,
+    min_wall_distance: f64,
+    x: Vec<Vector<f64, 2>>,
+    p: Vec<f64>,
+}
+
+type DamBreakSimulation<F> = sph_schemes::Simulation<
+    f64,
+    2,
+    F,
+    QuinticSpline,
+    sph_neighbors::CellGrid<f64, 2>,
+    DummyParticles<f64, 2>,
+>;
+
+/// The dam break's simulation, run to `t sqrt(g / H) = end`.
+fn dam_break_simulation<F: Formulation<f64, 2>>(
+    formulation: F,
+    end: f64,
+) -> Result<DamBreakSimulation<F>, String> {
+    let (a, g, rho0) = (1.0, 9.81, 1000.0);
+    let dx = a / 20.0;
+    let h = 1.2 * dx;
+    let x = lattice_points([20, 40], dx);
+    let particles = particles_at(x, dx, rho0, h)?;
+    let upper = Vector::<f64, 2>::new(4.0 * a, 3.0 * a);
+    let support = <QuinticSpline as Kernel<f64, 2>>::support_radius(&QuinticSpline, h);
+    let walls = WallBox::new(Vector::<f64, 2>::zeros(), upper)
+        .and_then(|w| w.layers(dx, support))
+        .map_err(|e| e.to_string())?;
+    let boundary = DummyParticles::fixed(walls, dx * dx).map_err(|e| e.to_string())?;
+    // The equation of state only sets the artificial viscosity's sound speed here.
+    let eos = EquationOfState::cole(rho0, 10.0 * (2.0 * g * 2.0 * a).sqrt())
+        .map_err(|e| e.to_string())?;
+    let mut sim = SimulationBuilder::new(particles, formulation, eos)
+        .kernel(QuinticSpline)
+        .boundary(boundary)
+        .body_force(BodyForce::Constant(Vector::<f64, 2>::new(0.0, -g)))
+        .build()
+        .map_err(|e| e.to_string())?;
+    let end_time = end * (2.0 * a / g).sqrt();
+    while sim.time() < end_time {
+        sim.step_towards(end_time).map_err(|e| e.to_string())?;
+    }
+    Ok(sim)
+}
+
+fn dam_break<F: Formulation<f64, 2>>(formulation: F, end: f64) -> Result<DamBreak, String> {
+    let (a, g) = (1.0, 9.81);
+    let upper = Vector::<f64, 2>::new(4.0 * a, 3.0 * a);
+    let mut sim = dam_break_simulation(formulation, 0.0)?;
+    let end_time = end * (2.0 * a / g).sqrt();
+    let mut run = DamBreak {
+        steps: 0,
+        worst_average: 0.0,
+        worst_maximum: 0.0,
+        unconverged: 0,
+        mean_iterations: 0.0,
+        min_wall_distance: f64::MAX,
+        x: Vec::new(),
+        p: Vec::new(),
+    };
+    while sim.time() < end_time {
+        sim.step_towards(end_time).map_err(|e| e.to_string())?;
+        run.steps += 1;
+        if let Some(report) = sim.last_solve() {
+            run.worst_average = run.worst_average.max(report.errors.average);
+            run.worst_maximum = run.worst_maximum.max(report.errors.maximum);
+            run.unconverged += u64::from(!report.converged);
+            run.mean_iterations += f64::from(report.iterations);
+        }
+        for x in sim.particles().x() {
+            let d = x[0].min(x[1]).min(upper[0] - x[0]).min(upper[1] - x[1]);
+            run.min_wall_distance = run.min_wall_distance.min(d);
+        }
+    }
+    run.mean_iterations /= run.steps as f64;
+    let order = sim.original_indices();
+    let mut x = vec![Vector::<f64, 2>::zeros(); order.len()];
+    let mut p = vec![0.0; order.len()];
+    for (i, &o) in order.iter().enumerate() {
+        x[o as usize] = sim.particles().x()[i];
+        p[o as usize] = sim.particles().p()[i];
+    }
+    run.x = x;
+    run.p = p;
+    Ok(run)
+}
+
+#[test]
+fn incompressible_dam_breaks_run_to_t_star_3_with_bounded_density_error() {
+    let eta = 1e-3;
+    let wcsph = dam_break(sph_schemes::Wcsph::new(av()), 3.0).unwrap();
+    println!("WCSPH: {} steps", wcsph.steps);
+    let runs = [
+        ("PCISPH", dam_break(Pcisph::<f64, 2>::new(av()), 3.0)),
+        ("IISPH Jacobi", dam_break(jacobi(), 3.0)),
+        ("IISPH BiCGSTAB", dam_break(bicgstab(), 3.0)),
+    ];
+    for (name, run) in runs {
+        let run = run.unwrap_or_else(|e| panic!("{name}: {e}"));
+        let ratio = wcsph.steps as f64 / run.steps as f64;
+        println!(
+            "{name}: {} steps ({ratio:.1}x fewer than WCSPH), {:.1} iterations per step, worst average density error {:.2e}, worst maximum {:.2e}, {} solves above the tolerance, closest approach to a wall {:.4} (negative: crossed)",
+            run.steps,
+            run.mean_iterations,
+            run.worst_average,
+            run.worst_maximum,
+            run.unconverged,
+            run.min_wall_distance
+        );
+        // Every solve that stopped on the tolerance meets it; the few that ran out of
+        // iterations (impact) stay within twice it.
+        assert!(
+            run.worst_average <= 2.0 * eta,
+            "{name}: average density error {:.3e} above 2 eta",
+            run.worst_average
+        );
+        assert!(
+            run.unconverged * 100 <= run.steps,
+            "{name}: {} of {} solves missed the tolerance",
+            run.unconverged,
+            run.steps
+        );
+        // CFL 0.4 without a sound speed against WCSPH's 0.25 h / (c0 + v), c0 = 10 sqrt(2 g H).
+        assert!(
+            ratio > 5.0,
+            "{name}: only {ratio:.1}x fewer steps than WCSPH"
+        );
+    }
+}
+
+#[test]
+fn incompressible_schemes_give_bit_identical_results_for_1_and_2_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            [
+                dam_break(Pcisph::<f64, 2>::new(av()), 0.5),
+                dam_break(jacobi(), 0.5),
+                dam_break(bicgstab(), 0.5),
+            ]
+            .map(|r| r.unwrap())
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    for (a, b) in one.iter().zip(&two) {
+        assert_eq!(a.steps, b.steps);
+        let bits = |r: &DamBreak| -> Vec<u64> {
+            r.x.iter()
+                .flat_map(|x| [x[0].to_bits(), x[1].to_bits()])
+                .chain(r.p.iter().map(|p| p.to_bits()))
+                .collect()
+        };
+        assert!(
+            bits(a) == bits(b),
+            "positions or pressures differ between 1 and 2 threads"
+        );
+    }
+}
+
+/// A 12 x 12 column at rest under `g = 1` in a tank twice as wide, fixed ghosts: the
+/// simulation after `steps` Jacobi steps of 0.01.
+fn settling_column<F: Formulation<f64, 2>>(formulation: F) -> DamBreakSimulation<F> {
+    let dx = 0.9 / 12.0;
+    let h = 1.2 * dx;
+    let particles = particles_at(lattice_points([12, 12], dx), dx, 1000.0, h).unwrap();
+    let upper = Vector::<f64, 2>::new(24.0 * dx, (1.0 / dx).round() * dx);
+    let support = <QuinticSpline as Kernel<f64, 2>>::support_radius(&QuinticSpline, h);
+    let walls = WallBox::new(Vector::<f64, 2>::zeros(), upper)
+        .and_then(|w| w.layers(dx, support))
+        .unwrap();
+    SimulationBuilder::new(
+        particles,
+        formulation,
+        EquationOfState::cole(1000.0, 9.5).unwrap(),
+    )
+    .kernel(QuinticSpline)
+    .boundary(DummyParticles::fixed(walls, dx * dx).unwrap())
+    .body_force(BodyForce::Constant(Vector::<f64, 2>::new(0.0, -1.0)))
+    .build()
+    .unwrap()
+}
+
+#[test]
+fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
+    // A column settling under gravity (a free surface, clamped particles), then one step
+    // solved both ways to a tight tolerance.
+    let tight = PressureTolerance {
+        average: 1e-11,
+        maximum: None,
+        min_iterations: 2,
+        max_iterations: 40_000,
+    };
+    let state = {
+        let mut sim = settling_column(jacobi());
+        for _ in 0..20 {
+            sim.step_with(0.01).unwrap();
+        }
+        sim.state()
+    };
+    let step = |solver: IisphSolver| {
+        let iisph = Iisph::<f64, 2>::new(av()).with_solver(solver).unwrap();
+        let mut sim = settling_column(iisph.with_tolerance(tight).unwrap());
+        sim.restore(state.clone()).unwrap();
+        sim.step_with(0.01).unwrap();
+        (sim.particles().p().to_vec(), sim.last_solve().unwrap())
+    };
+    let (pa, ra) = step(IisphSolver::RelaxedJacobi { omega: 0.5 });
+    let (pb, rb) = step(IisphSolver::Bicgstab);
+    let p_max = pa.iter().fold(0.0_f64, |m, p| m.max(p.abs()));
+    let diff = pa
+        .iter()
+        .zip(&pb)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+        / p_max;
+    let clamped = |p: &[f64]| p.iter().filter(|&&x| x == 0.0).count();
+    println!(
+        "Jacobi: {ra:?}\nBiCGSTAB: {rb:?}\nmax |p_J - p_B| / max p = {diff:.2e}, clamped {} / {}",
+        clamped(&pa),
+        clamped(&pb)
+    );
+    assert!(ra.converged && rb.converged, "{ra:?} {rb:?}");
+    // Both solve the same complementarity problem: the same particles clamped, the
+    // pressures equal to what a 1e-11 density tolerance leaves of the pressure (the
+    // system's conditioning turns it into about 1e-5 of max p).
+    assert_eq!(clamped(&pa), clamped(&pb));
+    assert!(diff < 1e-4, "pressures differ by {diff:.3e} of max p");
+}
