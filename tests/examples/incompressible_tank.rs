@@ -25,7 +25,8 @@ fn main() {
         rows,
         ..HydrostaticTankConfig::default()
     };
-    let viscosity = Viscosity::Artificial(ArtificialViscosity::new(0.02, 0.0));
+    let alpha: f64 = std::env::var("ALPHA").map_or(0.02, |a| a.parse().unwrap());
+    let viscosity = Viscosity::Artificial(ArtificialViscosity::new(alpha, 0.0));
     let jacobi = Iisph::<f64, 2>::new(viscosity);
     let cg = Iisph::<f64, 2>::new(viscosity)
         .with_solver(IisphSolver::Bicgstab)

@@ -83,6 +83,20 @@ pub struct HydrostaticReport {
     /// The smallest distance of a fluid particle from a wall over every step of the run (a
     /// negative value is a penetration).
     pub min_wall_distance: f64,
+    /// For a projection scheme, the largest average density error of its pressure solves
+    /// over the run and the number of solves that missed their tolerance.
+    pub solves: Option<SolveSummary>,
+}
+
+/// What the pressure solves of a projection scheme did over a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveSummary {
+    /// The largest average density error of a solve.
+    pub worst_average: f64,
+    /// Solves that missed their tolerance.
+    pub unconverged: u64,
+    /// Mean iterations per solve.
+    pub mean_iterations: f64,
 }
 
 impl std::fmt::Display for HydrostaticReport {
@@ -101,7 +115,15 @@ impl std::fmt::Display for HydrostaticReport {
             100.0 * self.mean_wall_linf,
             self.kinetic_floor,
             self.min_wall_distance
-        )
+        )?;
+        if let Some(s) = &self.solves {
+            write!(
+                f,
+                "; solves: worst average density error {:.2e}, {} above the tolerance, {:.1} iterations per step",
+                s.worst_average, s.unconverged, s.mean_iterations
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -230,12 +252,23 @@ where
     let mut window = 0.0;
     let mut min_wall_distance = f64::MAX;
     let mut steps = 0;
+    let mut solves: Option<SolveSummary> = None;
     while sim.time() < config.end_time {
         let dt = sim
             .step_towards(config.end_time)
             .map_err(|e| e.to_string())?
             .dt;
         steps += 1;
+        if let Some(r) = sim.last_solve() {
+            let s = solves.get_or_insert(SolveSummary {
+                worst_average: 0.0,
+                unconverged: 0,
+                mean_iterations: 0.0,
+            });
+            s.worst_average = s.worst_average.max(r.errors.average);
+            s.unconverged += u64::from(!r.converged);
+            s.mean_iterations += f64::from(r.iterations);
+        }
         let p = sim.particles();
         min_wall_distance = p
             .x()
@@ -305,6 +338,10 @@ where
         mean_wall_linf: mean.wall_linf,
         kinetic_floor: sim.stats().kinetic_energy / (mass * g * depth),
         min_wall_distance,
+        solves: solves.map(|s| SolveSummary {
+            mean_iterations: s.mean_iterations / steps.max(1) as f64,
+            ..s
+        }),
     })
 }
 

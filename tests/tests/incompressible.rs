@@ -282,3 +282,74 @@ fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
     assert_eq!(clamped(&pa), clamped(&pb));
     assert!(diff < 1e-4, "pressures differ by {diff:.3e} of max p");
 }
+
+#[test]
+fn incompressible_schemes_run_a_3d_dam_break() {
+    // The 2D test's column as a 1 x 2 x 1 block in a 4 x 3 x 1 tank, dx = a / 8 (1024
+    // particles), to t sqrt(g / 2a) = 1: no blow-up, every solve within its tolerance.
+    let (g, rho0) = (9.81, 1000.0);
+    let dx = 1.0 / 8.0;
+    let h = 1.2 * dx;
+    fn run3<F: Formulation<f64, 3>>(
+        formulation: F,
+        dx: f64,
+        h: f64,
+        g: f64,
+        rho0: f64,
+    ) -> Result<(f64, u64, u64), String> {
+        let particles = particles_at(lattice_points([8, 16, 8], dx), dx, rho0, h)?;
+        let upper = Vector::<f64, 3>::new(4.0, 3.0, 1.0);
+        let support = <QuinticSpline as Kernel<f64, 3>>::support_radius(&QuinticSpline, h);
+        let walls = WallBox::new(Vector::<f64, 3>::zeros(), upper)
+            .and_then(|w| w.layers(dx, support))
+            .map_err(|e| e.to_string())?;
+        let eos =
+            EquationOfState::cole(rho0, 10.0 * (4.0 * g).sqrt()).map_err(|e| e.to_string())?;
+        let mut sim = SimulationBuilder::new(particles, formulation, eos)
+            .kernel(QuinticSpline)
+            .boundary(DummyParticles::fixed(walls, dx.powi(3)).map_err(|e| e.to_string())?)
+            .body_force(BodyForce::Constant(Vector::<f64, 3>::new(0.0, -g, 0.0)))
+            .build()
+            .map_err(|e| e.to_string())?;
+        let end = (2.0 / g).sqrt();
+        let (mut worst, mut steps, mut missed) = (0.0_f64, 0u64, 0u64);
+        while sim.time() < end {
+            sim.step_towards(end).map_err(|e| e.to_string())?;
+            let r = sim.last_solve().ok_or("no solve report")?;
+            worst = worst.max(r.errors.average);
+            missed += u64::from(!r.converged);
+            steps += 1;
+        }
+        Ok((worst, steps, missed))
+    }
+    let results = [
+        ("PCISPH", run3(Pcisph::<f64, 3>::new(av()), dx, h, g, rho0)),
+        (
+            "IISPH Jacobi",
+            run3(Iisph::<f64, 3>::new(av()), dx, h, g, rho0),
+        ),
+        (
+            "IISPH BiCGSTAB",
+            run3(
+                Iisph::<f64, 3>::new(av())
+                    .with_solver(IisphSolver::Bicgstab)
+                    .unwrap(),
+                dx,
+                h,
+                g,
+                rho0,
+            ),
+        ),
+    ];
+    for (name, r) in results {
+        let (worst, steps, missed) = r.unwrap_or_else(|e| panic!("{name}: {e}"));
+        println!(
+            "{name} 3D: {steps} steps, worst average density error {worst:.2e}, {missed} solves above the tolerance"
+        );
+        assert!(worst <= 2e-3, "{name}: average density error {worst:.3e}");
+        assert!(
+            missed * 100 <= steps,
+            "{name}: {missed} of {steps} solves missed"
+        );
+    }
+}

@@ -16,7 +16,8 @@
 //! `d_ii` carries `dt^2`, split here as `dt` in `d` and `dt` outside). Solved two ways:
 //!
 //! - [`IisphSolver::RelaxedJacobi`], the paper's loop, matrix-free: from `p^0 = p^{n-1}/2`,
-//!   `p_i <- max(0, p_i + omega (rho0 - rho_pred,i) / a_ii)` with `omega = 0.5`, each sweep
+//!   `p_i <- max(0, p_i + omega (rho0 - rho_pred,i) / a_ii)` (the paper's `omega = 0.5`;
+//!   the default here is 0.25, see [`IisphSolver::default`]), each sweep
 //!   two pair passes (`a_p`, then `rho_pred`), which is the paper's
 //!   `sum_j d_ij p_j` form evaluated without storing `d_ij`; stopped when the average density
 //!   error is below `eta`.
@@ -74,8 +75,12 @@ pub enum IisphSolver {
 }
 
 impl Default for IisphSolver {
+    /// Relaxed Jacobi with `omega = 0.25`, half the paper's 0.5: with the mirrored wall
+    /// pressure the system is not symmetric, and 0.5 diverged near the floor of the 2D dam
+    /// break at `dx = a / 40` (step 195, `t sqrt(g / 2a) = 0.7`, the density prediction went
+    /// negative); 0.25 ran it to `t sqrt(g / 2a) = 3`.
     fn default() -> Self {
-        IisphSolver::RelaxedJacobi { omega: 0.5 }
+        IisphSolver::RelaxedJacobi { omega: 0.25 }
     }
 }
 
@@ -100,8 +105,9 @@ struct IisphBuffers<R: Real, const D: usize> {
 }
 
 impl<R: Real, const D: usize> Iisph<R, D> {
-    /// IISPH with the paper's parameters: relaxed Jacobi, `omega = 0.5`, average density
-    /// error `eta = 0.1 %`, at least 2 and at most 100 iterations.
+    /// IISPH with the paper's stopping rule (average density error `eta = 0.1 %`, at least
+    /// 2 and at most 100 iterations) and relaxed Jacobi with `omega = 0.25` (see
+    /// [`IisphSolver::default`] for why not the paper's 0.5).
     pub fn new(viscosity: Viscosity<R>) -> Self {
         Iisph {
             viscosity,

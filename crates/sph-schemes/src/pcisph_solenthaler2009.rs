@@ -7,7 +7,7 @@
 //! a_p,i  = -1/gamma_i [ sum_j m_j (p_i + p_j) / rho0^2 grad W_ij + sum_b Psi_b p_i / rho0^2 grad W_ib ]
 //! v*_i   = v_i + dt (a_np,i + a_p,i),   x*_i = x_i + dt v*_i
 //! rho*_i = (m_i W_ii + sum_j m_j W(x*_i - x*_j) + sum_b Psi_b W(x*_i - x_b - dt v_b)) / gamma_i
-//! p_i   <- max(0, p_i + delta (rho*_i - rho0))
+//! p_i   <- max(0, p_i + omega delta (rho*_i - rho0))          (omega = 1 in the paper, 0.5 here)
 //! delta  = 1 / (beta (|sum_j grad W_ij|^2 + sum_j |grad W_ij|^2)),   beta = 2 dt^2 m^2 / rho0^2
 //! ```
 //!
@@ -39,6 +39,7 @@ use crate::projection::{
 pub struct Pcisph<R: Real, const D: usize> {
     viscosity: Viscosity<R>,
     tolerance: PressureTolerance<R>,
+    relaxation: R,
     delta: R,
     x_star: Vec<Vector<R, D>>,
     rho_star: Vec<R>,
@@ -48,8 +49,9 @@ pub struct Pcisph<R: Real, const D: usize> {
 }
 
 impl<R: Real, const D: usize> Pcisph<R, D> {
-    /// PCISPH with the paper's parameters: average density error below `eta = 0.1 %` and
-    /// the largest below 1 %, at least 3 and at most 100 iterations.
+    /// PCISPH with the paper's stopping rule (average density error below `eta = 0.1 %`,
+    /// the largest below 1 %, at least 3 and at most 100 iterations) and `delta` relaxed by
+    /// 0.5 ([`Pcisph::with_relaxation`]).
     pub fn new(viscosity: Viscosity<R>) -> Self {
         Pcisph {
             viscosity,
@@ -59,6 +61,7 @@ impl<R: Real, const D: usize> Pcisph<R, D> {
                 min_iterations: 3,
                 max_iterations: 100,
             },
+            relaxation: R::of(0.5),
             delta: R::zero(),
             x_star: Vec::new(),
             rho_star: Vec::new(),
@@ -75,7 +78,24 @@ impl<R: Real, const D: usize> Pcisph<R, D> {
         Ok(self)
     }
 
-    /// The scaling factor `delta` of the last step.
+    /// Scales the prototype's `delta` by `relaxation` in `(0, 1]` (default 0.5; 1 is the
+    /// paper). The pressure update is a Jacobi sweep with the prototype's diagonal, and the
+    /// pressure system couples neighbours of neighbours strongly enough that the unscaled
+    /// update diverged in the 3D dam break of the benchmarks (step 2; 0.7 diverged at step
+    /// 3, 0.5 ran); the 2D dam break ran with 1.
+    pub fn with_relaxation(mut self, relaxation: R) -> Result<Self, Error> {
+        if !(relaxation > R::zero() && relaxation <= R::one()) {
+            return Err(Error::Parameter {
+                name: "PCISPH relaxation",
+                value: relaxation.to_f64(),
+                expected: "in (0, 1]",
+            });
+        }
+        self.relaxation = relaxation;
+        Ok(self)
+    }
+
+    /// The scaling factor `delta` of the last step (relaxation included).
     pub fn delta(&self) -> R {
         self.delta
     }
@@ -151,7 +171,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
                 hs.iter().fold(R::zero(), |s, &h| s + h) / R::of(n.max(1) as f64)
             }
         };
-        self.delta = pcisph_delta(it.kernel, h, mean_mass, rho0, dt);
+        self.delta = pcisph_delta(it.kernel, h, mean_mass, rho0, dt) * self.relaxation;
         self.x_star.resize(n, Vector::<R, D>::zeros());
         self.rho_star.resize(n, R::zero());
         self.a_p.resize(n, Vector::<R, D>::zeros());
