@@ -141,8 +141,11 @@ fn dam_break<F: Formulation<f64, 2>>(formulation: F, end: f64) -> Result<DamBrea
 #[test]
 fn incompressible_dam_breaks_run_to_t_star_3_with_bounded_density_error() {
     let eta = 1e-3;
-    let wcsph = dam_break(sph_schemes::Wcsph::new(av()), 3.0).unwrap();
-    println!("WCSPH: {} steps", wcsph.steps);
+    // WCSPH's largest step on this case is its step at rest, 0.25 h / c0 with
+    // c0 = 10 sqrt(2 g H): it takes at least end / that many steps (6773 measured).
+    let (g, h) = (9.81_f64, 1.2 / 20.0);
+    let end = 3.0 * (2.0 / g).sqrt();
+    let wcsph_steps = end / (0.25 * h / (10.0 * (2.0 * g * 2.0_f64).sqrt()));
     let runs = [
         ("PCISPH", dam_break(Pcisph::<f64, 2>::new(av()), 3.0)),
         ("IISPH Jacobi", dam_break(jacobi(), 3.0)),
@@ -150,9 +153,9 @@ fn incompressible_dam_breaks_run_to_t_star_3_with_bounded_density_error() {
     ];
     for (name, run) in runs {
         let run = run.unwrap_or_else(|e| panic!("{name}: {e}"));
-        let ratio = wcsph.steps as f64 / run.steps as f64;
+        let ratio = wcsph_steps / run.steps as f64;
         println!(
-            "{name}: {} steps ({ratio:.1}x fewer than WCSPH), {:.1} iterations per step, worst average density error {:.2e}, worst maximum {:.2e}, {} solves above the tolerance, closest approach to a wall {:.4} (negative: crossed)",
+            "{name}: {} steps (WCSPH takes at least {wcsph_steps:.0}: {ratio:.1}x), {:.1} iterations per step, worst average density error {:.2e}, worst maximum {:.2e}, {} solves above the tolerance, closest approach to a wall {:.4} (negative: crossed)",
             run.steps,
             run.mean_iterations,
             run.worst_average,

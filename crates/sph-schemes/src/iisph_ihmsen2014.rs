@@ -22,19 +22,22 @@
 //!   `sum_j d_ij p_j` form evaluated without storing `d_ij`; stopped when the average density
 //!   error is below `eta`.
 //! - [`IisphSolver::Bicgstab`], the same system assembled with `faer`. With
-//!   `sigma_i = gamma_i m_i / rho_i^2`, `sigma A = -dt^2 G^T diag(m/gamma) G` where
-//!   `G` (`D N x N`, row block `i`: `m_j / rho_j^2 grad W_ij` in column `j`,
-//!   `sum_j Psi_j / rho_i^2 grad W_ij` in column `i`) is the pressure-gradient matrix, so
-//!   `M = -sigma A` is symmetric positive semi-definite: the skew-adjointness of the
-//!   symmetric gradient and the divergence, kept by the mirrored wall pressure. `G` is
-//!   assembled as a `faer` sparse row matrix, `M` applied as `G^T (w . (G p))`, and solved by
-//!   faer's preconditioned conjugate gradient (Jacobi preconditioner `diag M`): CG because
-//!   `M` is symmetric and positive definite on the particles that carry pressure, it needs
-//!   no fill-in (`M` itself couples neighbours of neighbours, about 8x the entries of `G` in
-//!   3D), and the previous step's pressures are a good start. The clamp `p >= 0` makes the
-//!   solve a complementarity problem; it is solved by a primal-dual active set: solve on the
-//!   free set, drop the particles whose pressure came out negative, readmit the clamped ones
-//!   the solution compresses (`rho_pred > rho0`), until the set repeats.
+//!   `sigma_i = gamma_i m_i / rho_i^2`, `M = -sigma A = dt^2 G^T diag(m/gamma) (G + E)`,
+//!   where `G` (`D N x N`, row block `i`: `m_j / rho_j^2 grad W_ij` in column `j`,
+//!   `sum_j Psi_j / rho_i^2 grad W_ij` in column `i`) is the pressure gradient with the
+//!   single-term wall, whose transpose is the weighted divergence (the skew-adjointness of
+//!   the symmetric gradient and the divergence), and `E` (row block `i`:
+//!   `sum_b Psi_b / rho0^2 grad W_ib`, diagonal) the mirrored wall's second term. `G` is
+//!   assembled as a `faer` sparse row matrix, `M` applied as `G^T (w . ((G + E) p))` without
+//!   forming it (it would couple neighbours of neighbours, about 8x the entries of `G` in
+//!   3D), and solved by faer's BiCGSTAB with a Jacobi preconditioner `diag M`: BiCGSTAB
+//!   because `E` makes `M` non-symmetric (without it `M` is symmetric positive
+//!   semi-definite and CG would do), and a Krylov method because it needs no fill-in and
+//!   starts from the previous step's pressures. The clamp `p >= 0` makes the solve a
+//!   complementarity problem; it is solved by a primal-dual active set: solve on the free
+//!   set, drop the particles whose pressure came out negative, readmit the clamped ones the
+//!   solution compresses beyond the residual (`rho_pred > rho0`), until the set repeats;
+//!   after 16 rounds particles are only dropped, so it terminates.
 //!
 //! Both solve the same complementarity problem; a step solved either way gives the same
 //! pressures to the solver tolerance (tested).
@@ -69,8 +72,8 @@ pub enum IisphSolver {
         /// The relaxation factor, in `(0, 1]`.
         omega: f64,
     },
-    /// The system assembled as a faer sparse matrix and solved by preconditioned conjugate
-    /// gradients inside a primal-dual active set for the clamp.
+    /// The system assembled as a faer sparse matrix and solved by preconditioned BiCGSTAB
+    /// (Jacobi preconditioner) inside a primal-dual active set for the clamp.
     Bicgstab,
 }
 
@@ -85,6 +88,29 @@ impl Default for IisphSolver {
 }
 
 /// Ihmsen et al. (2014) IISPH.
+///
+/// ```
+/// use sph_core::{EquationOfState, Particles, SmoothingLength, Vector};
+/// use sph_schemes::{BodyForce, Iisph, IisphSolver, SimulationBuilder, Viscosity};
+///
+/// // A 10 x 10 block falling freely: the solves keep its density within 0.1 %.
+/// let dx = 0.1_f64;
+/// let x: Vec<Vector<f64, 2>> =
+///     (0..100).map(|k| Vector::<f64, 2>::new((k % 10) as f64 * dx, (k / 10) as f64 * dx)).collect();
+/// let particles = Particles::new(
+///     x, vec![Vector::<f64, 2>::zeros(); 100], vec![1000.0 * dx * dx; 100], vec![1000.0; 100],
+///     SmoothingLength::Uniform(1.3 * dx),
+/// )?;
+/// let eos = EquationOfState::cole(1000.0, 10.0)?; // sets only the viscosity's sound speed
+/// let iisph = Iisph::<f64, 2>::new(Viscosity::None).with_solver(IisphSolver::Bicgstab)?;
+/// let mut sim = SimulationBuilder::new(particles, iisph, eos)
+///     .body_force(BodyForce::Constant(Vector::<f64, 2>::new(0.0, -9.81)))
+///     .build()?;
+/// sim.step()?;
+/// let solve = sim.last_solve().unwrap();
+/// assert!(solve.converged && solve.errors.average <= 1e-3, "{solve:?}");
+/// # Ok::<(), sph_schemes::Error>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct Iisph<R: Real, const D: usize> {
     viscosity: Viscosity<R>,

@@ -16,7 +16,7 @@
 //! - [`Pcisph`]: Solenthaler & Pajarola (2009), predictive-corrective pressure iterations
 //!   (`pcisph_solenthaler2009.rs`);
 //! - [`Iisph`]: Ihmsen et al. (2014), the pressure Poisson equation solved by relaxed
-//!   Jacobi or, assembled with faer, by conjugate gradients (`iisph_ihmsen2014.rs`);
+//!   Jacobi or, assembled with faer, by BiCGSTAB (`iisph_ihmsen2014.rs`);
 //!
 //! and the density filters of Colagrossi & Landrini (2003) ([`DensityFilter`]). Every
 //! formulation reads only [`sph_core::operators::Interactions`], so it works with every

@@ -35,6 +35,29 @@ use crate::projection::{
 };
 
 /// Solenthaler & Pajarola's (2009) PCISPH.
+///
+/// ```
+/// use sph_core::{EquationOfState, Particles, SmoothingLength, Vector};
+/// use sph_schemes::{Pcisph, SimulationBuilder, Viscosity};
+///
+/// // Two blocks colliding at 1 m/s: the predictive-corrective loop keeps the density
+/// // error within its tolerance.
+/// let dx = 0.1_f64;
+/// let x: Vec<Vector<f64, 2>> =
+///     (0..200).map(|k| Vector::<f64, 2>::new((k % 20) as f64 * dx, (k / 20) as f64 * dx)).collect();
+/// let v: Vec<Vector<f64, 2>> =
+///     x.iter().map(|x| Vector::<f64, 2>::new(if x[0] < 0.95 { 1.0 } else { -1.0 }, 0.0)).collect();
+/// let particles = Particles::new(
+///     x, v, vec![1000.0 * dx * dx; 200], vec![1000.0; 200], SmoothingLength::Uniform(1.3 * dx),
+/// )?;
+/// let eos = EquationOfState::cole(1000.0, 10.0)?;
+/// let mut sim = SimulationBuilder::new(particles, Pcisph::<f64, 2>::new(Viscosity::None), eos)
+///     .build()?;
+/// sim.step()?;
+/// let solve = sim.last_solve().unwrap();
+/// assert!(solve.converged && solve.iterations >= 3, "{solve:?}");
+/// # Ok::<(), sph_schemes::Error>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct Pcisph<R: Real, const D: usize> {
     viscosity: Viscosity<R>,

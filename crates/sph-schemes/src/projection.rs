@@ -11,26 +11,28 @@
 //! v^{n+1} = v_adv + dt a_p(p),   x^{n+1} = x^n + dt v^{n+1}
 //! ```
 //!
-//! Boundary contributors (of any [`sph_core::BoundaryModel`]) enter as the rigid boundary
-//! particles of Akinci et al. (2012), the treatment of the IISPH paper: rest-density mass
-//! `Psi_b = rho0 V_b` (`rho0 S_b` for wall elements) in the density sums, the wall's own
-//! velocity in the continuity sum, and the pressure force with the fluid particle's own
-//! pressure mirrored onto the wall,
+//! Boundary contributors (of any [`sph_core::BoundaryModel`]) enter as rigid boundary
+//! particles in the manner of Akinci et al. (2012), the treatment of the IISPH paper:
+//! rest-density mass `Psi_b = rho0 V_b` (`rho0 S_b` for wall elements) in the density sums,
+//! the wall's own velocity in the continuity sum, and the fluid particle's pressure mirrored
+//! onto the wall (`p_b = p_i`, `rho_b = rho0`; "pressure mirroring" in Band et al. 2018),
 //!
 //! ```text
 //! rho_i    = (m_i W_ii + sum_j m_j W_ij + sum_b Psi_b W_ib) / gamma_i
 //! a_p,i    = -1/gamma_i [ sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij
-//!                       + sum_b Psi_b p_i/rho_i^2 grad W_ib ]
+//!                       + sum_b Psi_b (p_i/rho_i^2 + p_i/rho0^2) grad W_ib ]
 //! rho_pred = rho_adv,i + dt^2/gamma_i [ sum_j m_j (a_p,i - a_p,j) . grad W_ij
 //!                                     + sum_b Psi_b a_p,i . grad W_ib ]
 //! ```
 //!
 //! so the boundary adds to the diagonal `a_ii` and, through its velocity, to the source
-//! term. The mirrored wall pressure keeps the system symmetric in the weighted inner
-//! product `<q, p> = sum_i gamma_i m_i / rho_i^2 q_i p_i` (see [`crate::Iisph`]); the
-//! models' own wall pressures (the Adami extrapolation) would couple the rows of different
-//! fluid particles through the wall and break that symmetry. `gamma_i` is the boundary
-//! integral's renormalisation (1 for particle walls), frozen over the step.
+//! term, and no row couples two fluid particles through a wall. The single-term form
+//! `Psi_b p_i / rho_i^2` (Akinci et al. 2012) would make the system symmetric in the inner
+//! product `sum_i gamma_i m_i / rho_i^2 q_i p_i`, but with walls that fill the kernel
+//! support it leaves the neighbours' pressure unopposed at a wall, and the hydrostatic tank
+//! lost particles through its floor (measured); the mirrored form is consistent (it
+//! reduces to the difference gradient for a full support) and not symmetric. `gamma_i` is
+//! the boundary integral's renormalisation (1 for particle walls), frozen over the step.
 //!
 //! Negative pressures are clamped: the pressure is the multiplier of the constraint
 //! "not compressed", so a free-surface particle that is too light keeps `p = 0`. The solve
