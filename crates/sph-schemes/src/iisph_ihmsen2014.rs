@@ -42,13 +42,6 @@
 //! Both solve the same complementarity problem; a step solved either way gives the same
 //! pressures to the solver tolerance (tested).
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::matrix_free::bicgstab::{BicgParams, bicgstab, bicgstab_scratch};
-use faer::matrix_free::{InitialGuessStatus, LinOp};
-use faer::reborrow::ReborrowMut;
-use faer::sparse::linalg::matmul::sparse_dense_matmul;
-use faer::sparse::{SparseRowMat, SymbolicSparseRowMat};
-use faer::{Accum, Col, Mat, MatMut, MatRef, Par};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::operators::{Interactions, Partner};
@@ -73,7 +66,8 @@ pub enum IisphSolver {
         omega: f64,
     },
     /// The system assembled as a faer sparse matrix and solved by preconditioned BiCGSTAB
-    /// (Jacobi preconditioner) inside a primal-dual active set for the clamp.
+    /// (Jacobi preconditioner) inside a primal-dual active set for the clamp (needs the
+    /// crate's `faer` feature, on by default).
     Bicgstab,
 }
 
@@ -91,7 +85,7 @@ impl Default for IisphSolver {
 ///
 /// ```
 /// use sph_core::{EquationOfState, Particles, SmoothingLength, Vector};
-/// use sph_schemes::{BodyForce, Iisph, IisphSolver, SimulationBuilder, Viscosity};
+/// use sph_schemes::{BodyForce, Iisph, SimulationBuilder, Viscosity};
 ///
 /// // A 10 x 10 block falling freely: the solves keep its density within 0.1 %.
 /// let dx = 0.1_f64;
@@ -102,7 +96,7 @@ impl Default for IisphSolver {
 ///     SmoothingLength::Uniform(1.3 * dx),
 /// )?;
 /// let eos = EquationOfState::cole(1000.0, 10.0)?; // sets only the viscosity's sound speed
-/// let iisph = Iisph::<f64, 2>::new(Viscosity::None).with_solver(IisphSolver::Bicgstab)?;
+/// let iisph = Iisph::<f64, 2>::new(Viscosity::None); // relaxed Jacobi
 /// let mut sim = SimulationBuilder::new(particles, iisph, eos)
 ///     .body_force(BodyForce::Constant(Vector::<f64, 2>::new(0.0, -9.81)))
 ///     .build()?;
@@ -119,15 +113,16 @@ pub struct Iisph<R: Real, const D: usize> {
     buffers: IisphBuffers<R, D>,
 }
 
+/// The per-step arrays of a solve (`rho` the summation densities at `x^n`).
 #[derive(Clone, Debug, Default)]
-struct IisphBuffers<R: Real, const D: usize> {
-    rho: Vec<R>,
-    v_adv: Vec<Vector<R, D>>,
-    rho_adv: Vec<R>,
-    a_ii: Vec<R>,
-    p: Vec<R>,
-    a_p: Vec<Vector<R, D>>,
-    rho_pred: Vec<R>,
+pub(crate) struct IisphBuffers<R: Real, const D: usize> {
+    pub(crate) rho: Vec<R>,
+    pub(crate) v_adv: Vec<Vector<R, D>>,
+    pub(crate) rho_adv: Vec<R>,
+    pub(crate) a_ii: Vec<R>,
+    pub(crate) p: Vec<R>,
+    pub(crate) a_p: Vec<Vector<R, D>>,
+    pub(crate) rho_pred: Vec<R>,
 }
 
 impl<R: Real, const D: usize> Iisph<R, D> {
@@ -158,6 +153,10 @@ impl<R: Real, const D: usize> Iisph<R, D> {
                 value: omega,
                 expected: "in (0, 1]",
             });
+        }
+        #[cfg(not(feature = "faer"))]
+        if solver == IisphSolver::Bicgstab {
+            return Err(without_faer());
         }
         self.solver = solver;
         Ok(self)
@@ -261,7 +260,10 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
             IisphSolver::RelaxedJacobi { omega } => {
                 relaxed_jacobi(it, b, R::of(omega), dt, &self.tolerance)
             }
-            IisphSolver::Bicgstab => krylov_solve(it, b, dt, &self.tolerance),
+            #[cfg(feature = "faer")]
+            IisphSolver::Bicgstab => crate::iisph_faer::krylov_solve(it, b, dt, &self.tolerance),
+            #[cfg(not(feature = "faer"))]
+            IisphSolver::Bicgstab => return Err(without_faer()),
         };
         out.pressure.copy_from_slice(&b.p);
         out.density.copy_from_slice(&b.rho_pred);
@@ -270,6 +272,16 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
             .enumerate()
             .for_each(|(i, a)| *a = a_np[i] + b.a_p[i]);
         Ok(report)
+    }
+}
+
+/// The error for the faer solver in a build without sph-schemes' `faer` feature.
+#[cfg(not(feature = "faer"))]
+fn without_faer() -> Error {
+    Error::Parameter {
+        name: "IISPH solver",
+        value: 0.0,
+        expected: "relaxed Jacobi: BiCGSTAB needs sph-schemes' `faer` feature",
     }
 }
 
@@ -365,271 +377,4 @@ fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
             };
         });
     }
-}
-
-/// `M = dt^2 G^T diag(w) (G + E)` restricted to the free particles, as a faer operator.
-#[derive(Debug)]
-struct ReducedSystem<'a> {
-    g: &'a SparseRowMat<usize, f64>,
-    /// The wall's mirrored-pressure term, `E`: row `D i + k` times `p_i`.
-    wall: &'a [f64],
-    /// `m_i / gamma_i`, one per row of `G` (repeated over the `D` components).
-    w: &'a [f64],
-    free: &'a [bool],
-    dt2: f64,
-}
-
-impl ReducedSystem<'_> {
-    fn apply_to(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
-        let n = self.free.len();
-        let mut masked = Mat::<f64>::zeros(n, rhs.ncols());
-        for c in 0..rhs.ncols() {
-            for i in 0..n {
-                if self.free[i] {
-                    masked[(i, c)] = rhs[(i, c)];
-                }
-            }
-        }
-        let mut t = Mat::<f64>::zeros(self.g.nrows(), rhs.ncols());
-        sparse_dense_matmul(
-            t.as_mut(),
-            Accum::Replace,
-            self.g.as_ref(),
-            masked.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        let d = self.g.nrows() / n.max(1);
-        for c in 0..rhs.ncols() {
-            for (k, w) in self.w.iter().enumerate() {
-                t[(k, c)] = (t[(k, c)] + self.wall[k] * masked[(k / d, c)]) * w;
-            }
-        }
-        sparse_dense_matmul(
-            out.rb_mut(),
-            Accum::Replace,
-            self.g.as_ref().transpose(),
-            t.as_ref(),
-            self.dt2,
-            Par::Seq,
-        );
-        for c in 0..rhs.ncols() {
-            for i in 0..n {
-                if !self.free[i] {
-                    out[(i, c)] = 0.0;
-                }
-            }
-        }
-    }
-}
-
-impl LinOp<f64> for ReducedSystem<'_> {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> faer::dyn_stack::StackReq {
-        faer::dyn_stack::StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.free.len()
-    }
-    fn ncols(&self) -> usize {
-        self.free.len()
-    }
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
-        self.apply_to(out, rhs);
-    }
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        // Real: the conjugate is the operator itself.
-        self.apply_to(out, rhs);
-    }
-}
-
-/// Particle `i`'s rows of `G`: its columns (neighbours and itself, ascending), the `D`
-/// components of each entry, and its wall term `E_i`.
-struct RowBlock<const D: usize> {
-    cols: Vec<usize>,
-    vals: Vec<[f64; D]>,
-    wall: [f64; D],
-}
-
-/// Assembles `G` (row `D i + k`, component `k` of particle `i`'s pressure gradient) in
-/// `f64`: each row holds particle `i`'s fluid neighbours and `i` itself, in column order.
-fn assemble_gradient<R: Real, const D: usize, K: Kernel<R, D>>(
-    it: &Interactions<'_, R, D, K>,
-    rho: &[R],
-) -> (SparseRowMat<usize, f64>, Vec<f64>) {
-    let n = it.len();
-    let rho0 = it.eos.rho0();
-    // One block of rows per particle, built in parallel, joined in particle order.
-    let blocks: Vec<RowBlock<D>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let inv_rho2_i = 1.0 / (rho[i].to_f64() * rho[i].to_f64());
-            let mut cols = Vec::new();
-            let mut vals: Vec<[f64; D]> = Vec::new();
-            let mut diag = [0.0; D];
-            let mut wall = [0.0; D];
-            let inv_rho0_2 = 1.0 / (rho0.to_f64() * rho0.to_f64());
-            it.for_each_pair(i, |pair| {
-                let g = pair.grad_w.map(|c| c.to_f64());
-                let psi = partner_mass(pair, rho0).to_f64();
-                for k in 0..D {
-                    diag[k] += psi * inv_rho2_i * g[k];
-                }
-                if let Partner::Boundary(_) = pair.partner {
-                    for k in 0..D {
-                        wall[k] += psi * inv_rho0_2 * g[k];
-                    }
-                }
-                if let Partner::Fluid(j) = pair.partner {
-                    let j = j as usize;
-                    let c = pair.mass.to_f64() / (rho[j].to_f64() * rho[j].to_f64());
-                    cols.push(j);
-                    vals.push(std::array::from_fn(|k| c * g[k]));
-                }
-            });
-            // Neighbour rows are sorted; a periodic image may repeat a column, which faer
-            // sums, so only the diagonal needs placing.
-            let at = cols.partition_point(|&j| j < i);
-            cols.insert(at, i);
-            vals.insert(at, diag);
-            RowBlock { cols, vals, wall }
-        })
-        .collect();
-    let nnz: usize = blocks.iter().map(|b| b.cols.len()).sum::<usize>() * D;
-    let wall: Vec<f64> = blocks.iter().flat_map(|b| b.wall.iter().copied()).collect();
-    let mut row_ptr = Vec::with_capacity(n * D + 1);
-    let mut col_idx = Vec::with_capacity(nnz);
-    let mut values = Vec::with_capacity(nnz);
-    row_ptr.push(0);
-    for block in &blocks {
-        for k in 0..D {
-            col_idx.extend_from_slice(&block.cols);
-            values.extend(block.vals.iter().map(|v| v[k]));
-            row_ptr.push(col_idx.len());
-        }
-    }
-    let symbolic = SymbolicSparseRowMat::new_checked(n * D, n, row_ptr, None, col_idx);
-    (SparseRowMat::new(symbolic, values), wall)
-}
-
-fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
-    it: &Interactions<'_, R, D, K>,
-    b: &mut IisphBuffers<R, D>,
-    dt: R,
-    tolerance: &PressureTolerance<R>,
-) -> SolveReport {
-    let n = it.len();
-    let rho0 = it.eos.rho0();
-    let (g, wall) = assemble_gradient(it, &b.rho);
-    let w: Vec<f64> = (0..n * D)
-        .map(|k| (it.fluid.m[k / D] / it.gamma(k / D)).to_f64())
-        .collect();
-    // sigma_i = gamma_i m_i / rho_i^2; M_ii = -sigma_i a_ii; r = sigma (rho_adv - rho0).
-    let sigma: Vec<f64> = (0..n)
-        .map(|i| (it.gamma(i) * it.fluid.m[i] / (b.rho[i] * b.rho[i])).to_f64())
-        .collect();
-    let diag: Vec<f64> = (0..n).map(|i| -sigma[i] * b.a_ii[i].to_f64()).collect();
-    let scale = diag.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
-    let r: Vec<f64> = (0..n)
-        .map(|i| sigma[i] * (b.rho_adv[i] - rho0).to_f64())
-        .collect();
-    // A residual of sigma_i rho0 eta per particle is a root-mean-square density error of
-    // eta, the Jacobi loop's stopping point (solving much tighter gives a noisier
-    // pressure field; measured on the hydrostatic tank).
-    let sigma_min = sigma.iter().fold(f64::INFINITY, |m, s| m.min(*s));
-    let abs_tolerance = tolerance.average.to_f64() * rho0.to_f64() * sigma_min * (n as f64).sqrt();
-
-    let mut p = Col::<f64>::from_fn(n, |i| b.p[i].to_f64());
-    let mut free: Vec<bool> = (0..n).map(|i| diag[i] > scale * 1e-9).collect();
-    let mut report = SolveReport::default();
-    let max_rounds = 64;
-    let mut readmit = true;
-    loop {
-        report.rounds += 1;
-        let system = ReducedSystem {
-            g: &g,
-            wall: &wall,
-            w: &w,
-            free: &free,
-            dt2: (dt * dt).to_f64(),
-        };
-        let rhs = Col::<f64>::from_fn(n, |i| if free[i] { r[i] } else { 0.0 });
-        let precond =
-            Col::<f64>::from_fn(n, |i| if free[i] { 1.0 / diag[i] } else { 0.0 }).into_diagonal();
-        for i in 0..n {
-            if !free[i] {
-                p[i] = 0.0;
-            }
-        }
-        let params = BicgParams {
-            initial_guess: InitialGuessStatus::MaybeNonZero,
-            abs_tolerance,
-            rel_tolerance: 0.0,
-            max_iters: tolerance.max_iterations as usize,
-            ..BicgParams::default()
-        };
-        let identity = faer::matrix_free::IdentityPrecond { dim: n };
-        let mut buffer = MemBuffer::new(bicgstab_scratch(&precond, identity, &system, 1, Par::Seq));
-        let result = bicgstab(
-            p.as_mat_mut(),
-            &precond,
-            identity,
-            &system,
-            rhs.as_mat(),
-            params,
-            |_| {},
-            Par::Seq,
-            MemStack::new(&mut buffer),
-        );
-        report.iterations += match result {
-            Ok(info) => info.iter_count as u32,
-            Err(_) => tolerance.max_iterations,
-        };
-        // w = M p - r over all particles: negative where a clamped particle is compressed.
-        let all = vec![true; n];
-        let full = ReducedSystem {
-            free: &all,
-            ..system
-        };
-        let mut mp = Mat::<f64>::zeros(n, 1);
-        full.apply_to(mp.as_mut(), p.as_mat());
-        // Readmission needs a compression beyond the solve's own residual per particle,
-        // or round-off in the residual makes the set cycle.
-        let slack = abs_tolerance / (n.max(1) as f64).sqrt();
-        let mut next = vec![false; n];
-        for i in 0..n {
-            let admissible = diag[i] > scale * 1e-9;
-            next[i] = admissible
-                && if free[i] {
-                    p[i] > 0.0
-                } else {
-                    readmit && mp[(i, 0)] - r[i] < -slack
-                };
-        }
-        let settled = next == free;
-        // Readmitting as well as dropping can cycle; after a few rounds the set only
-        // shrinks, which terminates.
-        readmit = report.rounds < 16;
-        free = next;
-        if settled || report.rounds >= max_rounds {
-            break;
-        }
-    }
-    for i in 0..n {
-        b.p[i] = if free[i] {
-            R::of(p[i].max(0.0))
-        } else {
-            R::zero()
-        };
-    }
-    fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.a_p);
-    fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
-    report.errors = DensityErrors::measure(&b.rho_pred, &b.p, rho0);
-    report.converged = tolerance.met(&report.errors);
-    report
 }

@@ -27,6 +27,8 @@ mod delta_sph_antuono2010;
 mod error;
 mod filters_colagrossi2003;
 mod formulation;
+#[cfg(feature = "faer")]
+mod iisph_faer;
 mod iisph_ihmsen2014;
 mod integrator;
 mod pcisph_solenthaler2009;
