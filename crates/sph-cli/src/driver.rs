@@ -4,18 +4,13 @@
 
 use std::path::Path;
 
-use sph_core::operators::ArtificialViscosity;
 use sph_core::{BoundaryModel, EquationOfState, Kernel, Real, Vector};
-use sph_io::{
-    Case, Checkpoint, DensityKind, FormulationSection, KernelKind, OutputState, PointCloud,
-    Precision, ViscositySection,
-};
+use sph_io::{Case, Checkpoint, KernelKind, OutputState, PointCloud, Precision};
 use sph_kernels::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4};
-use sph_schemes::{
-    DeltaSph, Formulation, RiemannSph, Simulation, SimulationBuilder, StepStats, Viscosity, Wcsph,
-};
+use sph_schemes::{Formulation, Simulation, SimulationBuilder, SolveReport, StepStats};
 
 use crate::CliError;
+use crate::formulation::AnyFormulation;
 use crate::setup::{self, AnyBoundary, AnyFinder, Dim, WallGeometry};
 
 /// Global quantities of a state: the scheme's [`StepStats`] (padded to three dimensions)
@@ -46,6 +41,8 @@ pub trait Driver {
     fn globals(&self) -> Globals;
     /// The step size the control would take now.
     fn next_dt(&mut self) -> Result<f64, sph_schemes::Error>;
+    /// The pressure solve of the last step (projection formulations only).
+    fn last_solve(&self) -> Option<SolveReport>;
 
     /// The initial-set index (the `id` field of the output) of current particle `i`.
     fn original_index(&self, i: usize) -> Option<u32>;
@@ -67,21 +64,17 @@ pub trait Driver {
     fn restore(&mut self, path: &Path) -> Result<OutputState, CliError>;
 }
 
-type CaseSimulation<R, const D: usize, F, K> =
-    Simulation<R, D, F, K, AnyFinder<R, D>, AnyBoundary<R, D>>;
+type CaseSimulation<R, const D: usize, K> =
+    Simulation<R, D, AnyFormulation<R, D>, K, AnyFinder<R, D>, AnyBoundary<R, D>>;
 
-struct Typed<R: Real, const D: usize, F, K> {
-    sim: CaseSimulation<R, D, F, K>,
+struct Typed<R: Real, const D: usize, K> {
+    sim: CaseSimulation<R, D, K>,
     support: f64,
     /// The body force after any ramp, for the potential energy.
     gravity: Vec<f64>,
 }
 
-impl<R: Real, const D: usize, F, K> Typed<R, D, F, K>
-where
-    F: Formulation<R, D>,
-    K: Kernel<R, D>,
-{
+impl<R: Real, const D: usize, K: Kernel<R, D>> Typed<R, D, K> {
     fn globals_of(&self, s: StepStats<D>) -> Globals {
         let p = self.sim.particles();
         let stats = StepStats {
@@ -111,11 +104,7 @@ where
     }
 }
 
-impl<R: Real, const D: usize, F, K> Driver for Typed<R, D, F, K>
-where
-    F: Formulation<R, D>,
-    K: Kernel<R, D>,
-{
+impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
     fn dimension(&self) -> usize {
         D
     }
@@ -134,6 +123,9 @@ where
     }
     fn next_dt(&mut self) -> Result<f64, sph_schemes::Error> {
         Ok(self.sim.next_dt()?.to_f64())
+    }
+    fn last_solve(&self) -> Option<SolveReport> {
+        self.sim.last_solve()
     }
 
     fn original_index(&self, i: usize) -> Option<u32> {
@@ -228,51 +220,21 @@ where
     Dim: WallGeometry<R, D>,
 {
     match case.kernel.kind {
-        KernelKind::CubicSpline => with_formulation::<R, D, CubicSpline>(case),
-        KernelKind::QuinticSpline => with_formulation::<R, D, QuinticSpline>(case),
-        KernelKind::WendlandC2 => with_formulation::<R, D, WendlandC2>(case),
-        KernelKind::WendlandC4 => with_formulation::<R, D, WendlandC4>(case),
+        KernelKind::CubicSpline => assemble::<R, D, CubicSpline>(case),
+        KernelKind::QuinticSpline => assemble::<R, D, QuinticSpline>(case),
+        KernelKind::WendlandC2 => assemble::<R, D, WendlandC2>(case),
+        KernelKind::WendlandC4 => assemble::<R, D, WendlandC4>(case),
     }
 }
 
-fn with_formulation<R: Real, const D: usize, K: Kernel<R, D> + 'static>(
+fn assemble<R: Real, const D: usize, K: Kernel<R, D> + 'static>(
     case: &Case,
 ) -> Result<Box<dyn Driver>, CliError>
 where
     Dim: WallGeometry<R, D>,
 {
-    match case.formulation {
-        FormulationSection::Wcsph { density, viscosity } => {
-            let viscosity = match viscosity {
-                ViscositySection::None => Viscosity::None,
-                ViscositySection::Artificial { alpha, beta } => {
-                    Viscosity::Artificial(ArtificialViscosity::new(R::of(alpha), R::of(beta)))
-                }
-                ViscositySection::Morris { mu } => Viscosity::Morris { mu: R::of(mu) },
-            };
-            let f = Wcsph::new(viscosity);
-            let f = match density {
-                DensityKind::Continuity => f,
-                DensityKind::Summation => f.with_summation_density(),
-            };
-            assemble::<R, D, _, K>(case, f)
-        }
-        FormulationSection::DeltaSph { delta, alpha } => {
-            assemble::<R, D, _, K>(case, DeltaSph::with_delta(R::of(delta), R::of(alpha))?)
-        }
-        FormulationSection::RiemannSph { eta } => {
-            assemble::<R, D, _, K>(case, RiemannSph::with_limiter(R::of(eta))?)
-        }
-    }
-}
-
-fn assemble<R: Real, const D: usize, F: Formulation<R, D> + 'static, K: Kernel<R, D> + 'static>(
-    case: &Case,
-    formulation: F,
-) -> Result<Box<dyn Driver>, CliError>
-where
-    Dim: WallGeometry<R, D>,
-{
+    let formulation = AnyFormulation::<R, D>::from_case(case.formulation)?;
+    let time_step = setup::time_step::<R>(case, formulation.default_time_step());
     let kernel = K::default();
     let eos: EquationOfState<R> = setup::equation_of_state(case)?;
     let particles = setup::fluid_particles::<R, D>(case, &eos)?;
@@ -287,7 +249,7 @@ where
         .boundary(boundary)
         .body_force(setup::body_force::<R, D>(case))
         .integrator(setup::integrator(case))
-        .time_step(setup::time_step::<R>(case));
+        .time_step(time_step);
     if let Some((filter, every)) = setup::density_filter(case) {
         builder = builder.density_filter(filter, every);
     }

@@ -2,11 +2,13 @@
 //! ([`driver::build`]), the run loop with its output ([`run::run`]), and the checks `sph
 //! check` prints ([`plan`]).
 //!
-//! The case chooses dimension, precision, kernel and formulation; these are resolved once
-//! at start-up into one `Simulation<R, D, F, K, ..>` type. The neighbour finder and the
-//! boundary model are enums whose methods run once per rate evaluation, never per pair.
+//! The case chooses dimension, precision and kernel; these are resolved once at start-up
+//! into one `Simulation<R, D, _, K, ..>` type (16 in all). The formulation
+//! ([`formulation::AnyFormulation`]), the neighbour finder and the boundary model are
+//! enums whose methods run once per particle or per rate evaluation, never per pair.
 
 pub mod driver;
+pub mod formulation;
 pub mod run;
 pub mod setup;
 

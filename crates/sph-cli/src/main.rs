@@ -212,6 +212,10 @@ fn describe(case: &Case) -> String {
             format!("delta-SPH (delta {delta}, alpha {alpha})")
         }
         FormulationSection::RiemannSph { eta } => format!("Riemann-SPH (eta {eta})"),
+        FormulationSection::Pcisph { relaxation, .. } => {
+            format!("PCISPH (delta relaxed by {relaxation})")
+        }
+        FormulationSection::Iisph { solver, .. } => format!("IISPH ({solver:?})"),
     };
     let boundary = match case.boundary {
         BoundarySection::None => "integral neglect".to_owned(),
@@ -283,6 +287,15 @@ fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
         s.momentum_drift,
         100.0 * s.max_density_error
     );
+    if let Some(solves) = &s.solves {
+        println!(
+            "  pressure solves: {:.1} iterations per step, largest average density error \
+             {:.3} %, {} stopped at the iteration limit",
+            solves.mean_iterations,
+            100.0 * solves.max_average_error,
+            solves.unconverged
+        );
+    }
     println!(
         "  wrote {} frames to {}, {}; checkpoint {}",
         s.frames,

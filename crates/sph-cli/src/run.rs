@@ -12,6 +12,7 @@ use sph_io::{Case, FrameFormat, OutputState, PvdEntry, PvdSeries, Series};
 
 use crate::CliError;
 use crate::driver::{Driver, Globals};
+use sph_schemes::SolveReport;
 
 /// How a run is carried out.
 #[derive(Clone, Debug)]
@@ -51,12 +52,26 @@ pub struct Summary {
     pub energy_drift: f64,
     /// Largest `max |rho/rho0 - 1|` over the steps.
     pub max_density_error: f64,
+    /// Pressure solves (projection formulations): how many missed their tolerance, the
+    /// largest average density error one left, and the mean iterations per step.
+    pub solves: Option<SolveSummary>,
     /// Frames written in this run.
     pub frames: usize,
     /// Whether the run was stopped before the end (Ctrl-C).
     pub interrupted: bool,
     /// The final checkpoint.
     pub checkpoint: PathBuf,
+}
+
+/// The pressure solves of a run's steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveSummary {
+    /// Solves that stopped at the iteration limit.
+    pub unconverged: u64,
+    /// The largest average density error `mean |rho*/rho0 - 1|` a solve left.
+    pub max_average_error: f64,
+    /// Mean iterations per step.
+    pub mean_iterations: f64,
 }
 
 /// The file names of a run's output directory.
@@ -117,11 +132,15 @@ fn series_header(case: &Case) -> Vec<String> {
     }
     h.push("max_density_error".into());
     h.push("front_x".into());
+    if case.formulation.is_projection() {
+        h.push("pressure_iterations".into());
+        h.push("average_density_error".into());
+    }
     h.extend(case.probes.iter().map(|p| format!("p_{}", p.name)));
     h
 }
 
-fn series_row(case: &Case, g: &Globals, probes: &[f64]) -> Vec<f64> {
+fn series_row(case: &Case, g: &Globals, solve: Option<SolveReport>, probes: &[f64]) -> Vec<f64> {
     let d = case.simulation.dimension;
     let mut row = vec![
         g.stats.time,
@@ -139,6 +158,12 @@ fn series_row(case: &Case, g: &Globals, probes: &[f64]) -> Vec<f64> {
     }
     row.push(g.stats.max_density_error);
     row.push(g.front);
+    if case.formulation.is_projection() {
+        // The initial row precedes any solve.
+        let s = solve.unwrap_or_default();
+        row.push(f64::from(s.iterations));
+        row.push(s.errors.average);
+    }
     row.extend(probes);
     row
 }
@@ -198,7 +223,8 @@ impl Output<'_> {
     fn row(&mut self, driver: &dyn Driver, g: &Globals) -> Result<(), CliError> {
         if let Some(series) = &mut self.series {
             let probes = driver.probe_pressures(&self.probe_points);
-            series.push(g.stats.step, &series_row(self.case, g, &probes)[..])?;
+            let row = series_row(self.case, g, driver.last_solve(), &probes);
+            series.push(g.stats.step, &row[..])?;
         }
         Ok(())
     }
@@ -296,6 +322,7 @@ pub fn run(
     let bar = progress_bar(options.progress, start.stats.time, end);
     let clock = Instant::now();
     let (mut steps, mut max_density_error) = (0u64, start.stats.max_density_error);
+    let (mut solves, mut iterations) = (SolveSummary::default(), 0u64);
     let mut last = start;
     let mut interrupted = false;
     let mut last_draw = Instant::now();
@@ -329,6 +356,11 @@ pub fn run(
         };
         steps += 1;
         max_density_error = max_density_error.max(g.stats.max_density_error);
+        if let Some(s) = driver.last_solve() {
+            solves.unconverged += u64::from(!s.converged);
+            solves.max_average_error = solves.max_average_error.max(s.errors.average);
+            iterations += u64::from(s.iterations);
+        }
         if g.stats.step.is_multiple_of(case.output.series_every.max(1)) {
             out.row(driver, &g)?;
         }
@@ -409,6 +441,10 @@ pub fn run(
         },
         momentum_drift: dp / scale,
         max_density_error,
+        solves: case.formulation.is_projection().then(|| SolveSummary {
+            mean_iterations: iterations as f64 / steps.max(1) as f64,
+            ..solves
+        }),
         frames: out.frames_written,
         interrupted,
         checkpoint: out.layout.checkpoint(),

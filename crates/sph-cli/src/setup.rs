@@ -157,13 +157,18 @@ pub fn body_force<R: Real, const D: usize>(case: &Case) -> BodyForce<R, D> {
     }
 }
 
-/// The time-step control.
-pub fn time_step<R: Real>(case: &Case) -> TimeStep<R> {
+/// The time-step control of `[time]`, with the CFL number of `formulation_default` (0.4 for
+/// the projection schemes, 0.25 otherwise) where the case gives none.
+pub fn time_step<R: Real>(case: &Case, formulation_default: TimeStep<R>) -> TimeStep<R> {
     let t = &case.time;
+    let default_cfl = match formulation_default {
+        TimeStep::Adaptive(a) => a.cfl,
+        TimeStep::Fixed(_) => AdaptiveTimeStep::<R>::default().cfl,
+    };
     match t.dt {
         Some(dt) => TimeStep::Fixed(R::of(dt)),
         None => TimeStep::Adaptive(AdaptiveTimeStep {
-            cfl: R::of(t.cfl),
+            cfl: t.cfl.map_or(default_cfl, R::of),
             force: R::of(t.force),
             viscous: R::of(t.viscous),
             max_dt: t.max_dt.map(R::of),

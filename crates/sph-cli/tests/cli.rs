@@ -73,45 +73,85 @@ fn every_bundled_case_passes_check() {
     }
 }
 
-#[test]
-fn dam_break_runs_end_to_end_at_reduced_resolution() {
-    let dir = scratch("dam");
-    let o = run_case("dam_break_2d.toml", &dir, &["fluid.dx=0.02"], &[]);
-    assert!(o.status.success(), "{}", text(&o));
-    let summary = String::from_utf8_lossy(&o.stdout);
-    assert!(summary.contains("to t = 1.050000 s"), "{summary}");
-    // 30 x 15 fluid particles; the column must have collapsed and surged to the far wall
-    // (x = 1.61 m) by t sqrt(g/H) = 6.
+/// Column `name` of a run's `series.csv`.
+fn series_column(dir: &Path, name: &str) -> Vec<f64> {
     let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
     let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
-    let last: Vec<f64> = series
-        .lines()
-        .last()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    assert!(
-        last[col("front_x")] > 1.5,
-        "front at {}",
-        last[col("front_x")]
-    );
-    let max_rho_error = series
+    let col = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    series
         .lines()
         .skip(1)
-        .map(|l| {
-            l.split(',')
-                .nth(col("max_density_error"))
-                .unwrap()
-                .parse::<f64>()
-                .unwrap()
-        })
-        .fold(0.0, f64::max);
-    assert!(max_rho_error < 0.05, "max density error {max_rho_error}");
-    let frames = std::fs::read_dir(dir.join("frames")).unwrap().count();
-    // 53 frames (t = 0, 0.02, ..., 1.04, 1.05), fluid and boundary.
-    assert_eq!(frames, 2 * 54, "frames written");
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn dam_break_runs_end_to_end_at_reduced_resolution() {
+    // delta-SPH, IISPH from its bundled twin, and PCISPH from that twin with the
+    // formulation swapped: the same case through the command's three kinds of step.
+    let iisph = std::fs::read_to_string(case("dam_break_2d_iisph.toml")).unwrap();
+    let solver = "solver = { kind = \"relaxed_jacobi\", omega = 0.25 }";
+    assert!(iisph.contains(solver) && iisph.contains("kind = \"iisph\""));
+    let pcisph = iisph
+        .replace(solver, "relaxation = 0.5")
+        .replace("kind = \"iisph\"", "kind = \"pcisph\"");
+    let pcisph_case = scratch("pcisph-case").join("dam_break_2d_pcisph.toml");
+    std::fs::write(&pcisph_case, pcisph).unwrap();
+    let runs = [
+        ("delta-SPH", case("dam_break_2d.toml")),
+        ("IISPH", case("dam_break_2d_iisph.toml")),
+        ("PCISPH", pcisph_case),
+    ];
+    let mut steps = Vec::new();
+    for (scheme, path) in runs {
+        let dir = scratch(&format!("dam-{scheme}"));
+        let o = sph()
+            .arg("run")
+            .arg(&path)
+            .args(["--out", dir.to_str().unwrap(), "--set", "fluid.dx=0.02"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{scheme}: {}", text(&o));
+        let summary = String::from_utf8_lossy(&o.stdout);
+        assert!(summary.contains("to t = 1.050000 s"), "{scheme}: {summary}");
+        // 30 x 15 fluid particles; the column must have collapsed and surged to the far
+        // wall (x = 1.61 m) by t sqrt(g/H) = 6.
+        let front = *series_column(&dir, "front_x").last().unwrap();
+        assert!(front > 1.5, "{scheme}: front at {front}");
+        if scheme == "delta-SPH" {
+            let worst = series_column(&dir, "max_density_error")
+                .into_iter()
+                .fold(0.0, f64::max);
+            assert!(worst < 0.05, "{scheme}: max density error {worst}");
+        } else {
+            // Every solve meets the schemes' default eta = 0.1 % on the average error.
+            let worst = series_column(&dir, "average_density_error")
+                .into_iter()
+                .fold(0.0, f64::max);
+            assert!(worst <= 1e-3, "{scheme}: average density error {worst}");
+            assert!(
+                summary.contains("0 stopped at the iteration limit"),
+                "{scheme}: {summary}"
+            );
+        }
+        let frames = std::fs::read_dir(dir.join("frames")).unwrap().count();
+        // 53 frames (t = 0, 0.02, ..., 1.04, 1.05), fluid and boundary.
+        assert_eq!(frames, 2 * 54, "{scheme}: frames written");
+        steps.push(final_state(&dir).step);
+    }
+    // The projection schemes' step is bounded by the flow speed, not the sound speed
+    // (c0 = 24.3 m/s against a surge front of about 3.4 m/s).
+    for (k, scheme) in [(1, "IISPH"), (2, "PCISPH")] {
+        assert!(
+            steps[0] >= 5 * steps[k],
+            "{scheme} took {} steps, delta-SPH {}",
+            steps[k],
+            steps[0]
+        );
+    }
 }
 
 #[test]
@@ -256,6 +296,10 @@ fn malformed_cases_fail_cleanly_and_name_the_problem() {
         ("hydrostatic start without gravity", base_case("upper = [0.5, 0.5]", "upper = [0.5, 0.5]\npressure = \"hydrostatic\""), &["fluid.block[0].pressure", "needs body_force.gravity"]),
         ("missing mesh file", "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.05\n[[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [0.5, 0.5, 0.5]\n[boundary]\nkind = \"boundary_integral\"\n[[wall]]\nkind = \"mesh\"\nfile = \"no_such_tank.obj\"\n".into(), &["no_such_tank.obj", "No such file"]),
         ("malformed mesh file", "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.05\n[[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [0.5, 0.5, 0.5]\n[boundary]\nkind = \"boundary_integral\"\n[[wall]]\nkind = \"mesh\"\nfile = \"broken.obj\"\n".into(), &["broken.obj:2:", "names no vertex"]),
+        ("IISPH omega out of range", with_base("[formulation]\nkind = \"iisph\"\nsolver = { kind = \"relaxed_jacobi\", omega = 1.5 }\n"), &["formulation.solver.omega", "1.5", "(0, 1]"]),
+        ("PCISPH relaxation out of range", with_base("[formulation]\nkind = \"pcisph\"\nrelaxation = 0.0\n"), &["formulation.relaxation", "(0, 1]"]),
+        ("too few pressure iterations", with_base("[formulation]\nkind = \"pcisph\"\nmax_iterations = 1\n"), &["formulation.max_iterations", "at least 3"]),
+        ("a density filter on a projection scheme", with_base("[formulation]\nkind = \"iisph\"\n[density_filter]\nkind = \"shepard\"\nevery = 20\n"), &["density_filter", "summation"]),
         ("a particle count that would exhaust the machine", base_case("dx = 0.05", "dx = 1e-5"), &["fluid.dx", "at most"]),
     ];
     std::fs::write(dir.join("broken.obj"), "v 0 0 0\nf 1 2 3\n").unwrap();
@@ -485,24 +529,34 @@ fn final_state(dir: &Path) -> sph_schemes::SimulationState<f64, 2> {
         .state
 }
 
+/// The weakly compressible dam break and its IISPH twin: the explicit integrators carry
+/// rates between steps, IISPH warm-starts each solve from the last step's pressures.
+const DAM_BREAKS: [&str; 2] = ["dam_break_2d.toml", "dam_break_2d_iisph.toml"];
+
 #[test]
 fn restart_continues_bit_for_bit() {
+    for name in DAM_BREAKS {
+        restart_matches_uninterrupted_run(name);
+    }
+}
+
+fn restart_matches_uninterrupted_run(name: &str) {
     let (full, split) = (scratch("full"), scratch("split"));
     let common = ["output.every=0.05", COARSE];
     let o = run_case(
-        "dam_break_2d.toml",
+        name,
         &full,
         &[&common[..], &["simulation.end_time=0.3"]].concat(),
         QUIET,
     );
-    assert!(o.status.success(), "{}", text(&o));
+    assert!(o.status.success(), "{name}: {}", text(&o));
     let o = run_case(
-        "dam_break_2d.toml",
+        name,
         &split,
         &[&common[..], &["simulation.end_time=0.15"]].concat(),
         QUIET,
     );
-    assert!(o.status.success(), "{}", text(&o));
+    assert!(o.status.success(), "{name}: {}", text(&o));
     let half = final_state(&split);
     let o = run(&[
         "restart",
@@ -511,55 +565,55 @@ fn restart_continues_bit_for_bit() {
         "0.3",
         "--quiet",
     ]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert!(o.status.success(), "{name}: {}", text(&o));
     let (a, b) = (final_state(&full), final_state(&split));
     assert!(
-        half.step > 100 && a.step == b.step,
-        "steps: half {}, full {}, split {}",
+        half.step > 10 && a.step == b.step,
+        "{name}: steps: half {}, full {}, split {}",
         half.step,
         a.step,
         b.step
     );
-    assert_eq!(a.time.to_bits(), b.time.to_bits());
-    assert_eq!(a.original_index, b.original_index);
-    // Bit for bit: positions, velocities, densities and the carried rates.
-    assert_eq!(a, b, "the restarted run differs from the uninterrupted one");
+    assert_eq!(a.time.to_bits(), b.time.to_bits(), "{name}");
+    assert_eq!(a.original_index, b.original_index, "{name}");
+    // Bit for bit: positions, velocities, densities, pressures and the carried rates.
+    assert_eq!(
+        a, b,
+        "{name}: the restarted run differs from the uninterrupted one"
+    );
     // The series and the PVD index are the same files.
-    for name in ["series.csv", "particles.pvd"] {
+    for file in ["series.csv", "particles.pvd"] {
         assert_eq!(
-            std::fs::read(full.join(name)).unwrap(),
-            std::fs::read(split.join(name)).unwrap(),
-            "{name}"
+            std::fs::read(full.join(file)).unwrap(),
+            std::fs::read(split.join(file)).unwrap(),
+            "{name}: {file}"
         );
     }
 }
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let mut files = Vec::new();
-    for threads in ["1", "2"] {
-        let dir = scratch(&format!("threads{threads}"));
-        let sets = ["simulation.end_time=0.1", COARSE];
-        let o = run_case(
-            "dam_break_2d.toml",
-            &dir,
-            &sets,
-            &["--threads", threads, "--quiet"],
+    for name in DAM_BREAKS {
+        let mut files = Vec::new();
+        for threads in ["1", "2"] {
+            let dir = scratch(&format!("threads{threads}"));
+            let sets = ["simulation.end_time=0.1", COARSE];
+            let o = run_case(name, &dir, &sets, &["--threads", threads, "--quiet"]);
+            assert!(o.status.success(), "{name}: {}", text(&o));
+            files.push((
+                std::fs::read(dir.join("checkpoint.sphc")).unwrap(),
+                std::fs::read(dir.join("series.csv")).unwrap(),
+            ));
+        }
+        assert!(
+            files[0].0 == files[1].0,
+            "{name}: checkpoints differ between 1 and 2 threads"
         );
-        assert!(o.status.success(), "{}", text(&o));
-        files.push((
-            std::fs::read(dir.join("checkpoint.sphc")).unwrap(),
-            std::fs::read(dir.join("series.csv")).unwrap(),
-        ));
+        assert!(
+            files[0].1 == files[1].1,
+            "{name}: series differ between 1 and 2 threads"
+        );
     }
-    assert!(
-        files[0].0 == files[1].0,
-        "checkpoints differ between 1 and 2 threads"
-    );
-    assert!(
-        files[0].1 == files[1].1,
-        "series differ between 1 and 2 threads"
-    );
 }
 
 #[test]

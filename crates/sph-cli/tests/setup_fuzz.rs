@@ -34,7 +34,10 @@ fn overrides() -> impl Strategy<Value = Vec<String>> {
             ]
         ),
         choice("neighbors.kind", &["cell_grid", "kd_tree", "brute_force"]),
-        choice("formulation.kind", &["wcsph", "delta_sph", "riemann_sph"]),
+        choice(
+            "formulation.kind",
+            &["wcsph", "delta_sph", "riemann_sph", "pcisph", "iisph"]
+        ),
         choice(
             "boundary.kind",
             &[

@@ -215,10 +215,19 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
                 c: f.c[ju],
             });
         }
+        self.for_each_boundary_pair(i, visit);
+    }
+
+    /// Calls `visit` for every boundary contributor of fluid particle `i`, in list order
+    /// (the second half of [`Interactions::for_each_pair`]).
+    #[inline(always)]
+    pub fn for_each_boundary_pair<F: FnMut(&Pair<R, D>)>(&self, i: usize, mut visit: F) {
         let b = &self.boundary;
         if b.is_empty() {
             return;
         }
+        let xi = self.fluid.x[i];
+        let hi = self.h(i);
         for &k in self.boundary_pairs.neighbors(i) {
             let ku = k as usize;
             let r_ij = self.domain.separation(&xi, &b.x[ku]);

@@ -302,6 +302,78 @@ pub enum FormulationSection {
         #[serde(default = "default_eta")]
         eta: f64,
     },
+    /// PCISPH (Solenthaler & Pajarola 2009): predictive-corrective pressure iterations.
+    Pcisph {
+        /// Viscosity (default artificial, alpha 0.02).
+        #[serde(default)]
+        viscosity: ViscositySection,
+        /// The largest average density error `mean |rho/rho0 - 1|` accepted (default 1e-3).
+        #[serde(default)]
+        eta: Option<f64>,
+        /// The most pressure iterations per step (default 100).
+        #[serde(default)]
+        max_iterations: Option<u32>,
+        /// The factor on the prototype's `delta`, in `(0, 1]` (default 0.5).
+        #[serde(default = "default_relaxation")]
+        relaxation: f64,
+    },
+    /// IISPH (Ihmsen et al. 2014): the pressure Poisson equation of the continuity
+    /// equation.
+    Iisph {
+        /// Viscosity (default artificial, alpha 0.02).
+        #[serde(default)]
+        viscosity: ViscositySection,
+        /// The largest average density error `mean |rho/rho0 - 1|` accepted (default 1e-3).
+        #[serde(default)]
+        eta: Option<f64>,
+        /// The most pressure iterations per step (default 100).
+        #[serde(default)]
+        max_iterations: Option<u32>,
+        /// How the system is solved (default relaxed Jacobi, omega 0.25).
+        #[serde(default)]
+        solver: IisphSolverSection,
+    },
+}
+
+impl FormulationSection {
+    /// Whether the formulation solves for its pressure (PCISPH, IISPH) rather than taking
+    /// it from the equation of state.
+    pub fn is_projection(&self) -> bool {
+        matches!(
+            self,
+            FormulationSection::Pcisph { .. } | FormulationSection::Iisph { .. }
+        )
+    }
+}
+
+/// `solver = { kind = ... }` of IISPH.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum IisphSolverSection {
+    /// The paper's matrix-free relaxed Jacobi loop.
+    RelaxedJacobi {
+        /// The relaxation factor, in `(0, 1]` (default 0.25).
+        #[serde(default = "default_omega")]
+        omega: f64,
+    },
+    /// The system assembled as a faer sparse matrix, solved by BiCGSTAB (needs the sph
+    /// command built with its `faer` feature).
+    Bicgstab,
+}
+
+impl Default for IisphSolverSection {
+    fn default() -> Self {
+        IisphSolverSection::RelaxedJacobi {
+            omega: default_omega(),
+        }
+    }
+}
+
+fn default_relaxation() -> f64 {
+    0.5
+}
+fn default_omega() -> f64 {
+    0.25
 }
 
 fn default_delta() -> f64 {
@@ -510,9 +582,10 @@ pub struct TimeSection {
     /// A fixed step, s. Default: adaptive.
     #[serde(default)]
     pub dt: Option<f64>,
-    /// CFL number of the adaptive step (default 0.25).
-    #[serde(default = "default_quarter")]
-    pub cfl: f64,
+    /// CFL number of the adaptive step (default 0.25 on the sound speed; 0.4 on the
+    /// distance travelled for pcisph and iisph).
+    #[serde(default)]
+    pub cfl: Option<f64>,
     /// Force coefficient of the adaptive step (default 0.25).
     #[serde(default = "default_quarter")]
     pub force: f64,
@@ -536,7 +609,7 @@ impl Default for TimeSection {
         TimeSection {
             integrator: IntegratorKind::default(),
             dt: None,
-            cfl: default_quarter(),
+            cfl: None,
             force: default_quarter(),
             viscous: default_eighth(),
             max_dt: None,
@@ -872,20 +945,70 @@ impl Case {
                 "zero or a positive number",
             ));
         }
+        let viscosity_valid = |viscosity: ViscositySection| match viscosity {
+            ViscositySection::None => Ok(()),
+            ViscositySection::Artificial { alpha, beta } => {
+                non_negative(&invalid, "formulation.viscosity.alpha", alpha)?;
+                non_negative(&invalid, "formulation.viscosity.beta", beta)
+            }
+            ViscositySection::Morris { mu } => positive("formulation.viscosity.mu", mu),
+        };
+        let tolerance_valid = |eta: Option<f64>, max_iterations: Option<u32>| {
+            if let Some(eta) = eta {
+                positive("formulation.eta", eta)?;
+            }
+            match max_iterations {
+                Some(k) if k < 3 => Err(invalid(
+                    "formulation.max_iterations",
+                    k.to_string(),
+                    "at least 3 (PCISPH's minimum iteration count)",
+                )),
+                _ => Ok(()),
+            }
+        };
+        let unit_interval = |path: &str, v: f64| {
+            if v.is_finite() && v > 0.0 && v <= 1.0 {
+                Ok(())
+            } else {
+                Err(invalid(path, fmt(v), "in (0, 1]"))
+            }
+        };
         match self.formulation {
-            FormulationSection::Wcsph { viscosity, .. } => match viscosity {
-                ViscositySection::None => {}
-                ViscositySection::Artificial { alpha, beta } => {
-                    non_negative(&invalid, "formulation.viscosity.alpha", alpha)?;
-                    non_negative(&invalid, "formulation.viscosity.beta", beta)?;
-                }
-                ViscositySection::Morris { mu } => positive("formulation.viscosity.mu", mu)?,
-            },
+            FormulationSection::Wcsph { viscosity, .. } => viscosity_valid(viscosity)?,
             FormulationSection::DeltaSph { delta, alpha } => {
                 non_negative(&invalid, "formulation.delta", delta)?;
                 non_negative(&invalid, "formulation.alpha", alpha)?;
             }
             FormulationSection::RiemannSph { eta } => positive("formulation.eta", eta)?,
+            FormulationSection::Pcisph {
+                viscosity,
+                eta,
+                max_iterations,
+                relaxation,
+            } => {
+                viscosity_valid(viscosity)?;
+                tolerance_valid(eta, max_iterations)?;
+                unit_interval("formulation.relaxation", relaxation)?;
+            }
+            FormulationSection::Iisph {
+                viscosity,
+                eta,
+                max_iterations,
+                solver,
+            } => {
+                viscosity_valid(viscosity)?;
+                tolerance_valid(eta, max_iterations)?;
+                if let IisphSolverSection::RelaxedJacobi { omega } = solver {
+                    unit_interval("formulation.solver.omega", omega)?;
+                }
+            }
+        }
+        if self.formulation.is_projection() && self.density_filter.is_some() {
+            return Err(invalid(
+                "density_filter",
+                "a filter".into(),
+                "none: pcisph and iisph compute every density by summation",
+            ));
         }
         if let Some(f) = &self.density_filter
             && f.every == 0
@@ -896,7 +1019,9 @@ impl Case {
         if let Some(dt) = time.dt {
             positive("time.dt", dt)?;
         }
-        positive("time.cfl", time.cfl)?;
+        if let Some(cfl) = time.cfl {
+            positive("time.cfl", cfl)?;
+        }
         positive("time.force", time.force)?;
         positive("time.viscous", time.viscous)?;
         if let Some(m) = time.max_dt {

@@ -10,9 +10,10 @@ mod error;
 pub use case::{
     BlockShape, BodyForceSection, BoundarySection, Case, DensityKind, DomainSection, EosKind,
     EosSection, Estimate, FilterKind, FilterSection, FluidBlock, FluidSection, FormulationSection,
-    FrameFormat, GhostPressureKind, InitialPressure, IntegratorKind, KernelKind, KernelSection,
-    MAX_PARTICLES, NeighborKind, NeighborSection, OutputSection, Precision, Probe,
-    SimulationSection, SlipKind, TimeSection, ViscositySection, Wall, apply_overrides,
+    FrameFormat, GhostPressureKind, IisphSolverSection, InitialPressure, IntegratorKind,
+    KernelKind, KernelSection, MAX_PARTICLES, NeighborKind, NeighborSection, OutputSection,
+    Precision, Probe, SimulationSection, SlipKind, TimeSection, ViscositySection, Wall,
+    apply_overrides,
 };
 pub use error::{Error, InvalidValue, Location};
 mod checkpoint;

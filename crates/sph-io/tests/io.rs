@@ -55,7 +55,7 @@ fn documented_defaults() {
     assert_eq!(c.boundary, BoundarySection::None);
     assert_eq!(
         (c.time.cfl, c.time.force, c.time.viscous),
-        (0.25, 0.25, 0.125)
+        (None, 0.25, 0.125)
     );
     assert_eq!(c.frame_interval(), 1.0 / 50.0);
     assert_eq!(c.output.series_every, 1);

@@ -3,7 +3,9 @@
 //! without forming it, BiCGSTAB inside a primal-dual active set for the clamp; the
 //! equations are in `iisph_ihmsen2014.rs`. Built with the crate's `faer` feature.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::{temp_mat_scratch, temp_mat_zeroed};
+use faer::mat::AsMatMut;
 use faer::matrix_free::bicgstab::{BicgParams, bicgstab, bicgstab_scratch};
 use faer::matrix_free::{InitialGuessStatus, LinOp};
 use faer::reborrow::ReborrowMut;
@@ -34,16 +36,28 @@ struct WallTerm {
 struct ReducedSystem<'a> {
     g: &'a SparseRowMat<usize, f64>,
     wall: &'a WallTerm,
-    /// `m_i / gamma_i`, one per row of `G` (repeated over the `D` components).
+    /// `m_i`, one per row of `G` (repeated over the `D` components).
     w: &'a [f64],
     free: &'a [bool],
     dt2: f64,
 }
 
 impl ReducedSystem<'_> {
-    fn apply_to(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
+    /// The temporaries of [`ReducedSystem::apply_to`]: the masked right-hand side, `G p`
+    /// and the wall pressures, each `ncols` wide.
+    fn scratch(&self, ncols: usize) -> StackReq {
+        StackReq::all_of(&[
+            temp_mat_scratch::<f64>(self.free.len(), ncols),
+            temp_mat_scratch::<f64>(self.g.nrows(), ncols),
+            temp_mat_scratch::<f64>(self.wall.b.ncols(), ncols),
+        ])
+    }
+
+    /// `out = M rhs`, the temporaries taken from `stack` (no allocation per iteration).
+    fn apply_to(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, stack: &mut MemStack) {
         let n = self.free.len();
-        let mut masked = Mat::<f64>::zeros(n, rhs.ncols());
+        let (mut masked, stack) = temp_mat_zeroed::<f64, _, _>(n, rhs.ncols(), stack);
+        let mut masked = masked.as_mat_mut();
         for c in 0..rhs.ncols() {
             for i in 0..n {
                 if self.free[i] {
@@ -51,9 +65,10 @@ impl ReducedSystem<'_> {
                 }
             }
         }
-        let mut t = Mat::<f64>::zeros(self.g.nrows(), rhs.ncols());
+        let (mut t, stack) = temp_mat_zeroed::<f64, _, _>(self.g.nrows(), rhs.ncols(), stack);
+        let mut t = t.as_mat_mut();
         sparse_dense_matmul(
-            t.as_mut(),
+            t.rb_mut(),
             Accum::Replace,
             self.g.as_ref(),
             masked.as_ref(),
@@ -61,9 +76,10 @@ impl ReducedSystem<'_> {
             Par::Seq,
         );
         let wall = self.wall;
-        let mut p_wall = Mat::<f64>::zeros(wall.b.ncols(), rhs.ncols());
+        let (mut p_wall, _) = temp_mat_zeroed::<f64, _, _>(wall.b.ncols(), rhs.ncols(), stack);
+        let mut p_wall = p_wall.as_mat_mut();
         sparse_dense_matmul(
-            p_wall.as_mut(),
+            p_wall.rb_mut(),
             Accum::Replace,
             wall.c_transpose.as_ref().transpose(),
             masked.as_ref(),
@@ -71,7 +87,7 @@ impl ReducedSystem<'_> {
             Par::Seq,
         );
         sparse_dense_matmul(
-            t.as_mut(),
+            t.rb_mut(),
             Accum::Add,
             wall.b.as_ref(),
             p_wall.as_ref(),
@@ -102,8 +118,8 @@ impl ReducedSystem<'_> {
 }
 
 impl LinOp<f64> for ReducedSystem<'_> {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> faer::dyn_stack::StackReq {
-        faer::dyn_stack::StackReq::EMPTY
+    fn apply_scratch(&self, rhs_ncols: usize, _par: Par) -> StackReq {
+        self.scratch(rhs_ncols)
     }
     fn nrows(&self) -> usize {
         self.free.len()
@@ -111,18 +127,18 @@ impl LinOp<f64> for ReducedSystem<'_> {
     fn ncols(&self) -> usize {
         self.free.len()
     }
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
-        self.apply_to(out, rhs);
+    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, stack: &mut MemStack) {
+        self.apply_to(out, rhs, stack);
     }
     fn conj_apply(
         &self,
         out: MatMut<'_, f64>,
         rhs: MatRef<'_, f64>,
         _par: Par,
-        _stack: &mut MemStack,
+        stack: &mut MemStack,
     ) {
         // Real: the conjugate is the operator itself.
-        self.apply_to(out, rhs);
+        self.apply_to(out, rhs, stack);
     }
 }
 
@@ -256,12 +272,11 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
         .map(|i| b.rho_adv[i] + density_change(it, i, &b.a_p, rho0, dt))
         .collect();
     let w: Vec<f64> = (0..n * D).map(|k| it.fluid.m[k / D].to_f64()).collect();
-    // sigma_i = gamma_i m_i / rho_i^2; M_ii = -sigma_i a_ii; r = sigma (rho_adv - rho0).
+    // sigma_i = m_i / rho_i^2; M_ii = -sigma_i a_ii; r = sigma (rho_adv - rho0).
     let sigma: Vec<f64> = (0..n)
         .map(|i| (it.fluid.m[i] / (b.rho[i] * b.rho[i])).to_f64())
         .collect();
     let diag: Vec<f64> = (0..n).map(|i| -sigma[i] * b.a_ii[i].to_f64()).collect();
-    let scale = diag.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
     let r: Vec<f64> = (0..n)
         .map(|i| sigma[i] * (rho_source[i] - rho0).to_f64())
         .collect();
@@ -273,93 +288,131 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     let sigma_min = sigma.iter().fold(f64::INFINITY, |m, s| m.min(*s));
     let abs_tolerance =
         0.1 * tolerance.average.to_f64() * rho0.to_f64() * sigma_min * (n as f64).sqrt();
-
-    let mut p = Col::<f64>::from_fn(n, |i| b.p[i].to_f64());
-    let mut free: Vec<bool> = (0..n).map(|i| diag[i] > scale * 1e-9).collect();
-    let mut report = SolveReport::default();
-    let max_rounds = 64;
-    let mut readmit = true;
-    loop {
-        report.rounds += 1;
-        let system = ReducedSystem {
-            g: &g,
-            wall: &wall,
-            w: &w,
-            free: &free,
-            dt2: (dt * dt).to_f64(),
-        };
-        let rhs = Col::<f64>::from_fn(n, |i| if free[i] { r[i] } else { 0.0 });
-        let precond =
-            Col::<f64>::from_fn(n, |i| if free[i] { 1.0 / diag[i] } else { 0.0 }).into_diagonal();
-        for i in 0..n {
-            if !free[i] {
-                p[i] = 0.0;
-            }
-        }
-        let params = BicgParams {
-            initial_guess: InitialGuessStatus::MaybeNonZero,
-            abs_tolerance,
-            rel_tolerance: 0.0,
-            max_iters: tolerance.max_iterations as usize,
-            ..BicgParams::default()
-        };
-        let identity = faer::matrix_free::IdentityPrecond { dim: n };
-        let mut buffer = MemBuffer::new(bicgstab_scratch(&precond, identity, &system, 1, Par::Seq));
-        let result = bicgstab(
-            p.as_mat_mut(),
-            &precond,
-            identity,
-            &system,
-            rhs.as_mat(),
-            params,
-            |_| {},
-            Par::Seq,
-            MemStack::new(&mut buffer),
-        );
-        report.iterations += match result {
-            Ok(info) => info.iter_count as u32,
-            Err(_) => tolerance.max_iterations,
-        };
-        // w = M p - r over all particles: negative where a clamped particle is compressed.
-        let all = vec![true; n];
-        let full = ReducedSystem {
-            free: &all,
-            ..system
-        };
-        let mut mp = Mat::<f64>::zeros(n, 1);
-        full.apply_to(mp.as_mut(), p.as_mat());
-        // Readmission needs a compression beyond the solve's own residual per particle,
-        // or round-off in the residual makes the set cycle.
-        let slack = abs_tolerance / (n.max(1) as f64).sqrt();
-        let mut next = vec![false; n];
-        for i in 0..n {
-            let admissible = diag[i] > scale * 1e-9;
-            next[i] = admissible
-                && if free[i] {
-                    p[i] > 0.0
-                } else {
-                    readmit && mp[(i, 0)] - r[i] < -slack
-                };
-        }
-        let settled = next == free;
-        // Readmitting as well as dropping can cycle; after a few rounds the set only
-        // shrinks, which terminates.
-        readmit = report.rounds < 16;
-        free = next;
-        if settled || report.rounds >= max_rounds {
-            break;
-        }
-    }
-    for i in 0..n {
-        b.p[i] = if free[i] {
-            R::of(p[i].max(0.0))
-        } else {
-            R::zero()
-        };
+    let problem = ClampedSystem {
+        g: &g,
+        wall: &wall,
+        w: &w,
+        diag: &diag,
+        r: &r,
+        dt2: (dt * dt).to_f64(),
+        abs_tolerance,
+        max_iterations: tolerance.max_iterations,
+    };
+    let mut p: Vec<f64> = b.p.iter().map(|p| p.to_f64()).collect();
+    let mut report = problem.solve(&mut p);
+    for (bp, p) in b.p.iter_mut().zip(&p) {
+        *bp = R::of(*p);
     }
     fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
     fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
     report.errors = DensityErrors::measure(&b.rho_pred, &b.p, rho0);
     report.converged = tolerance.met(&report.errors);
     report
+}
+
+/// The assembled system `M p = r` with the clamp `p >= 0`, in `f64`: independent of the
+/// precision, dimension and kernel, so faer's BiCGSTAB is compiled once, in this crate,
+/// rather than once per simulation type of every crate that uses IISPH.
+struct ClampedSystem<'a> {
+    g: &'a SparseRowMat<usize, f64>,
+    wall: &'a WallTerm,
+    w: &'a [f64],
+    /// `M_ii`.
+    diag: &'a [f64],
+    r: &'a [f64],
+    dt2: f64,
+    abs_tolerance: f64,
+    max_iterations: u32,
+}
+
+impl ClampedSystem<'_> {
+    /// Solves from the warm start `p` (overwritten with the clamped solution) by BiCGSTAB
+    /// inside a primal-dual active set; the report's errors are left for the caller.
+    fn solve(&self, p_out: &mut [f64]) -> SolveReport {
+        let (n, diag, r) = (self.diag.len(), self.diag, self.r);
+        let scale = diag.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+        let abs_tolerance = self.abs_tolerance;
+        let mut p = Col::<f64>::from_fn(n, |i| p_out[i]);
+        let mut free: Vec<bool> = (0..n).map(|i| diag[i] > scale * 1e-9).collect();
+        let mut report = SolveReport::default();
+        let max_rounds = 64;
+        let mut readmit = true;
+        loop {
+            report.rounds += 1;
+            let system = ReducedSystem {
+                g: self.g,
+                wall: self.wall,
+                w: self.w,
+                free: &free,
+                dt2: self.dt2,
+            };
+            let rhs = Col::<f64>::from_fn(n, |i| if free[i] { r[i] } else { 0.0 });
+            let precond = Col::<f64>::from_fn(n, |i| if free[i] { 1.0 / diag[i] } else { 0.0 })
+                .into_diagonal();
+            for i in 0..n {
+                if !free[i] {
+                    p[i] = 0.0;
+                }
+            }
+            let params = BicgParams {
+                initial_guess: InitialGuessStatus::MaybeNonZero,
+                abs_tolerance,
+                rel_tolerance: 0.0,
+                max_iters: self.max_iterations as usize,
+                ..BicgParams::default()
+            };
+            let identity = faer::matrix_free::IdentityPrecond { dim: n };
+            let mut buffer =
+                MemBuffer::new(bicgstab_scratch(&precond, identity, &system, 1, Par::Seq));
+            let result = bicgstab(
+                p.as_mat_mut(),
+                &precond,
+                identity,
+                &system,
+                rhs.as_mat(),
+                params,
+                |_| {},
+                Par::Seq,
+                MemStack::new(&mut buffer),
+            );
+            report.iterations += match result {
+                Ok(info) => info.iter_count as u32,
+                Err(_) => self.max_iterations,
+            };
+            // w = M p - r over all particles: negative where a clamped particle is
+            // compressed.
+            let all = vec![true; n];
+            let full = ReducedSystem {
+                free: &all,
+                ..system
+            };
+            let mut mp = Mat::<f64>::zeros(n, 1);
+            full.apply_to(mp.as_mut(), p.as_mat(), MemStack::new(&mut buffer));
+            // Readmission needs a compression beyond the solve's own residual per
+            // particle, or round-off in the residual makes the set cycle.
+            let slack = abs_tolerance / (n.max(1) as f64).sqrt();
+            let mut next = vec![false; n];
+            for i in 0..n {
+                let admissible = diag[i] > scale * 1e-9;
+                next[i] = admissible
+                    && if free[i] {
+                        p[i] > 0.0
+                    } else {
+                        readmit && mp[(i, 0)] - r[i] < -slack
+                    };
+            }
+            let settled = next == free;
+            // Readmitting as well as dropping can cycle; after a few rounds the set only
+            // shrinks, which terminates.
+            readmit = report.rounds < 16;
+            free = next;
+            if settled || report.rounds >= max_rounds {
+                break;
+            }
+        }
+        for i in 0..n {
+            p_out[i] = if free[i] { p[i].max(0.0) } else { 0.0 };
+        }
+        report
+    }
 }

@@ -171,6 +171,11 @@ impl<R: Real, const D: usize> Iisph<R, D> {
         Ok(self)
     }
 
+    /// The stopping rule.
+    pub fn tolerance(&self) -> PressureTolerance<R> {
+        self.tolerance
+    }
+
     /// The solver.
     pub fn solver(&self) -> IisphSolver {
         self.solver

@@ -23,7 +23,7 @@
 
 use rayon::prelude::*;
 use sph_core::boundary::ContributorKind;
-use sph_core::operators::{Interactions, Partner};
+use sph_core::operators::Interactions;
 use sph_core::{Kernel, Real, SmoothingLength, Vector};
 
 use crate::Error;
@@ -70,6 +70,8 @@ pub struct Pcisph<R: Real, const D: usize> {
     a_p: Vec<Vector<R, D>>,
     rest: Vec<R>,
     wall: WallPressure<R>,
+    /// `grad (1 - gamma_i) = sum_s S_s W_is n_s` at `x^n` (boundary integral only).
+    wall_gradient: Vec<Vector<R, D>>,
 }
 
 impl<R: Real, const D: usize> Pcisph<R, D> {
@@ -93,6 +95,7 @@ impl<R: Real, const D: usize> Pcisph<R, D> {
             a_p: Vec::new(),
             rest: Vec::new(),
             wall: WallPressure::default(),
+            wall_gradient: Vec::new(),
         }
     }
 
@@ -118,6 +121,11 @@ impl<R: Real, const D: usize> Pcisph<R, D> {
         }
         self.relaxation = relaxation;
         Ok(self)
+    }
+
+    /// The stopping rule.
+    pub fn tolerance(&self) -> PressureTolerance<R> {
+        self.tolerance
     }
 
     /// The scaling factor `delta` of the last step (relaxation included).
@@ -201,6 +209,16 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
         self.rest.clear();
         self.rest.resize(n, rho0);
         self.wall.prepare(it, &problem.body_force);
+        self.wall_gradient.clear();
+        if it.boundary.kind == ContributorKind::Surface && !it.boundary.is_empty() {
+            self.wall_gradient.resize(n, Vector::<R, D>::zeros());
+            self.wall_gradient
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, g)| {
+                    it.for_each_boundary_pair(i, |pair| *g += pair.grad_w * pair.weight);
+                });
+        }
         let a_np = problem.non_pressure_acceleration;
         let (x, v) = (it.fluid.x, it.fluid.v);
         let wrap = it.domain.has_periodic_axis();
@@ -218,11 +236,10 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
                 let moved = x[i] + v_star * dt;
                 *xs = if wrap { it.domain.wrap(&moved) } else { moved };
             });
-            let x_star = &self.x_star;
-            self.rho_star
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(i, r)| *r = predicted_density(it, i, x_star, rho0, dt));
+            let (x_star, wall_gradient) = (&self.x_star, &self.wall_gradient);
+            self.rho_star.par_iter_mut().enumerate().for_each(|(i, r)| {
+                *r = predicted_density(it, i, x_star, wall_gradient, rho0, dt);
+            });
             report.iterations += 1;
             report.errors = DensityErrors::measure(&self.rho_star, &self.p, rho0);
             report.converged = self.tolerance.met(&report.errors);
@@ -248,11 +265,13 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
     }
 }
 
-/// `rho*_i` at the predicted positions, over the neighbour lists of time `t`.
+/// `rho*_i` at the predicted positions, over the neighbour lists of time `t`
+/// (`wall_gradient` is `grad (1 - gamma)` at `x^n` for a boundary integral).
 fn predicted_density<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
     i: usize,
     x_star: &[Vector<R, D>],
+    wall_gradient: &[Vector<R, D>],
     rho0: R,
     dt: R,
 ) -> R {
@@ -288,14 +307,8 @@ fn predicted_density<R: Real, const D: usize, K: Kernel<R, D>>(
         // The wall's share rho0 (1 - gamma) at x*, to first order in the displacement:
         // grad (1 - gamma_i) = sum_s S_s W_is n_s.
         ContributorKind::Surface => {
-            let mut grad = Vector::<R, D>::zeros();
-            it.for_each_pair(i, |pair| {
-                if let Partner::Boundary(_) = pair.partner {
-                    grad += pair.grad_w * pair.weight;
-                }
-            });
             let moved = it.domain.separation(&xi, &it.fluid.x[i]);
-            rho + rho0 * (wall_volume_fraction(it, i) + grad.dot(&moved))
+            rho + rho0 * (wall_volume_fraction(it, i) + wall_gradient[i].dot(&moved))
         }
     }
 }

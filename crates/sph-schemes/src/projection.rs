@@ -310,7 +310,7 @@ impl<R: Real> WallPressure<R> {
         // fixed order keeps them bit-identical for any number of threads.
         for i in 0..it.len() {
             self.offsets.push(self.entries.len());
-            it.for_each_pair(i, |pair| {
+            it.for_each_boundary_pair(i, |pair| {
                 if let Partner::Boundary(k) = pair.partner {
                     let k = k as usize;
                     let w = boundary_kernel(it, pair, k);

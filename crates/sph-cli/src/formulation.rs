@@ -1,0 +1,164 @@
+//! The formulation a case chooses, as one type: the command instantiates one simulation per
+//! dimension, precision and kernel, and this enum picks the scheme inside it.
+//!
+//! The enum is matched once per particle evaluation ([`Formulation::rates`]) and once per
+//! step (the pre-pass, the projection); each scheme's pair loop runs inside its own arm,
+//! monomorphised for the kernel, so the pair sums are the same code as with the scheme as
+//! a type parameter. Making the formulation a type parameter of the command too would
+//! multiply its simulations by five (80 instead of 16) and its build time with them.
+
+use sph_core::operators::{ArtificialViscosity, Interactions};
+use sph_core::{Kernel, Real};
+use sph_io::{DensityKind, FormulationSection, IisphSolverSection, ViscositySection};
+use sph_schemes::projection::{PressureProblem, ProjectionOutput};
+use sph_schemes::{
+    DeltaSph, DensityEvolution, Error, Formulation, Iisph, IisphSolver, Pcisph, PressureTolerance,
+    Rates, RiemannSph, SolveReport, StepKind, TimeStep, Viscosity, Wcsph,
+};
+
+/// One of the five formulations of [`sph_schemes`].
+#[derive(Clone, Debug)]
+pub enum AnyFormulation<R: Real, const D: usize> {
+    /// Monaghan (1994) WCSPH.
+    Wcsph(Wcsph<R>),
+    /// delta-SPH (Antuono et al. 2010).
+    DeltaSph(DeltaSph<R, D>),
+    /// Riemann-SPH (Zhang, Hu & Adams 2017).
+    RiemannSph(RiemannSph<R>),
+    /// PCISPH (Solenthaler & Pajarola 2009).
+    Pcisph(Pcisph<R, D>),
+    /// IISPH (Ihmsen et al. 2014).
+    Iisph(Iisph<R, D>),
+}
+
+fn viscosity<R: Real>(section: ViscositySection) -> Viscosity<R> {
+    match section {
+        ViscositySection::None => Viscosity::None,
+        ViscositySection::Artificial { alpha, beta } => {
+            Viscosity::Artificial(ArtificialViscosity::new(R::of(alpha), R::of(beta)))
+        }
+        ViscositySection::Morris { mu } => Viscosity::Morris { mu: R::of(mu) },
+    }
+}
+
+/// `default` with the case's `eta` and `max_iterations`, where given.
+fn tolerance<R: Real>(
+    default: PressureTolerance<R>,
+    eta: Option<f64>,
+    max_iterations: Option<u32>,
+) -> PressureTolerance<R> {
+    let max_iterations = max_iterations.unwrap_or(default.max_iterations);
+    PressureTolerance {
+        average: eta.map_or(default.average, R::of),
+        max_iterations,
+        min_iterations: default.min_iterations.min(max_iterations),
+        ..default
+    }
+}
+
+impl<R: Real, const D: usize> AnyFormulation<R, D> {
+    /// The formulation `[formulation]` describes.
+    pub fn from_case(section: FormulationSection) -> Result<Self, Error> {
+        Ok(match section {
+            FormulationSection::Wcsph {
+                density,
+                viscosity: v,
+            } => {
+                let f = Wcsph::new(viscosity(v));
+                AnyFormulation::Wcsph(match density {
+                    DensityKind::Continuity => f,
+                    DensityKind::Summation => f.with_summation_density(),
+                })
+            }
+            FormulationSection::DeltaSph { delta, alpha } => {
+                AnyFormulation::DeltaSph(DeltaSph::with_delta(R::of(delta), R::of(alpha))?)
+            }
+            FormulationSection::RiemannSph { eta } => {
+                AnyFormulation::RiemannSph(RiemannSph::with_limiter(R::of(eta))?)
+            }
+            FormulationSection::Pcisph {
+                viscosity: v,
+                eta,
+                max_iterations,
+                relaxation,
+            } => {
+                let f = Pcisph::new(viscosity(v));
+                let t = tolerance(f.tolerance(), eta, max_iterations);
+                AnyFormulation::Pcisph(f.with_tolerance(t)?.with_relaxation(R::of(relaxation))?)
+            }
+            FormulationSection::Iisph {
+                viscosity: v,
+                eta,
+                max_iterations,
+                solver,
+            } => {
+                let f = Iisph::new(viscosity(v));
+                let t = tolerance(f.tolerance(), eta, max_iterations);
+                let solver = match solver {
+                    IisphSolverSection::RelaxedJacobi { omega } => {
+                        IisphSolver::RelaxedJacobi { omega }
+                    }
+                    IisphSolverSection::Bicgstab => IisphSolver::Bicgstab,
+                };
+                AnyFormulation::Iisph(f.with_tolerance(t)?.with_solver(solver)?)
+            }
+        })
+    }
+}
+
+/// `$body` with `$f` bound to the formulation inside `$self`, whichever it is: the one
+/// delegation every trait method needs, written once.
+macro_rules! each {
+    ($self:expr, $f:ident => $body:expr) => {
+        match $self {
+            AnyFormulation::Wcsph($f) => $body,
+            AnyFormulation::DeltaSph($f) => $body,
+            AnyFormulation::RiemannSph($f) => $body,
+            AnyFormulation::Pcisph($f) => $body,
+            AnyFormulation::Iisph($f) => $body,
+        }
+    };
+}
+
+impl<R: Real, const D: usize> Formulation<R, D> for AnyFormulation<R, D> {
+    fn name(&self) -> &'static str {
+        each!(self, f => Formulation::<R, D>::name(f))
+    }
+
+    fn density_evolution(&self) -> DensityEvolution {
+        each!(self, f => Formulation::<R, D>::density_evolution(f))
+    }
+
+    fn kinematic_viscosity(&self, rho0: R, h: R, c0: R) -> Option<R> {
+        each!(self, f => Formulation::<R, D>::kinematic_viscosity(f, rho0, h, c0))
+    }
+
+    fn pre_pass<K: Kernel<R, D>>(&mut self, interactions: &Interactions<'_, R, D, K>) {
+        each!(self, f => f.pre_pass(interactions))
+    }
+
+    #[inline]
+    fn rates<K: Kernel<R, D>>(
+        &self,
+        interactions: &Interactions<'_, R, D, K>,
+        i: usize,
+    ) -> Rates<R, D> {
+        each!(self, f => f.rates(interactions, i))
+    }
+
+    fn step_kind(&self) -> StepKind {
+        each!(self, f => Formulation::<R, D>::step_kind(f))
+    }
+
+    fn default_time_step(&self) -> TimeStep<R> {
+        each!(self, f => Formulation::<R, D>::default_time_step(f))
+    }
+
+    fn project<K: Kernel<R, D>>(
+        &mut self,
+        problem: &PressureProblem<'_, R, D, K>,
+        out: ProjectionOutput<'_, R, D>,
+    ) -> Result<SolveReport, Error> {
+        each!(self, f => f.project(problem, out))
+    }
+}
