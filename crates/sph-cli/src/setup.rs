@@ -59,7 +59,15 @@ pub fn fluid_particles<R: Real, const D: usize>(
                     peak * (1.0 - d2 / (r * r))
                 }
             };
-            let density = eos.density(R::of(pressure));
+            // An incompressible fluid is at its rest density under any pressure; the
+            // equation of state's compression would be a density error the first solve
+            // has to undo (0.25 % on average in the IISPH dam break: its first solve hit
+            // the iteration limit).
+            let density = if case.formulation.is_projection() {
+                eos.rho0()
+            } else {
+                eos.density(R::of(pressure))
+            };
             x.push(vector::<R, D>(&q));
             v.push(vector::<R, D>(&vel));
             m.push(density * R::of(dx.powi(D as i32)));

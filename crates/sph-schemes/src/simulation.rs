@@ -29,12 +29,15 @@ pub struct StepStats<const D: usize> {
     pub time: f64,
     /// The step size just used.
     pub dt: f64,
-    /// `max_i |rho_i / rho0 - 1|`.
+    /// `max_i |rho_i / rho0 - 1|` (for a projection formulation, counted as
+    /// [`crate::DensityErrors`] counts it: only compression where `p_i = 0`, since a splash
+    /// has a summation density far below `rho0`).
     pub max_density_error: f64,
     /// `sum_i m_i |v_i|^2 / 2`.
     pub kinetic_energy: f64,
     /// `sum_i m_i e(rho_i)`, the equation of state's internal energy
-    /// ([`EquationOfState::internal_energy`]).
+    /// ([`EquationOfState::internal_energy`]); 0 for a projection formulation, whose
+    /// pressure is a constraint force that stores no energy.
     pub internal_energy: f64,
     /// `sum_i m_i v_i`.
     pub linear_momentum: Vector<f64, D>,
@@ -554,6 +557,15 @@ where
     /// The global quantities of the current state.
     pub fn stats(&self) -> StepStats<D> {
         let mut s = global_quantities(&self.particles, &self.eos);
+        if self.projection() {
+            s.internal_energy = 0.0;
+            s.max_density_error = crate::DensityErrors::measure(
+                self.particles.rho(),
+                self.particles.p(),
+                self.eos.rho0(),
+            )
+            .maximum;
+        }
         s.step = self.step;
         s.time = self.time.to_f64();
         s
@@ -983,14 +995,22 @@ where
         Ok(taken)
     }
 
-    /// One step of the controlled size, shortened to land on `end` when it would reach or
-    /// nearly reach it (no sliver step is left); for drivers that inspect the state between
-    /// steps. Call it while `time() < end`.
+    /// One step of the controlled size, shortened to land on `end`: when less than two
+    /// steps remain, the rest is split into two equal steps, so that no step is shorter
+    /// than half the controlled one (unless `end` itself is closer). For drivers that
+    /// inspect the state between steps. Call it while `time() < end`.
+    ///
+    /// A projection scheme's pressure scales as `1 / dt^2`: a sliver step turns the
+    /// density residual the last solve left into a velocity jump. Landing on a frame with
+    /// a 5e-6 s step after a 1.6e-3 s one multiplied the kinetic energy of the IISPH dam
+    /// break by 9 (measured, `cases/dam_break_2d_iisph.toml`).
     pub fn step_towards(&mut self, end: R) -> Result<StepStats<D>, Error> {
         let dt = self.next_dt()?;
         let remaining = end - self.time;
-        let dt = if dt >= remaining || remaining - dt < dt * R::of(1e-3) {
+        let dt = if dt >= remaining {
             remaining
+        } else if remaining < dt + dt {
+            remaining * R::of(0.5)
         } else {
             dt
         };
