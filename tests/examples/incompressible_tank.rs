@@ -3,11 +3,11 @@
 //! incompressible_tank -- ROWS`).
 
 use sph_boundaries::{BoundaryIntegral, DummyParticles, WallBox};
-use sph_core::Error;
 use sph_core::operators::ArtificialViscosity;
+use sph_core::{BoundaryModel, Error};
 use sph_kernels::QuinticSpline;
-use sph_schemes::{Iisph, IisphSolver, Pcisph, Viscosity};
-use sph_tests::{HydrostaticTankConfig, TankGeometry, run_hydrostatic_tank};
+use sph_schemes::{Formulation, Iisph, IisphSolver, Pcisph, Viscosity};
+use sph_tests::{HydrostaticReport, HydrostaticTankConfig, TankGeometry, run_hydrostatic_tank};
 
 fn dummies(tank: &TankGeometry<2>) -> Result<DummyParticles<f64, 2>, Error> {
     let walls = WallBox::new(tank.lower, tank.upper)?.layers(tank.dx, tank.support)?;
@@ -32,17 +32,41 @@ fn main() {
         .with_solver(IisphSolver::Bicgstab)
         .unwrap();
     let pcisph = Pcisph::<f64, 2>::new(viscosity);
-    for r in [
-        run_hydrostatic_tank(jacobi.clone(), QuinticSpline, dummies, &config),
-        run_hydrostatic_tank(cg.clone(), QuinticSpline, dummies, &config),
-        run_hydrostatic_tank(pcisph.clone(), QuinticSpline, dummies, &config),
-        run_hydrostatic_tank(jacobi, QuinticSpline, integral, &config),
-        run_hydrostatic_tank(cg, QuinticSpline, integral, &config),
-        run_hydrostatic_tank(pcisph, QuinticSpline, integral, &config),
-    ] {
-        match r {
-            Ok(r) => println!("{r}"),
-            Err(e) => println!("error: {e}"),
+    // ONLY=substring picks runs by label, e.g. ONLY="BiCGSTAB, boundary integral".
+    let only = std::env::var("ONLY").unwrap_or_default();
+    let runs: Vec<(&str, Run)> = vec![
+        (
+            "Jacobi, fixed ghosts",
+            tank(jacobi.clone(), dummies, config),
+        ),
+        ("BiCGSTAB, fixed ghosts", tank(cg.clone(), dummies, config)),
+        (
+            "PCISPH, fixed ghosts",
+            tank(pcisph.clone(), dummies, config),
+        ),
+        ("Jacobi, boundary integral", tank(jacobi, integral, config)),
+        ("BiCGSTAB, boundary integral", tank(cg, integral, config)),
+        ("PCISPH, boundary integral", tank(pcisph, integral, config)),
+    ];
+    for (label, run) in runs.iter().filter(|(l, _)| l.contains(only.as_str())) {
+        match run() {
+            Ok(r) => println!("{label}:\n{r}"),
+            Err(e) => println!("{label}: error: {e}"),
         }
     }
+}
+
+type Run = Box<dyn Fn() -> Result<HydrostaticReport, String>>;
+
+/// The tank run of `formulation` with the walls `boundary` builds, deferred.
+fn tank<F, B>(
+    formulation: F,
+    boundary: fn(&TankGeometry<2>) -> Result<B, Error>,
+    config: HydrostaticTankConfig,
+) -> Run
+where
+    F: Formulation<f64, 2> + Clone + 'static,
+    B: BoundaryModel<f64, 2> + 'static,
+{
+    Box::new(move || run_hydrostatic_tank(formulation.clone(), QuinticSpline, boundary, &config))
 }

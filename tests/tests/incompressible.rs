@@ -2,7 +2,7 @@
 //! tank, the two IISPH solvers against each other, a dam break, determinism across thread
 //! counts.
 
-use sph_boundaries::{DummyParticles, WallBox};
+use sph_boundaries::{BoundaryIntegral, DummyParticles, WallBox};
 use sph_core::operators::ArtificialViscosity;
 use sph_core::{EquationOfState, Kernel, Vector};
 use sph_kernels::{QuinticSpline, WendlandC2};
@@ -361,8 +361,18 @@ fn dummies<const D: usize>(
     DummyParticles::fixed(walls, tank.dx.powi(D as i32))
 }
 
+/// The tank walls as a boundary integral, two quadrature points per element of size dx.
+fn integral<const D: usize>(
+    tank: &TankGeometry<D>,
+) -> Result<BoundaryIntegral<f64, D>, sph_core::Error> {
+    let surface = WallBox::new(tank.lower, tank.upper)?.surface_quadrature(tank.dx, 2)?;
+    BoundaryIntegral::new(surface)
+}
+
 /// What the hydrostatic tank must show for an incompressible scheme.
 struct TankBounds {
+    /// The closest any particle may come to a wall, in dx.
+    wall_distance: f64,
     /// Interior L-infinity error of the kernel-smoothed, period-averaged pressure.
     smoothed_linf: f64,
     /// Interior root-mean-square error of the raw period-averaged pressure.
@@ -382,8 +392,9 @@ fn check_tank(report: &HydrostaticReport, rows: usize, eta: f64, bounds: &TankBo
         "a solve missed the average density tolerance {eta:.1e}: {report}"
     );
     assert!(
-        report.min_wall_distance > 0.25 * dx,
-        "a particle came within dx/4 of a wall: {report}"
+        report.min_wall_distance > bounds.wall_distance * dx,
+        "a particle came within {} dx of a wall: {report}",
+        bounds.wall_distance
     );
     for (what, value, bound) in [
         (
@@ -425,6 +436,7 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
         ..HydrostaticTankConfig::default()
     };
     let bounds = |smoothed_linf, raw_l2, kinetic_floor| TankBounds {
+        wall_distance: 0.25,
         smoothed_linf,
         raw_l2,
         kinetic_floor,
@@ -450,4 +462,44 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
     let bicgstab3 = iisph3.with_solver(IisphSolver::Bicgstab).unwrap();
     let report = run_hydrostatic_tank(bicgstab3, QuinticSpline, dummies, &config).unwrap();
     check_tank(&report, config.rows, eta, &bounds(0.03, 0.25, 1e-3));
+}
+
+#[test]
+fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
+    // The 2D tank of the test above (H/dx = 22) with the walls as a boundary integral:
+    // the kernel fraction 1 - gamma_i outside the fluid counts as wall at rest density.
+    // Measured 2026-12-13, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
+    //   Jacobi 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx, PCISPH 0.78 % / 4.3 % / 1.6e-3 / 0.10 dx.
+    // Weaker than fixed ghosts (E_k 100x higher, particles closer to the walls): the
+    // discrete surface sum's closure error near a plane wall (MODELS.md) leaves the first
+    // rows slightly compressed or stretched, and they keep moving. Bounds: smoothed within
+    // 2 %, raw L2 within 8 %, E_k within 3e-3, no particle within dx/20 of a wall.
+    let eta = 1e-3;
+    let config = HydrostaticTankConfig {
+        rows: 22,
+        ..HydrostaticTankConfig::default()
+    };
+    let bounds = TankBounds {
+        wall_distance: 0.05,
+        smoothed_linf: 0.02,
+        raw_l2: 0.08,
+        kinetic_floor: 3e-3,
+    };
+    let report = run_hydrostatic_tank(jacobi(), QuinticSpline, integral, &config).unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
+    let report = run_hydrostatic_tank(
+        Pcisph::<f64, 2>::new(av()),
+        QuinticSpline,
+        integral,
+        &config,
+    )
+    .unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
+    // BiCGSTAB is refused with this boundary model, with the reason, at its first solve.
+    let refused = run_hydrostatic_tank(bicgstab(), QuinticSpline, integral, &config)
+        .expect_err("BiCGSTAB with a boundary integral is refused");
+    assert!(
+        refused.contains("not supported") && refused.contains("relaxed Jacobi"),
+        "{refused}"
+    );
 }

@@ -45,6 +45,7 @@
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use sph_core::boundary::ContributorKind;
 use sph_core::operators::{Interactions, Partner};
 use sph_core::{Kernel, Real, Vector};
 
@@ -222,6 +223,18 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
         out: ProjectionOutput<'_, R, D>,
     ) -> Result<SolveReport, Error> {
         let it = &problem.interactions;
+        if self.solver == IisphSolver::Bicgstab
+            && !it.boundary.is_empty()
+            && it.boundary.kind == ContributorKind::Surface
+        {
+            return Err(Error::Unsupported {
+                what: "IISPH's BiCGSTAB solver with a boundary integral",
+                why: "solved to BiCGSTAB's tolerance, the system's near-null checkerboard mode \
+                      grows pressures of +-1e5 Pa from the first step of the hydrostatic tank, \
+                      the clamp then zeroes the pressure of half the fluid and the run blows up (measured); \
+                      use the relaxed Jacobi solver or PCISPH",
+            });
+        }
         let (n, dt) = (it.len(), problem.dt);
         let rho0 = it.eos.rho0();
         let b = &mut self.buffers;
