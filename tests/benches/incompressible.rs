@@ -108,7 +108,7 @@ where
     bench_scheme::<_, D>(c, "pcisph", Pcisph::<f64, D>::new(av), cells_per_a);
     bench_scheme::<_, D>(c, "iisph_jacobi", Iisph::<f64, D>::new(av), cells_per_a);
     let krylov = Iisph::<f64, D>::new(av)
-        .with_solver(IisphSolver::Bicgstab)
+        .with_solver(IisphSolver::bicgstab())
         .unwrap();
     bench_scheme::<_, D>(c, "iisph_bicgstab", krylov, cells_per_a);
 }

@@ -29,7 +29,7 @@ fn main() {
     let viscosity = Viscosity::Artificial(ArtificialViscosity::new(alpha, 0.0));
     let jacobi = Iisph::<f64, 2>::new(viscosity);
     let cg = Iisph::<f64, 2>::new(viscosity)
-        .with_solver(IisphSolver::Bicgstab)
+        .with_solver(IisphSolver::bicgstab())
         .unwrap();
     let pcisph = Pcisph::<f64, 2>::new(viscosity);
     // ONLY=substring picks runs by label, e.g. ONLY="BiCGSTAB, boundary integral".

@@ -24,7 +24,9 @@ fn jacobi() -> Iisph<f64, 2> {
 }
 
 fn bicgstab() -> Iisph<f64, 2> {
-    Iisph::new(av()).with_solver(IisphSolver::Bicgstab).unwrap()
+    Iisph::new(av())
+        .with_solver(IisphSolver::bicgstab())
+        .unwrap()
 }
 
 #[test]
@@ -147,15 +149,13 @@ fn incompressible_dam_breaks_run_to_t_star_3_with_bounded_density_error() {
     let eta = 1e-3;
     // WCSPH's largest step on this case is its step at rest, 0.25 h / c0 with
     // c0 = 10 sqrt(2 g H): it takes at least end / that many steps (6773 measured).
-    // The BiCGSTAB path (the same scheme, another solver, 20x the iterations) runs to
-    // t* = 1.5, past the impact on the far wall (t* about 1.35), to save suite time.
     let (g, h) = (9.81_f64, 1.2 / 20.0);
     let wcsph_steps =
         |t_star: f64| t_star * (2.0 / g).sqrt() / (0.25 * h / (10.0 * (2.0 * g * 2.0_f64).sqrt()));
     let runs = [
         ("PCISPH", 3.0, dam_break(Pcisph::<f64, 2>::new(av()), 3.0)),
         ("IISPH Jacobi", 3.0, dam_break(jacobi(), 3.0)),
-        ("IISPH BiCGSTAB", 1.5, dam_break(bicgstab(), 1.5)),
+        ("IISPH BiCGSTAB", 3.0, dam_break(bicgstab(), 3.0)),
     ];
     for (name, t_star, run) in runs {
         let run = run.unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -249,7 +249,9 @@ fn settling_column<F: Formulation<f64, 2>>(formulation: F) -> DamBreakSimulation
 #[test]
 fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
     // A column settling under gravity (a free surface, clamped particles), then one step
-    // solved both ways to a tight tolerance.
+    // solved both ways to a tight tolerance: BiCGSTAB in one pass, and in proximal steps
+    // (which converge to the same solution: 2596 iterations in 1210 active-set rounds,
+    // against 883 in 8 in one pass, measured).
     let tight = PressureTolerance {
         average: 1e-11,
         maximum: None,
@@ -271,26 +273,28 @@ fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
         (sim.particles().p().to_vec(), sim.last_solve().unwrap())
     };
     let (pa, ra) = step(IisphSolver::RelaxedJacobi { omega: 0.5 });
-    let (pb, rb) = step(IisphSolver::Bicgstab);
-    let p_max = pa.iter().fold(0.0_f64, |m, p| m.max(p.abs()));
-    let diff = pa
-        .iter()
-        .zip(&pb)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max)
-        / p_max;
-    let clamped = |p: &[f64]| p.iter().filter(|&&x| x == 0.0).count();
-    println!(
-        "Jacobi: {ra:?}\nBiCGSTAB: {rb:?}\nmax |p_J - p_B| / max p = {diff:.2e}, clamped {} / {}",
-        clamped(&pa),
-        clamped(&pb)
-    );
-    assert!(ra.converged && rb.converged, "{ra:?} {rb:?}");
-    // Both solve the same complementarity problem: the same particles clamped, the
-    // pressures equal to what a 1e-11 density tolerance leaves of the pressure (the
-    // system's conditioning turns it into about 1e-5 of max p).
-    assert_eq!(clamped(&pa), clamped(&pb));
-    assert!(diff < 1e-4, "pressures differ by {diff:.3e} of max p");
+    for proximal in [0.0, 1.0] {
+        let (pb, rb) = step(IisphSolver::Bicgstab { proximal });
+        let p_max = pa.iter().fold(0.0_f64, |m, p| m.max(p.abs()));
+        let diff = pa
+            .iter()
+            .zip(&pb)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+            / p_max;
+        let clamped = |p: &[f64]| p.iter().filter(|&&x| x == 0.0).count();
+        println!(
+            "Jacobi: {ra:?}\nBiCGSTAB: {rb:?}\nmax |p_J - p_B| / max p = {diff:.2e}, clamped {} / {}",
+            clamped(&pa),
+            clamped(&pb)
+        );
+        assert!(ra.converged && rb.converged, "{ra:?} {rb:?}");
+        // Both solve the same complementarity problem: the same particles clamped, the
+        // pressures equal to what a 1e-11 density tolerance leaves of the pressure (the
+        // system's conditioning turns it into about 1e-5 of max p).
+        assert_eq!(clamped(&pa), clamped(&pb));
+        assert!(diff < 1e-4, "pressures differ by {diff:.3e} of max p");
+    }
 }
 
 #[test]
@@ -419,16 +423,17 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
     // these schemes carries a particle-scale checkerboard: on a lattice it lies in the
     // null space of the symmetric SPH pressure gradient, so the density constraint leaves
     // it almost undetermined and it exerts no force; the kernel-smoothed pressure is the
-    // one the particles feel. Measured 2026-12-13 (averaged over the last 0.38 s), raw
+    // one the particles feel. Measured 2026-12-14 (averaged over the last 0.38 s), raw
     // interior L2 / smoothed L-inf / E_k/(M g H):
-    //   2D: Jacobi 3.6 % / 0.23 % / 9.9e-6, PCISPH 3.7 % / 0.26 % / 1.1e-5,
-    //       BiCGSTAB 9.2 % / 0.71 % / 2.1e-5;
-    //   3D: Jacobi 9.4 % / 2.2 % / 3.8e-4, PCISPH 10.0 % / 2.8 % / 3.9e-4,
-    //       BiCGSTAB 9.7 % / 2.5 % / 3.9e-4 (10 rows leave three outside the bands
+    //   2D: Jacobi 3.5 % / 0.27 % / 9.7e-6, PCISPH 3.7 % / 0.34 % / 1.0e-5,
+    //       BiCGSTAB 3.6 % / 0.27 % / 9.7e-6;
+    //   3D: Jacobi 9.4 % / 1.7 % / 3.8e-4, PCISPH 9.9 % / 1.5 % / 3.5e-4,
+    //       BiCGSTAB 10.2 % / 1.3 % / 3.8e-4 (10 rows leave three outside the bands
     //       within a support of the surface and floor: resolution-limited).
-    // Bounds: 2D smoothed within 1 %, raw L2 within 6 % (25 % for BiCGSTAB, whose
-    // converged solutions carry more of the checkerboard), E_k within 1e-4; 3D smoothed
-    // within 3 %, raw L2 within 12 % (25 %), E_k within 1e-3. The boundary issue's goal
+    // (BiCGSTAB solved in one pass instead of proximal steps, 2D: 9.2 % / 0.44 %: its
+    // converged solutions carry more of the checkerboard.)
+    // Bounds: 2D smoothed within 1 %, raw L2 within 6 %, E_k within 1e-4; 3D smoothed
+    // within 3 %, raw L2 within 12 %, E_k within 1e-3. The boundary issue's goal
     // E_k <= 1e-6 is not reached: the free-surface corners at the side walls keep moving.
     let eta = 1e-3;
     let config = HydrostaticTankConfig {
@@ -447,7 +452,7 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
         run_hydrostatic_tank(Pcisph::<f64, 2>::new(av()), QuinticSpline, dummies, &config).unwrap();
     check_tank(&report, config.rows, eta, &bounds(0.01, 0.06, 1e-4));
     let report = run_hydrostatic_tank(bicgstab(), QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.01, 0.25, 1e-4));
+    check_tank(&report, config.rows, eta, &bounds(0.01, 0.06, 1e-4));
 
     let config = HydrostaticTankConfig {
         rows: 10,
@@ -459,17 +464,19 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
     let report =
         run_hydrostatic_tank(Pcisph::<f64, 3>::new(av()), QuinticSpline, dummies, &config).unwrap();
     check_tank(&report, config.rows, eta, &bounds(0.03, 0.12, 1e-3));
-    let bicgstab3 = iisph3.with_solver(IisphSolver::Bicgstab).unwrap();
+    let bicgstab3 = iisph3.with_solver(IisphSolver::bicgstab()).unwrap();
     let report = run_hydrostatic_tank(bicgstab3, QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.03, 0.25, 1e-3));
+    check_tank(&report, config.rows, eta, &bounds(0.03, 0.12, 1e-3));
 }
 
 #[test]
 fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     // The 2D tank of the test above (H/dx = 22) with the walls as a boundary integral:
     // the kernel fraction 1 - gamma_i outside the fluid counts as wall at rest density.
-    // Measured 2026-12-13, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
-    //   Jacobi 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx, PCISPH 0.78 % / 4.3 % / 1.6e-3 / 0.10 dx.
+    // Measured 2026-12-14, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
+    //   Jacobi 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx, PCISPH 0.78 % / 4.3 % / 1.6e-3 / 0.10 dx,
+    //   BiCGSTAB 1.10 % / 6.0 % / 1.8e-3 / 0.17 dx (13.1 iterations per step; solved in one
+    //   pass instead of proximal steps it blew up at step 35, module docs of IISPH).
     // Weaker than fixed ghosts (E_k 100x higher, particles closer to the walls): the
     // discrete surface sum's closure error near a plane wall (MODELS.md) leaves the first
     // rows slightly compressed or stretched, and they keep moving. Bounds: smoothed within
@@ -495,11 +502,6 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     )
     .unwrap();
     check_tank(&report, config.rows, eta, &bounds);
-    // BiCGSTAB is refused with this boundary model, with the reason, at its first solve.
-    let refused = run_hydrostatic_tank(bicgstab(), QuinticSpline, integral, &config)
-        .expect_err("BiCGSTAB with a boundary integral is refused");
-    assert!(
-        refused.contains("not supported") && refused.contains("relaxed Jacobi"),
-        "{refused}"
-    );
+    let report = run_hydrostatic_tank(bicgstab(), QuinticSpline, integral, &config).unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
 }

@@ -98,7 +98,7 @@ impl<R: Real, const D: usize> AnyFormulation<R, D> {
                     IisphSolverSection::RelaxedJacobi { omega } => {
                         IisphSolver::RelaxedJacobi { omega }
                     }
-                    IisphSolverSection::Bicgstab => IisphSolver::Bicgstab,
+                    IisphSolverSection::Bicgstab { proximal } => IisphSolver::Bicgstab { proximal },
                 };
                 AnyFormulation::Iisph(f.with_tolerance(t)?.with_solver(solver)?)
             }

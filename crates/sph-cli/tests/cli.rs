@@ -297,6 +297,7 @@ fn malformed_cases_fail_cleanly_and_name_the_problem() {
         ("missing mesh file", "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.05\n[[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [0.5, 0.5, 0.5]\n[boundary]\nkind = \"boundary_integral\"\n[[wall]]\nkind = \"mesh\"\nfile = \"no_such_tank.obj\"\n".into(), &["no_such_tank.obj", "No such file"]),
         ("malformed mesh file", "[simulation]\ndimension = 3\nend_time = 0.1\n[fluid]\ndx = 0.05\n[[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [0.5, 0.5, 0.5]\n[boundary]\nkind = \"boundary_integral\"\n[[wall]]\nkind = \"mesh\"\nfile = \"broken.obj\"\n".into(), &["broken.obj:2:", "names no vertex"]),
         ("IISPH omega out of range", with_base("[formulation]\nkind = \"iisph\"\nsolver = { kind = \"relaxed_jacobi\", omega = 1.5 }\n"), &["formulation.solver.omega", "1.5", "(0, 1]"]),
+        ("IISPH negative proximal weight", with_base("[formulation]\nkind = \"iisph\"\nsolver = { kind = \"bicgstab\", proximal = -1.0 }\n"), &["formulation.solver.proximal", "-1", "zero or a positive"]),
         ("PCISPH relaxation out of range", with_base("[formulation]\nkind = \"pcisph\"\nrelaxation = 0.0\n"), &["formulation.relaxation", "(0, 1]"]),
         ("too few pressure iterations", with_base("[formulation]\nkind = \"pcisph\"\nmax_iterations = 1\n"), &["formulation.max_iterations", "at least 3"]),
         ("a density filter on a projection scheme", with_base("[formulation]\nkind = \"iisph\"\n[density_filter]\nkind = \"shepard\"\nevery = 20\n"), &["density_filter", "summation"]),

@@ -356,9 +356,13 @@ pub enum IisphSolverSection {
         #[serde(default = "default_omega")]
         omega: f64,
     },
-    /// The system assembled as a faer sparse matrix, solved by BiCGSTAB (needs the sph
-    /// command built with its `faer` feature).
-    Bicgstab,
+    /// The system assembled as a faer sparse matrix, solved by BiCGSTAB inside
+    /// proximal-point steps (needs the sph command built with its `faer` feature).
+    Bicgstab {
+        /// The proximal weight `eps >= 0` (default 1; 0 solves in one pass).
+        #[serde(default = "default_proximal")]
+        proximal: f64,
+    },
 }
 
 impl Default for IisphSolverSection {
@@ -371,6 +375,9 @@ impl Default for IisphSolverSection {
 
 fn default_relaxation() -> f64 {
     0.5
+}
+fn default_proximal() -> f64 {
+    1.0
 }
 fn default_omega() -> f64 {
     0.25
@@ -998,8 +1005,13 @@ impl Case {
             } => {
                 viscosity_valid(viscosity)?;
                 tolerance_valid(eta, max_iterations)?;
-                if let IisphSolverSection::RelaxedJacobi { omega } = solver {
-                    unit_interval("formulation.solver.omega", omega)?;
+                match solver {
+                    IisphSolverSection::RelaxedJacobi { omega } => {
+                        unit_interval("formulation.solver.omega", omega)?;
+                    }
+                    IisphSolverSection::Bicgstab { proximal } => {
+                        non_negative(&invalid, "formulation.solver.proximal", proximal)?;
+                    }
                 }
             }
         }

@@ -49,14 +49,6 @@ pub enum Error {
         /// What is allowed.
         expected: &'static str,
     },
-    /// A composition the library refuses because it is known not to work.
-    #[error("{what} is not supported: {why}")]
-    Unsupported {
-        /// The composition.
-        what: &'static str,
-        /// What goes wrong, and what to use instead.
-        why: &'static str,
-    },
     /// The run blew up: the state after `step` steps at simulated `time` is not usable.
     #[error("blow-up at step {step}, time {time}, particle {particle}: {cause}")]
     BlowUp {

@@ -1,7 +1,8 @@
 //! The faer path of IISPH ([`crate::IisphSolver::Bicgstab`]): the pressure-gradient
 //! matrix and the wall term assembled as sparse row matrices, the system `M = dt^2 G^T W (G + E)` applied
-//! without forming it, BiCGSTAB inside a primal-dual active set for the clamp; the
-//! equations are in `iisph_ihmsen2014.rs`. Built with the crate's `faer` feature.
+//! without forming it, BiCGSTAB inside a primal-dual active set for the clamp, inside
+//! proximal-point steps; the equations are in `iisph_ihmsen2014.rs`. Built with the
+//! crate's `faer` feature.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::{temp_mat_scratch, temp_mat_zeroed};
@@ -31,7 +32,8 @@ struct WallTerm {
     c_transpose: SparseRowMat<usize, f64>,
 }
 
-/// `M = dt^2 G^T diag(w) (G + E)` restricted to the free particles, as a faer operator.
+/// `M + eps diag(M)` with `M = dt^2 G^T diag(w) (G + E)`, restricted to the free
+/// particles, as a faer operator.
 #[derive(Debug)]
 struct ReducedSystem<'a> {
     g: &'a SparseRowMat<usize, f64>,
@@ -40,6 +42,10 @@ struct ReducedSystem<'a> {
     w: &'a [f64],
     free: &'a [bool],
     dt2: f64,
+    /// `M_ii`.
+    diag: &'a [f64],
+    /// `eps`, the weight of the proximal term (0 for `M` itself).
+    proximal: f64,
 }
 
 impl ReducedSystem<'_> {
@@ -109,7 +115,9 @@ impl ReducedSystem<'_> {
         );
         for c in 0..rhs.ncols() {
             for i in 0..n {
-                if !self.free[i] {
+                if self.free[i] {
+                    out[(i, c)] += self.proximal * self.diag[i] * masked[(i, c)];
+                } else {
                     out[(i, c)] = 0.0;
                 }
             }
@@ -255,11 +263,14 @@ fn assemble_gradient<R: Real, const D: usize, K: Kernel<R, D>>(
     (g, WallTerm { b, c_transpose })
 }
 
+/// Solves the step's system with BiCGSTAB (proximal weight `proximal`, see
+/// [`crate::IisphSolver::Bicgstab`]), from the warm start in `b.p`.
 pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
     b: &mut IisphBuffers<R, D>,
     dt: R,
     tolerance: &PressureTolerance<R>,
+    proximal: f64,
 ) -> SolveReport {
     let n = it.len();
     let rho0 = it.eos.rho0();
@@ -288,6 +299,8 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     let sigma_min = sigma.iter().fold(f64::INFINITY, |m, s| m.min(*s));
     let abs_tolerance =
         0.1 * tolerance.average.to_f64() * rho0.to_f64() * sigma_min * (n as f64).sqrt();
+    // (r - M p)_i / (sigma_i rho0) = rho_pred,i / rho0 - 1.
+    let error_scale: Vec<f64> = sigma.iter().map(|s| 1.0 / (s * rho0.to_f64())).collect();
     let problem = ClampedSystem {
         g: &g,
         wall: &wall,
@@ -297,6 +310,9 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
         dt2: (dt * dt).to_f64(),
         abs_tolerance,
         max_iterations: tolerance.max_iterations,
+        proximal,
+        error_scale: &error_scale,
+        average_error: tolerance.average.to_f64(),
     };
     let mut p: Vec<f64> = b.p.iter().map(|p| p.to_f64()).collect();
     let mut report = problem.solve(&mut p);
@@ -321,44 +337,121 @@ struct ClampedSystem<'a> {
     diag: &'a [f64],
     r: &'a [f64],
     dt2: f64,
+    /// BiCGSTAB's residual norm.
     abs_tolerance: f64,
+    /// The BiCGSTAB iterations of the whole solve.
     max_iterations: u32,
+    /// `eps` of the proximal steps; 0 solves `M p = r` in one pass.
+    proximal: f64,
+    /// `1 / (sigma_i rho0)`: turns a residual into a density error.
+    error_scale: &'a [f64],
+    /// `eta`: the proximal steps stop at this average density error.
+    average_error: f64,
 }
 
 impl ClampedSystem<'_> {
-    /// Solves from the warm start `p` (overwritten with the clamped solution) by BiCGSTAB
-    /// inside a primal-dual active set; the report's errors are left for the caller.
+    /// Solves from the warm start `p` (overwritten with the clamped solution); the
+    /// report's errors are left for the caller.
+    ///
+    /// With `eps > 0`, proximal-point steps (Rockafellar 1976): step `k` solves the
+    /// complementarity problem of `(M + eps diag M) p_k = r + eps diag(M) p_{k-1}`, until
+    /// the average density error of `p_k` on `M` itself is at most `eta`. Each step damps
+    /// the error in an eigendirection of `M` with eigenvalue `lambda` (in units of
+    /// `diag M`) by `eps / (eps + lambda)`: the smooth, stiff part of the pressure is
+    /// solved in a step or two, the near-null checkerboard modes hardly move.
     fn solve(&self, p_out: &mut [f64]) -> SolveReport {
         let (n, diag, r) = (self.diag.len(), self.diag, self.r);
         let scale = diag.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
-        let abs_tolerance = self.abs_tolerance;
         let mut p = Col::<f64>::from_fn(n, |i| p_out[i]);
         let mut free: Vec<bool> = (0..n).map(|i| diag[i] > scale * 1e-9).collect();
         let mut report = SolveReport::default();
+        let all = vec![true; n];
+        let unshifted = ReducedSystem {
+            g: self.g,
+            wall: self.wall,
+            w: self.w,
+            free: &all,
+            dt2: self.dt2,
+            diag,
+            proximal: 0.0,
+        };
+        let mut buffer = MemBuffer::new(unshifted.scratch(1));
+        let mut mp = Mat::<f64>::zeros(n, 1);
+        loop {
+            let rhs: Vec<f64> = (0..n)
+                .map(|i| r[i] + self.proximal * diag[i] * p[i])
+                .collect();
+            self.active_set(&rhs, &mut p, &mut free, &mut report);
+            if self.proximal == 0.0 || report.iterations >= self.max_iterations {
+                break;
+            }
+            unshifted.apply_to(mp.as_mut(), p.as_mat(), MemStack::new(&mut buffer));
+            // The measure of `DensityErrors`: compression only where p = 0.
+            let sum: f64 = (0..n)
+                .map(|i| {
+                    let e = (r[i] - mp[(i, 0)]) * self.error_scale[i];
+                    if free[i] { e.abs() } else { e.max(0.0) }
+                })
+                .sum();
+            if sum <= self.average_error * n as f64 {
+                break;
+            }
+        }
+        for i in 0..n {
+            p_out[i] = if free[i] { p[i].max(0.0) } else { 0.0 };
+        }
+        report
+    }
+
+    /// The complementarity problem `(M + eps diag M) p = rhs`, `p >= 0`, by BiCGSTAB
+    /// (Jacobi preconditioner) inside a primal-dual active set, from `p` and the set
+    /// `free`, both updated.
+    fn active_set(
+        &self,
+        rhs: &[f64],
+        p: &mut Col<f64>,
+        free: &mut Vec<bool>,
+        report: &mut SolveReport,
+    ) {
+        let (n, diag) = (self.diag.len(), self.diag);
+        let scale = diag.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+        let abs_tolerance = self.abs_tolerance;
         let max_rounds = 64;
         let mut readmit = true;
+        let mut rounds = 0;
+        let mut mp = Mat::<f64>::zeros(n, 1);
         loop {
+            rounds += 1;
             report.rounds += 1;
             let system = ReducedSystem {
                 g: self.g,
                 wall: self.wall,
                 w: self.w,
-                free: &free,
+                free,
                 dt2: self.dt2,
+                diag,
+                proximal: self.proximal,
             };
-            let rhs = Col::<f64>::from_fn(n, |i| if free[i] { r[i] } else { 0.0 });
-            let precond = Col::<f64>::from_fn(n, |i| if free[i] { 1.0 / diag[i] } else { 0.0 })
-                .into_diagonal();
+            let masked = Col::<f64>::from_fn(n, |i| if free[i] { rhs[i] } else { 0.0 });
+            let precond = Col::<f64>::from_fn(n, |i| {
+                if free[i] {
+                    1.0 / ((1.0 + self.proximal) * diag[i])
+                } else {
+                    0.0
+                }
+            })
+            .into_diagonal();
             for i in 0..n {
                 if !free[i] {
                     p[i] = 0.0;
                 }
             }
+            let budget = self.max_iterations.saturating_sub(report.iterations).max(1);
             let params = BicgParams {
                 initial_guess: InitialGuessStatus::MaybeNonZero,
                 abs_tolerance,
                 rel_tolerance: 0.0,
-                max_iters: self.max_iterations as usize,
+                max_iters: budget as usize,
                 ..BicgParams::default()
             };
             let identity = faer::matrix_free::IdentityPrecond { dim: n };
@@ -369,7 +462,7 @@ impl ClampedSystem<'_> {
                 &precond,
                 identity,
                 &system,
-                rhs.as_mat(),
+                masked.as_mat(),
                 params,
                 |_| {},
                 Par::Seq,
@@ -377,42 +470,43 @@ impl ClampedSystem<'_> {
             );
             report.iterations += match result {
                 Ok(info) => info.iter_count as u32,
-                Err(_) => self.max_iterations,
+                Err(_) => budget,
             };
-            // w = M p - r over all particles: negative where a clamped particle is
-            // compressed.
+            // w = (M + eps diag M) p - rhs over all particles: negative where a clamped
+            // particle is compressed.
             let all = vec![true; n];
             let full = ReducedSystem {
                 free: &all,
                 ..system
             };
-            let mut mp = Mat::<f64>::zeros(n, 1);
             full.apply_to(mp.as_mut(), p.as_mat(), MemStack::new(&mut buffer));
             // Readmission needs a compression beyond the solve's own residual per
             // particle, or round-off in the residual makes the set cycle.
             let slack = abs_tolerance / (n.max(1) as f64).sqrt();
-            let mut next = vec![false; n];
-            for i in 0..n {
-                let admissible = diag[i] > scale * 1e-9;
-                next[i] = admissible
-                    && if free[i] {
-                        p[i] > 0.0
-                    } else {
-                        readmit && mp[(i, 0)] - r[i] < -slack
-                    };
-            }
-            let settled = next == free;
+            let next: Vec<bool> = (0..n)
+                .map(|i| {
+                    let admissible = diag[i] > scale * 1e-9;
+                    admissible
+                        && if free[i] {
+                            p[i] > 0.0
+                        } else {
+                            readmit && mp[(i, 0)] - rhs[i] < -slack
+                        }
+                })
+                .collect();
+            let settled = next == *free;
             // Readmitting as well as dropping can cycle; after a few rounds the set only
             // shrinks, which terminates.
-            readmit = report.rounds < 16;
-            free = next;
-            if settled || report.rounds >= max_rounds {
+            readmit = rounds < 16;
+            *free = next;
+            if settled || rounds >= max_rounds || report.iterations >= self.max_iterations {
                 break;
             }
         }
         for i in 0..n {
-            p_out[i] = if free[i] { p[i].max(0.0) } else { 0.0 };
+            if !free[i] {
+                p[i] = 0.0;
+            }
         }
-        report
     }
 }

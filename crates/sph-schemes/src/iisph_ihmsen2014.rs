@@ -40,12 +40,32 @@
 //!   solution compresses beyond the residual (`rho_pred > rho0`), until the set repeats;
 //!   after 16 rounds particles are only dropped, so it terminates.
 //!
+//!   `M` is nearly singular. The symmetric SPH gradient of a pressure that alternates
+//!   between neighbours (a checkerboard, or rows alternating in one direction) vanishes
+//!   on a lattice, so `G^T G` is the wide-stencil Laplacian with its odd-even null
+//!   space. In the first step of the 2D hydrostatic tank (`H/dx = 22`, 1078 particles) the
+//!   eigenvalues of `M` run from 1.5e-13 to 6.2e-7, and the unclamped solution of that step
+//!   has pressures of +-1.2e5 Pa (fixed ghosts) and +-8.7e4 Pa (boundary integral), where
+//!   the hydrostatic pressure is at most 900 Pa (dense eigen-analysis of the assembled
+//!   operator). The Jacobi loop never builds those modes: it stops at `eta` long before
+//!   they converge. Solved to the tolerance, BiCGSTAB puts the density residual's
+//!   checkerboard component into such pressures. With fixed ghosts this left a raw
+//!   pressure error of 9.2 % and 177 iterations per step. With the boundary integral the
+//!   clamp then zeroed the pressure of half the fluid and the run blew up at step 35. So
+//!   the solve is wrapped in proximal-point steps (Rockafellar 1976) with weight `eps`
+//!   ([`IisphSolver::Bicgstab`]'s `proximal`, default 1): step `k` solves the clamped
+//!   system `(M + eps diag M) p_k = r + eps diag(M) p_{k-1}`, and the steps stop when the
+//!   average density error on `M` itself is at most `eta`, the Jacobi loop's stopping
+//!   rule. A step damps the error in an eigendirection of eigenvalue `lambda` (in units of
+//!   `diag M`) by `eps / (eps + lambda)`: an implicit relaxation, whose near-null modes
+//!   hardly move in the few steps the rule takes. The steps converge to the
+//!   complementarity solution (Rockafellar 1976); `proximal = 0` solves it in one pass.
+//!
 //! Both solve the same complementarity problem; a step solved either way gives the same
 //! pressures to the solver tolerance (tested).
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use sph_core::boundary::ContributorKind;
 use sph_core::operators::{Interactions, Partner};
 use sph_core::{Kernel, Real, Vector};
 
@@ -67,9 +87,33 @@ pub enum IisphSolver {
         omega: f64,
     },
     /// The system assembled as a faer sparse matrix and solved by preconditioned BiCGSTAB
-    /// (Jacobi preconditioner) inside a primal-dual active set for the clamp (needs the
-    /// crate's `faer` feature, on by default).
-    Bicgstab,
+    /// (Jacobi preconditioner) inside a primal-dual active set for the clamp, inside
+    /// proximal-point steps of weight `proximal` (see the module docs; needs the crate's
+    /// `faer` feature, on by default).
+    Bicgstab {
+        /// `eps >= 0` of the proximal steps `(M + eps diag M) p_k = r + eps diag(M)
+        /// p_{k-1}`; 0 solves the system in one pass, to BiCGSTAB's tolerance.
+        #[serde(default = "IisphSolver::default_proximal")]
+        proximal: f64,
+    },
+}
+
+impl IisphSolver {
+    /// BiCGSTAB with the default proximal weight, [`IisphSolver::default_proximal`].
+    pub fn bicgstab() -> Self {
+        IisphSolver::Bicgstab {
+            proximal: Self::default_proximal(),
+        }
+    }
+
+    /// 1: in the 2D hydrostatic tank (`H/dx = 22`, fixed ghosts) the weights 0.1, 0.5, 1,
+    /// 2 and 4 gave kernel-smoothed pressure errors of 3.5, 0.37, 0.27, 0.25 and 0.26 %
+    /// and 27, 15, 14, 16 and 25 BiCGSTAB iterations per step; with the boundary integral
+    /// 3.7, 2.5, 1.1, 1.9 and 1.5 % (measured). Small weights let the checkerboard back
+    /// in; large ones take more steps.
+    pub fn default_proximal() -> f64 {
+        1.0
+    }
 }
 
 impl Default for IisphSolver {
@@ -157,8 +201,15 @@ impl<R: Real, const D: usize> Iisph<R, D> {
                 expected: "in (0, 1]",
             });
         }
-        #[cfg(not(feature = "faer"))]
-        if solver == IisphSolver::Bicgstab {
+        if let IisphSolver::Bicgstab { proximal } = solver {
+            if !(proximal.is_finite() && proximal >= 0.0) {
+                return Err(Error::Parameter {
+                    name: "proximal",
+                    value: proximal,
+                    expected: "finite and at least 0",
+                });
+            }
+            #[cfg(not(feature = "faer"))]
             return Err(without_faer());
         }
         self.solver = solver;
@@ -197,7 +248,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
     fn name(&self) -> &'static str {
         match self.solver {
             IisphSolver::RelaxedJacobi { .. } => "IISPH (relaxed Jacobi)",
-            IisphSolver::Bicgstab => "IISPH (faer BiCGSTAB)",
+            IisphSolver::Bicgstab { .. } => "IISPH (faer BiCGSTAB)",
         }
     }
 
@@ -223,18 +274,6 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
         out: ProjectionOutput<'_, R, D>,
     ) -> Result<SolveReport, Error> {
         let it = &problem.interactions;
-        if self.solver == IisphSolver::Bicgstab
-            && !it.boundary.is_empty()
-            && it.boundary.kind == ContributorKind::Surface
-        {
-            return Err(Error::Unsupported {
-                what: "IISPH's BiCGSTAB solver with a boundary integral",
-                why: "solved to BiCGSTAB's tolerance, the system's near-null checkerboard mode \
-                      grows pressures of +-1e5 Pa from the first step of the hydrostatic tank, \
-                      the clamp then zeroes the pressure of half the fluid and the run blows up (measured); \
-                      use the relaxed Jacobi solver or PCISPH",
-            });
-        }
         let (n, dt) = (it.len(), problem.dt);
         let rho0 = it.eos.rho0();
         let b = &mut self.buffers;
@@ -278,9 +317,11 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
                 relaxed_jacobi(it, b, R::of(omega), dt, &self.tolerance)
             }
             #[cfg(feature = "faer")]
-            IisphSolver::Bicgstab => crate::iisph_faer::krylov_solve(it, b, dt, &self.tolerance),
+            IisphSolver::Bicgstab { proximal } => {
+                crate::iisph_faer::krylov_solve(it, b, dt, &self.tolerance, proximal)
+            }
             #[cfg(not(feature = "faer"))]
-            IisphSolver::Bicgstab => return Err(without_faer()),
+            IisphSolver::Bicgstab { .. } => return Err(without_faer()),
         };
         out.pressure.copy_from_slice(&b.p);
         out.density.copy_from_slice(&b.rho_pred);
