@@ -201,15 +201,17 @@ impl<R: Real, const D: usize> Iisph<R, D> {
                 expected: "in (0, 1]",
             });
         }
-        if let IisphSolver::Bicgstab { proximal } = solver {
-            if !(proximal.is_finite() && proximal >= 0.0) {
-                return Err(Error::Parameter {
-                    name: "proximal",
-                    value: proximal,
-                    expected: "finite and at least 0",
-                });
-            }
-            #[cfg(not(feature = "faer"))]
+        if let IisphSolver::Bicgstab { proximal } = solver
+            && !(proximal.is_finite() && proximal >= 0.0)
+        {
+            return Err(Error::Parameter {
+                name: "proximal",
+                value: proximal,
+                expected: "finite and at least 0",
+            });
+        }
+        #[cfg(not(feature = "faer"))]
+        if matches!(solver, IisphSolver::Bicgstab { .. }) {
             return Err(without_faer());
         }
         self.solver = solver;
@@ -441,5 +443,34 @@ fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
                 (*p + omega * (rho0 - rho_pred[i]) / a_ii[i]).max(R::zero())
             };
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solver_parameters_out_of_range_are_errors() {
+        let iisph = || Iisph::<f64, 2>::new(Viscosity::None);
+        for bad in [
+            IisphSolver::RelaxedJacobi { omega: 0.0 },
+            IisphSolver::RelaxedJacobi { omega: 1.5 },
+            IisphSolver::Bicgstab { proximal: -1.0 },
+            IisphSolver::Bicgstab { proximal: f64::NAN },
+        ] {
+            assert!(
+                matches!(iisph().with_solver(bad), Err(Error::Parameter { .. })),
+                "{bad:?} accepted"
+            );
+        }
+        let chosen = iisph().with_solver(IisphSolver::bicgstab());
+        #[cfg(feature = "faer")]
+        assert_eq!(
+            chosen.unwrap().solver(),
+            IisphSolver::Bicgstab { proximal: 1.0 }
+        );
+        #[cfg(not(feature = "faer"))]
+        assert!(chosen.is_err());
     }
 }
