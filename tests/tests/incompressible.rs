@@ -504,4 +504,25 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     check_tank(&report, config.rows, eta, &bounds);
     let report = run_hydrostatic_tank(bicgstab(), QuinticSpline, integral, &config).unwrap();
     check_tank(&report, config.rows, eta, &bounds);
+
+    let config = HydrostaticTankConfig {
+        rows: 10,
+        ..HydrostaticTankConfig::default()
+    };
+    let bounds = TankBounds {
+        wall_distance: 0.05,
+        smoothed_linf: 1.0,
+        raw_l2: 1.0,
+        kinetic_floor: 1.0,
+    };
+    let iisph3 = Iisph::<f64, 3>::new(av());
+    let report = run_hydrostatic_tank(iisph3.clone(), QuinticSpline, integral, &config).unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
+    let report =
+        run_hydrostatic_tank(Pcisph::<f64, 3>::new(av()), QuinticSpline, integral, &config)
+            .unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
+    let bicgstab3 = iisph3.with_solver(IisphSolver::bicgstab()).unwrap();
+    let report = run_hydrostatic_tank(bicgstab3, QuinticSpline, integral, &config).unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
 }
