@@ -343,7 +343,7 @@ struct ClampedSystem<'a> {
     max_iterations: u32,
     /// `eps` of the proximal steps; 0 solves `M p = r` in one pass.
     proximal: f64,
-    /// `1 / (sigma_i rho0)`: turns a residual into a density error.
+    /// `1 / (sigma_i rho0)`: turns a residual `(r - M p)_i` into `rho_pred,i / rho0 - 1`.
     error_scale: &'a [f64],
     /// `eta`: the proximal steps stop at this average density error.
     average_error: f64,
@@ -386,14 +386,13 @@ impl ClampedSystem<'_> {
                 break;
             }
             unshifted.apply_to(mp.as_mut(), p.as_mat(), MemStack::new(&mut buffer));
-            // The measure of `DensityErrors`: compression only where p = 0.
-            let sum: f64 = (0..n)
-                .map(|i| {
-                    let e = (r[i] - mp[(i, 0)]) * self.error_scale[i];
-                    if free[i] { e.abs() } else { e.max(0.0) }
-                })
-                .sum();
-            if sum <= self.average_error * n as f64 {
+            let density: Vec<f64> = (0..n)
+                .map(|i| 1.0 + (r[i] - mp[(i, 0)]) * self.error_scale[i])
+                .collect();
+            let pressure: Vec<f64> = (0..n)
+                .map(|i| if free[i] { p[i].max(0.0) } else { 0.0 })
+                .collect();
+            if DensityErrors::measure(&density, &pressure, 1.0).average <= self.average_error {
                 break;
             }
         }
