@@ -282,9 +282,10 @@ fn gauss_legendre(order: usize) -> Result<&'static [(f64, f64)], Error> {
         2 => Ok(&G2),
         3 => Ok(&G3),
         4 => Ok(&G4),
-        _ => Err(Error::InvalidParameter {
-            name: "Gauss-Legendre order (1 to 4)",
+        _ => Err(Error::ParameterOutOfRange {
+            name: "Gauss-Legendre order",
             value: order as f64,
+            expected: "1, 2, 3 or 4",
         }),
     }
 }
@@ -310,9 +311,10 @@ impl<R: Real, const D: usize> WallBox<R, D> {
         check_positive("wall element length", element.to_f64())?;
         let rule = gauss_legendre(order)?;
         if D == 3 && order != 3 {
-            return Err(Error::InvalidParameter {
-                name: "triangle quadrature order (3 in 3D)",
+            return Err(Error::ParameterOutOfRange {
+                name: "quadrature order on 3D walls",
                 value: order as f64,
+                expected: "3 (the 3-point triangle rule of Strang & Fix)",
             });
         }
         let mut out = SurfaceQuadrature::default();
@@ -684,4 +686,24 @@ fn cross<R: Real>(u: &Vector<R, 3>, v: &Vector<R, 3>) -> Vector<R, 3> {
         u[2] * v[0] - u[0] * v[2],
         u[0] * v[1] - u[1] * v[0],
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quadrature_orders_out_of_range_are_errors_that_name_the_allowed_values() {
+        let cube = WallBox::new(Vector::<f64, 3>::zeros(), Vector::<f64, 3>::repeat(1.0)).unwrap();
+        let message = cube.surface_quadrature(0.1, 2).unwrap_err().to_string();
+        assert_eq!(
+            message,
+            "quadrature order on 3D walls must be 3 (the 3-point triangle rule of Strang & Fix), got 2"
+        );
+        let square =
+            WallBox::new(Vector::<f64, 2>::zeros(), Vector::<f64, 2>::repeat(1.0)).unwrap();
+        let message = square.surface_quadrature(0.1, 5).unwrap_err().to_string();
+        assert_eq!(message, "Gauss-Legendre order must be 1, 2, 3 or 4, got 5");
+        assert!(square.surface_quadrature(0.1, 4).is_ok());
+    }
 }

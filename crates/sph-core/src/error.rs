@@ -92,6 +92,16 @@ pub enum Error {
         /// The value found.
         value: f64,
     },
+    /// A parameter outside the values allowed, which are named.
+    #[error("{name} must be {expected}, got {value}")]
+    ParameterOutOfRange {
+        /// The parameter's name.
+        name: &'static str,
+        /// The value found.
+        value: f64,
+        /// The values allowed.
+        expected: &'static str,
+    },
     /// A domain whose bounds are not finite or not increasing along an axis.
     #[error(
         "domain axis {axis}: lower bound {lower} must be finite and below the upper bound {upper}"
