@@ -58,8 +58,12 @@
 //!   average density error on `M` itself is at most `eta`, the Jacobi loop's stopping
 //!   rule. A step damps the error in an eigendirection of eigenvalue `lambda` (in units of
 //!   `diag M`) by `eps / (eps + lambda)`: an implicit relaxation, whose near-null modes
-//!   hardly move in the few steps the rule takes. The steps converge to the
-//!   complementarity solution (Rockafellar 1976); `proximal = 0` solves it in one pass.
+//!   hardly move in the few steps the rule takes. Rockafellar's convergence proof needs a
+//!   monotone `M`; this one's symmetric part is slightly indefinite (the wall term: the
+//!   diagonally scaled eigenvalues reach -0.07 in the tank above), so convergence to the
+//!   complementarity solution is checked numerically instead (tested: run to a 1e-11
+//!   tolerance the steps reach the Jacobi loop's pressures to 2e-9 of the largest).
+//!   `proximal = 0` solves it in one pass.
 //!
 //! Both solve the same complementarity problem; a step solved either way gives the same
 //! pressures to the solver tolerance (tested).
