@@ -425,7 +425,7 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
     // these schemes carries a particle-scale checkerboard: on a lattice it lies in the
     // null space of the symmetric SPH pressure gradient, so the density constraint leaves
     // it almost undetermined and it exerts no force; the kernel-smoothed pressure is the
-    // one the particles feel. Measured 2026-12-14 (averaged over the last 0.38 s), raw
+    // one the particles feel. Measured 2026-12-13 (averaged over the last 0.38 s), raw
     // interior L2 / smoothed L-inf / E_k/(M g H):
     //   2D: Jacobi 3.5 % / 0.27 % / 9.7e-6, PCISPH 3.7 % / 0.34 % / 1.0e-5,
     //       BiCGSTAB 3.6 % / 0.27 % / 9.7e-6;
@@ -475,7 +475,7 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
 fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     // The 2D tank of the test above (H/dx = 22) with the walls as a boundary integral:
     // the kernel fraction 1 - gamma_i outside the fluid counts as wall at rest density.
-    // Measured 2026-12-14, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
+    // Measured 2026-12-13, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
     //   Jacobi 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx, PCISPH 0.78 % / 4.3 % / 1.6e-3 / 0.10 dx,
     //   BiCGSTAB 1.10 % / 6.0 % / 1.8e-3 / 0.17 dx (13.1 iterations per step; solved in one
     //   pass instead of proximal steps it blew up at step 35, module docs of IISPH).
@@ -485,7 +485,7 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     // 2 %, raw L2 within 8 %, E_k within 3e-3, no particle within dx/20 of a wall.
     // Not covered: the 3D tank (H/dx = 10 and 14) with the boundary integral blows up in
     // all three projection solvers at steps 19-26, at the corner particle, during the
-    // gravity ramp, while WCSPH runs it (measured 2026-12-14; an open defect).
+    // gravity ramp, while WCSPH runs it (measured 2026-12-13; an open defect).
     let eta = 1e-3;
     let config = HydrostaticTankConfig {
         rows: 22,
