@@ -474,15 +474,15 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
 #[test]
 fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     // The 2D tank of the test above (H/dx = 22) with the walls as a boundary integral:
-    // the kernel fraction 1 - gamma_i outside the fluid counts as wall at rest density.
-    // Measured 2026-12-13, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
-    //   Jacobi 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx, PCISPH 0.78 % / 4.3 % / 1.6e-3 / 0.10 dx,
-    //   BiCGSTAB 1.10 % / 6.0 % / 1.8e-3 / 0.17 dx (13.1 iterations per step; solved in one
-    //   pass instead of proximal steps it blew up at step 35, module docs of IISPH).
-    // Weaker than fixed ghosts (E_k 100x higher, particles closer to the walls): the
-    // discrete surface sum's closure error near a plane wall (MODELS.md) leaves the first
-    // rows slightly compressed or stretched, and they keep moving. Bounds: smoothed within
-    // 2 %, raw L2 within 8 %, E_k within 3e-3, no particle within dx/20 of a wall.
+    // the kernel fraction 1 - gamma_i outside the fluid counts as wall at rest density,
+    // and the pressure acceleration is divided by gamma_i. Measured 2026-12-13, smoothed
+    // L-inf / raw L2 / E_k/(M g H) / closest approach:
+    //   Jacobi 0.37 % / 6.2 % / 3.2e-5 / 0.24 dx, PCISPH 0.37 % / 4.9 % / 1.7e-5 / 0.19 dx,
+    //   BiCGSTAB 0.51 % / 6.2 % / 3.6e-5 / 0.24 dx (14.4 iterations per step; solved in
+    //   one pass instead of proximal steps it blew up at step 35, module docs of IISPH).
+    // (Without the division by gamma_i: 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx for Jacobi.)
+    // Bounds: smoothed within 1 % and E_k within 1e-4, as with fixed ghosts; raw L2
+    // within 8 %; no particle within 0.15 dx of a wall.
     // Not covered: the 3D tank (H/dx = 10 and 14) with the boundary integral blows up in
     // all three projection solvers at steps 19-26, at the corner particle, during the
     // gravity ramp, while WCSPH runs it (measured 2026-12-13; an open defect).
@@ -492,10 +492,10 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
         ..HydrostaticTankConfig::default()
     };
     let bounds = TankBounds {
-        wall_distance: 0.05,
-        smoothed_linf: 0.02,
+        wall_distance: 0.15,
+        smoothed_linf: 0.01,
         raw_l2: 0.08,
-        kinetic_floor: 3e-3,
+        kinetic_floor: 1e-4,
     };
     let report = run_hydrostatic_tank(jacobi(), QuinticSpline, integral, &config).unwrap();
     check_tank(&report, config.rows, eta, &bounds);

@@ -282,7 +282,9 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     let rho_source: Vec<R> = (0..n)
         .map(|i| b.rho_adv[i] + density_change(it, i, &b.a_p, rho0, dt))
         .collect();
-    let w: Vec<f64> = (0..n * D).map(|k| it.fluid.m[k / D].to_f64()).collect();
+    let w: Vec<f64> = (0..n * D)
+        .map(|k| (it.fluid.m[k / D] / it.gamma(k / D)).to_f64())
+        .collect();
     // sigma_i = m_i / rho_i^2; M_ii = -sigma_i a_ii; r = sigma (rho_adv - rho0).
     let sigma: Vec<f64> = (0..n)
         .map(|i| (it.fluid.m[i] / (b.rho[i] * b.rho[i])).to_f64())

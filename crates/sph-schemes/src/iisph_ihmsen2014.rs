@@ -6,10 +6,10 @@
 //! acceleration `a_p` of [`crate::projection`],
 //!
 //! ```text
-//! rho_adv,i = rho_i + dt / gamma_i sum_j Psi_j (v_adv,i - v_adv,j) . grad W_ij
-//! rho_adv,i + dt^2 / gamma_i sum_j Psi_j (a_p,i - a_p,j) . grad W_ij = rho0     (A p = rho0 - rho_adv)
+//! rho_adv,i = rho_i + dt sum_j Psi_j (v_adv,i - v_adv,j) . grad W_ij
+//! rho_adv,i + dt^2 sum_j Psi_j (a_p,i - a_p,j) . grad W_ij = rho0     (A p = rho0 - rho_adv)
 //! d_ii = -dt / gamma_i sum_j Psi_j / rho_i^2 grad W_ij,   d_ji = dt / gamma_j m_i / rho_i^2 grad W_ij
-//! a_ii = dt / gamma_i [ sum_j m_j (d_ii - d_ji) . grad W_ij + sum_b Psi_b d_ii . grad W_ib ]
+//! a_ii = dt [ sum_j m_j (d_ii - d_ji) . grad W_ij + sum_b Psi_b d_ii . grad W_ib ]
 //! ```
 //!
 //! (`Psi_j = m_j` for fluid partners, `rho0 V_b` for boundary contributors; the paper's
@@ -22,7 +22,7 @@
 //!   `sum_j d_ij p_j` form evaluated without storing `d_ij`; stopped when the average density
 //!   error is below `eta`.
 //! - [`IisphSolver::Bicgstab`], the same system assembled with `faer`. With
-//!   `sigma_i = gamma_i m_i / rho_i^2`, `M = -sigma A = dt^2 G^T diag(m/gamma) (G + E)`,
+//!   `sigma_i = m_i / rho_i^2`, `M = -sigma A = dt^2 G^T diag(m/gamma) (G + E)`,
 //!   where `G` (`D N x N`, row block `i`: `m_j / rho_j^2 grad W_ij` in column `j`,
 //!   `sum_j Psi_j / rho_i^2 grad W_ij` in column `i`) is the pressure gradient with the
 //!   single-term wall, whose transpose is the weighted divergence (the skew-adjointness of
@@ -395,13 +395,13 @@ fn diagonal<R: Real, const D: usize, K: Kernel<R, D>>(
         };
         d_ii -= pair.grad_w * coefficient;
     });
-    d_ii *= dt;
+    d_ii *= dt / it.gamma(i);
     let m_i = it.fluid.m[i];
     let mut s = R::zero();
     it.for_each_pair(i, |pair| {
         let psi = partner_mass(pair, rho0);
         let d_ji = match pair.partner {
-            Partner::Fluid(_) => pair.grad_w * (dt * m_i * inv_rho2),
+            Partner::Fluid(j) => pair.grad_w * (dt * m_i * inv_rho2 / it.gamma(j as usize)),
             Partner::Boundary(_) => Vector::<R, D>::zeros(),
         };
         s += psi * (d_ii - d_ji).dot(&pair.grad_w);

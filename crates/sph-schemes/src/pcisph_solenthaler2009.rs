@@ -4,9 +4,9 @@
 //! From the non-pressure acceleration `a_np` and `p = 0`, iterate
 //!
 //! ```text
-//! a_p,i  = -1/gamma_i [ sum_j m_j (p_i + p_j) / rho0^2 grad W_ij + sum_b Psi_b p_i / rho0^2 grad W_ib ]
+//! a_p,i  = -1/gamma_i [ sum_j m_j (p_i + p_j) / rho0^2 grad W_ij + sum_b Psi_b (p_i + p_b) / rho0^2 grad W_ib ]
 //! v*_i   = v_i + dt (a_np,i + a_p,i),   x*_i = x_i + dt v*_i
-//! rho*_i = (m_i W_ii + sum_j m_j W(x*_i - x*_j) + sum_b Psi_b W(x*_i - x_b - dt v_b)) / gamma_i
+//! rho*_i = m_i W_ii + sum_j m_j W(x*_i - x*_j) + sum_b Psi_b W(x*_i - x_b - dt v_b) + rho0 (1 - gamma(x*_i))
 //! p_i   <- max(0, p_i + omega delta (rho*_i - rho0))          (omega = 1 in the paper, 0.5 here)
 //! delta  = 1 / (beta (|sum_j grad W_ij|^2 + sum_j |grad W_ij|^2)),   beta = 2 dt^2 m^2 / rho0^2
 //! ```
@@ -18,8 +18,10 @@
 //! the regular lattice of spacing `dx = (m / rho0)^(1/D)` with the simulation's kernel and
 //! `h`. The pressure force uses `rho0` in the denominators, the value `delta` is derived
 //! with; the neighbour lists are those of time `t` (not rebuilt inside the loop, as in the
-//! paper). Boundary contributors enter as in [`crate::projection`]; `gamma_i` is frozen
-//! over the step.
+//! paper). Boundary contributors enter as in [`crate::projection`] (`p_b` extrapolated
+//! from the fluid, `gamma_i` the boundary integral's fluid fraction, 1 for particle
+//! walls); `gamma(x*_i)` is `gamma_i` continued to first order in the displacement with
+//! its gradient, the surface sum.
 
 use rayon::prelude::*;
 use sph_core::boundary::ContributorKind;

@@ -25,8 +25,8 @@
 //! ```text
 //! rho_i    = m_i W_ii + sum_j m_j W_ij + sum_b Psi_b W_ib + rho0 (1 - gamma_i)
 //! p_b      = (sum_f p_f W_bf + max(0, rho0 g . sum_f (x_b - x_f) W_bf)) / sum_f W_bf
-//! a_p,i    = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij
-//!            - sum_b Psi_b (p_i/rho_i^2 + p_b/rho0^2) grad W_ib
+//! a_p,i    = -1/gamma_i [ sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij
+//!                       + sum_b Psi_b (p_i/rho_i^2 + p_b/rho0^2) grad W_ib ]
 //! rho_pred = rho_adv,i + dt^2 [ sum_j m_j (a_p,i - a_p,j) . grad W_ij
 //!                             + sum_b Psi_b a_p,i . grad W_ib ]
 //! ```
@@ -44,7 +44,16 @@
 //! so the system stays linear, and not symmetric. Dividing the sums by `gamma_i`, as the
 //! weakly compressible operators do, leaves the density blind to a wall: a particle
 //! inside it keeps `rho0`, and the boundary integral's tank lost particles through the
-//! floor (measured).
+//! floor (measured). The pressure acceleration, though, is divided by `gamma_i`, as in
+//! Ferrand et al.'s gradient: the sums over the fluid and the wall elements approximate
+//! `gamma_i grad p / rho`, so without it a particle by a wall carries only the fraction
+//! `gamma_i` of its share of the column's weight (0.38 at the corner particle of a 3D
+//! lattice), and the rest had to come from its own pressure times the discrete closure
+//! error. Measured at
+//! `H/dx = 22` in 2D, smoothed pressure error / `E_k/(M g H)` / closest approach to a
+//! wall, undivided then divided: Jacobi 1.44 % / 1.8e-3 / 0.19 dx, then 0.37 % / 3.2e-5 /
+//! 0.24 dx; BiCGSTAB 1.10 % / 1.8e-3 / 0.17 dx, then 0.51 % / 3.6e-5 / 0.24 dx; PCISPH
+//! 0.78 % / 1.6e-3 / 0.10 dx, then 0.37 % / 1.7e-5 / 0.19 dx.
 //!
 //! Negative pressures are clamped: the pressure is the multiplier of the constraint
 //! "not compressed", so a free-surface particle that is too light keeps `p = 0`. The solve
@@ -369,7 +378,8 @@ impl<R: Real> WallPressure<R> {
 }
 
 /// The pressure acceleration `a_p,i` of the module docs, with the densities `rho` in the
-/// denominators and the wall pressures `wall` (one per contributor).
+/// denominators and the wall pressures `wall` (one per contributor), divided by
+/// `gamma_i`.
 pub(crate) fn pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
     i: usize,
@@ -391,7 +401,7 @@ pub(crate) fn pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
         };
         a -= pair.grad_w * coefficient;
     });
-    a
+    a / it.gamma(i)
 }
 
 /// `dt^2 [sum_j m_j (a_i - a_j) . grad W_ij + sum_b Psi_b a_i . grad W_ib]`: the
