@@ -236,11 +236,13 @@ where
 /// `gamma_i` of the boundary integral against a brute-force integral of the kernel over the
 /// fluid side of a unit box, for points at several depths below a face and near a corner.
 #[test]
-fn boundary_integral_gamma_matches_the_kernel_volume_inside_the_walls() {
+fn boundary_integral_gamma_matches_the_kernel_volume_in_2d() {
     let h = 0.03;
     let kernel = QuinticSpline;
     let support = Kernel::<f64, 2>::support_radius(&kernel, h);
-    let points: Vec<Vector<f64, 2>> = [0.0, 0.1, 0.25, 0.5, 0.75, 1.0, 1.2]
+    // Negative depths are beyond the walls (a particle that crossed one), where gamma
+    // falls from 1/2 to 0 a support away.
+    let points: Vec<Vector<f64, 2>> = [0.0, 0.1, 0.25, 0.5, 0.75, 1.0, 1.2, -0.1, -0.5]
         .iter()
         .flat_map(|&d| {
             [
@@ -374,13 +376,13 @@ fn boundary_models_meet_the_hydrostatic_goals_at_h_over_dx_45() {
 }
 
 /// The 3D counterpart: triangles with the Van Oosterom-Strackee solid angle, at a face, an
-/// edge and a corner of a unit box.
+/// edge and a corner of a unit box, inside and beyond the walls.
 #[test]
 fn boundary_integral_gamma_matches_the_kernel_volume_in_3d() {
     let h = 0.05;
     let kernel = QuinticSpline;
     let support = Kernel::<f64, 3>::support_radius(&kernel, h);
-    let points: Vec<Vector<f64, 3>> = [0.05, 0.3, 0.6, 1.1]
+    let points: Vec<Vector<f64, 3>> = [0.05, 0.3, 0.6, 1.1, -0.05, -0.3]
         .iter()
         .flat_map(|&d| {
             let d = d * support;

@@ -28,7 +28,15 @@
 //! the side. Splitting off the exact angle removes the `delta / r^D` singularity that a
 //! quadrature cannot resolve close to the wall; the rest, `Q(r) / r^D`, is smooth (`Q ~ r^D`).
 //! The result is exact up to that smooth quadrature for any closed polygonal or polyhedral
-//! wall: `1/2` on a plane wall, `1/4` in a right-angle corner, 1 a support away. `Q` is
+//! wall: `1/2` on a plane wall, `1/4` in a right-angle corner, 1 a support away. For a
+//! particle that has crossed a wall the point source at `x_i` lies outside the fluid, and
+//! the leading `1` is dropped: `gamma_i = -(1/omega_D) int_wall ...`, which falls from
+//! `1/2` at the wall to 0 a support beyond it. Which side a particle is on is the sign of
+//! the summed signed angles of the elements within its support (a generalised winding
+//! number truncated to the support, Jacobson, Kavan & Sorkine-Hornung 2013): the nearest
+//! wall subtends the largest angle. Without this, a particle beyond a wall had `gamma_i`
+//! above 1 (a negative wall volume), and in the 3D hydrostatic tank a particle that
+//! reached a wall fell through it with a negative projection density (measured). `Q` is
 //! tabulated once per kernel on 4096 intervals of `r / h` (Simpson's rule) and interpolated
 //! linearly.
 //!
@@ -247,6 +255,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
             let xi = fluid.x()[i];
             let h = fluid.h(i);
             let mut missing = R::zero();
+            let mut winding = R::zero();
             let mut last = None;
             // Rows list points in ascending order, so an element's points are adjacent.
             for &s in c.contributors_near_fluid.neighbors(i) {
@@ -272,8 +281,15 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
                 let angle = subtended_angle(&this.elements[e], &xi, c.domain);
                 let signed = if side < R::zero() { -angle } else { angle };
                 missing += signed - smooth;
+                winding += signed;
             }
-            *g = R::one() - missing / omega;
+            // The field's point source at x_i lies inside the fluid only if x_i does.
+            let source = if winding < R::zero() {
+                R::zero()
+            } else {
+                R::one()
+            };
+            *g = source - missing / omega;
         });
         self.gamma = gamma;
         Ok(())
