@@ -5,7 +5,7 @@ use sph_boundaries::{
     BoundaryIntegral, DummyParticles, GhostPressure, MirroredGhosts, Polyline, WallBox, WallSlip,
 };
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{Error, Kernel, Vector};
+use sph_core::{Error, Kernel, SurfaceClosure, Vector};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{DeltaSph, Formulation, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{
@@ -212,11 +212,12 @@ fn no_slip_walls_drive_poiseuille_flow() {
 }
 
 /// `gamma_i` of the boundary integral over `surface` at `points` (smoothing length `h`,
-/// quintic spline), from one rate evaluation.
+/// quintic spline, particle spacing 0.1), from one rate evaluation.
 fn gamma_at<const D: usize>(
     points: &[Vector<f64, D>],
     surface: sph_boundaries::SurfaceQuadrature<f64, D>,
     h: f64,
+    closure: SurfaceClosure,
 ) -> Vec<f64>
 where
     Wcsph<f64>: Formulation<f64, D>,
@@ -225,7 +226,11 @@ where
     let eos = sph_core::EquationOfState::cole(1.0, 10.0).unwrap();
     let mut sim = sph_schemes::SimulationBuilder::new(particles, wcsph(), eos)
         .kernel(QuinticSpline)
-        .boundary(BoundaryIntegral::new(surface).unwrap())
+        .boundary(
+            BoundaryIntegral::new(surface)
+                .unwrap()
+                .with_closure(closure),
+        )
         .reorder_interval(None)
         .build()
         .unwrap();
@@ -255,7 +260,7 @@ fn boundary_integral_gamma_matches_the_kernel_volume_in_2d() {
         .unwrap()
         .surface_quadrature(0.25 * h, 3)
         .unwrap();
-    let gamma = gamma_at(&points, surface, h);
+    let gamma = gamma_at(&points, surface, h, SurfaceClosure::Exact);
     // Midpoint rule on a grid of spacing h/200 over the part of the support inside the box.
     let cells = 1200;
     let step = 2.0 * support / cells as f64;
@@ -280,6 +285,57 @@ fn boundary_integral_gamma_matches_the_kernel_volume_in_2d() {
     }
     assert!((gamma[0] - 0.5).abs() < 1e-3, "on a face: {}", gamma[0]);
     assert!((gamma[1] - 0.25).abs() < 1e-3, "in a corner: {}", gamma[1]);
+}
+
+/// The largest `|sum_j V_j W_ij + 1 - gamma_i - 1|` over a particle lattice filling a box
+/// (spacing 0.1, last rows 0.05 from the walls, quintic spline at `h = 1.2 dx`): what
+/// the projection schemes read as the rest-state density error, `rho_i / rho0 - 1`.
+fn lattice_density_error<const D: usize>(closure: SurfaceClosure) -> f64
+where
+    Wcsph<f64>: Formulation<f64, D>,
+{
+    let dx = 0.1;
+    let h = 1.2 * dx;
+    let points = sph_tests::lattice_points([10; D], dx);
+    let surface = WallBox::new(Vector::<f64, D>::zeros(), Vector::<f64, D>::repeat(1.0))
+        .unwrap()
+        .surface_quadrature(dx, if D == 3 { 3 } else { 2 })
+        .unwrap();
+    let gamma = gamma_at(&points, surface, h, closure);
+    let kernel = QuinticSpline;
+    points
+        .iter()
+        .zip(&gamma)
+        .map(|(x, g)| {
+            let fluid: f64 = points
+                .iter()
+                .map(|y| Kernel::<f64, D>::w(&kernel, (x - y).norm(), h) * dx.powi(D as i32))
+                .sum();
+            (fluid - g).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The lattice closure leaves the rest lattice at its rest density to about 0.2 % at the
+/// faces, edges and corners of a box, where the exact wall terms leave it 1.2-2 % dense.
+#[test]
+fn lattice_corrected_closure_keeps_a_wall_lattice_at_rest_density() {
+    for (d, exact, corrected) in [
+        (
+            2,
+            lattice_density_error::<2>(SurfaceClosure::Exact),
+            lattice_density_error::<2>(SurfaceClosure::LatticeCorrected),
+        ),
+        (
+            3,
+            lattice_density_error::<3>(SurfaceClosure::Exact),
+            lattice_density_error::<3>(SurfaceClosure::LatticeCorrected),
+        ),
+    ] {
+        println!("{d}D: largest rest density error, exact {exact:.4}, corrected {corrected:.4}");
+        assert!(exact > 0.01, "{d}D exact closure: {exact:.4}");
+        assert!(corrected < 0.003, "{d}D corrected closure: {corrected:.4}");
+    }
 }
 
 fn slope_dummies(tank: &SlopedTankGeometry) -> Result<DummyParticles<f64, 2>, Error> {
@@ -397,7 +453,7 @@ fn boundary_integral_gamma_matches_the_kernel_volume_in_3d() {
         .unwrap()
         .surface_quadrature(0.5 * h, 3)
         .unwrap();
-    let gamma = gamma_at(&points, surface, h);
+    let gamma = gamma_at(&points, surface, h, SurfaceClosure::Exact);
     let cells = 120;
     let step = 2.0 * support / cells as f64;
     for (x, &g) in points.iter().zip(&gamma) {
@@ -608,7 +664,7 @@ fn a_triangle_mesh_cube_matches_the_wall_box() {
             ]
         })
         .collect();
-    let gamma_of = |surface| gamma_at(&points, surface, h);
+    let gamma_of = |surface| gamma_at(&points, surface, h, SurfaceClosure::Exact);
     let from_mesh = gamma_of(mesh_surface);
     let from_box = gamma_of(
         WallBox::new(Vector::<f64, 3>::zeros(), Vector::<f64, 3>::repeat(1.0))

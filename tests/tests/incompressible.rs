@@ -4,7 +4,7 @@
 
 use sph_boundaries::{BoundaryIntegral, DummyParticles, WallBox};
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{EquationOfState, Kernel, Vector};
+use sph_core::{EquationOfState, Kernel, SurfaceClosure, Vector};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
     BodyForce, Formulation, Iisph, IisphSolver, Pcisph, PressureTolerance, SimulationBuilder,
@@ -366,13 +366,21 @@ fn dummies<const D: usize>(
 }
 
 /// The tank walls as a boundary integral: elements of size dx, two Gauss points per
-/// segment in 2D, the 3-point triangle rule in 3D.
+/// segment in 2D, the 3-point triangle rule in 3D; the wall terms closed for the
+/// particle lattice.
 fn integral<const D: usize>(
     tank: &TankGeometry<D>,
 ) -> Result<BoundaryIntegral<f64, D>, sph_core::Error> {
     let order = if D == 3 { 3 } else { 2 };
     let surface = WallBox::new(tank.lower, tank.upper)?.surface_quadrature(tank.dx, order)?;
-    BoundaryIntegral::new(surface)
+    Ok(BoundaryIntegral::new(surface)?.with_closure(SurfaceClosure::LatticeCorrected))
+}
+
+/// The same walls with Ferrand et al.'s exact wall terms.
+fn exact_integral<const D: usize>(
+    tank: &TankGeometry<D>,
+) -> Result<BoundaryIntegral<f64, D>, sph_core::Error> {
+    Ok(integral(tank)?.with_closure(SurfaceClosure::Exact))
 }
 
 /// What the hydrostatic tank must show for an incompressible scheme.
@@ -473,32 +481,38 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
 
 #[test]
 fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
-    // The 2D tank of the test above (H/dx = 22) with the walls as a boundary integral:
-    // the kernel fraction 1 - gamma_i outside the fluid counts as wall at rest density,
-    // and the pressure acceleration is divided by gamma_i. Measured 2026-12-13, smoothed
-    // L-inf / raw L2 / E_k/(M g H) / closest approach:
-    //   Jacobi 0.37 % / 6.2 % / 3.2e-5 / 0.24 dx, PCISPH 0.37 % / 4.9 % / 1.7e-5 / 0.19 dx,
-    //   BiCGSTAB 0.51 % / 6.2 % / 3.6e-5 / 0.24 dx (14.4 iterations per step; solved in
-    //   one pass instead of proximal steps it blew up at step 35, module docs of IISPH).
-    // (Without the division by gamma_i: 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx for Jacobi.)
-    // Bounds: smoothed within 1 % and E_k within 1e-4, as with fixed ghosts; raw L2
-    // within 8 %; no particle within 0.15 dx of a wall.
-    // Not covered: the 3D tank (H/dx = 10 and 14) with the boundary integral blows up in
-    // all three projection solvers at steps 19-26, at the corner particle, during the
-    // gravity ramp, while WCSPH runs it (measured 2026-12-13; an open defect).
+    // The tanks of the test above (2D at H/dx = 22, 3D at H/dx = 10) with the walls as a
+    // boundary integral: the kernel fraction 1 - gamma_i outside the fluid counts as wall
+    // at rest density, the pressure acceleration is divided by gamma_i, and the wall terms
+    // are closed for the particle lattice (SurfaceClosure::LatticeCorrected). Measured
+    // 2026-12-13, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
+    //   2D: Jacobi 0.24 % / 4.0 % / 2.3e-5 / 0.33 dx, PCISPH 0.27 % / 3.9 % / 2.0e-5 /
+    //       0.33 dx, BiCGSTAB 0.30 % / 4.1 % / 2.3e-5 / 0.34 dx (13.8 iterations per step);
+    //       Jacobi with Ferrand's exact wall terms 0.37 % / 6.2 % / 3.2e-5 / 0.24 dx;
+    //   3D: Jacobi 0.35 % / 8.2 % / 2.4e-4 / 0.11 dx, PCISPH 0.47 % / 7.8 % / 2.4e-4 /
+    //       0.10 dx, BiCGSTAB 0.31 % / 8.1 % / 2.5e-4 / 0.11 dx (better than fixed ghosts'
+    //       1.3-1.7 % and 3.5e-4 on the same tank).
+    // Before the three changes (the 1/gamma_i, the lattice closure, and gamma beyond a
+    // wall): 2D Jacobi 1.44 % / 5.9 % / 1.8e-3 / 0.19 dx, and the 3D tank blew up in all
+    // three solvers at steps 19-26: the exact closure leaves the lattice 2 % compressed in
+    // the corners, the first solve's kick expands the fluid, and a corner particle with
+    // its pressure clamped at zero fell through the floor.
+    // Bounds: 2D those of fixed ghosts (smoothed 1 %, raw L2 6 %, E_k 1e-4, 0.25 dx), the
+    // exact closure raw L2 8 % and 0.15 dx; 3D smoothed 1 %, raw L2 10 %, E_k 1e-3, 0.05 dx.
     let eta = 1e-3;
     let config = HydrostaticTankConfig {
         rows: 22,
         ..HydrostaticTankConfig::default()
     };
-    let bounds = TankBounds {
-        wall_distance: 0.15,
+    let bounds = |wall_distance, raw_l2, kinetic_floor| TankBounds {
+        wall_distance,
         smoothed_linf: 0.01,
-        raw_l2: 0.08,
-        kinetic_floor: 1e-4,
+        raw_l2,
+        kinetic_floor,
     };
+    let lattice = bounds(0.25, 0.06, 1e-4);
     let report = run_hydrostatic_tank(jacobi(), QuinticSpline, integral, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds);
+    check_tank(&report, config.rows, eta, &lattice);
     let report = run_hydrostatic_tank(
         Pcisph::<f64, 2>::new(av()),
         QuinticSpline,
@@ -506,7 +520,29 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
         &config,
     )
     .unwrap();
-    check_tank(&report, config.rows, eta, &bounds);
+    check_tank(&report, config.rows, eta, &lattice);
     let report = run_hydrostatic_tank(bicgstab(), QuinticSpline, integral, &config).unwrap();
+    check_tank(&report, config.rows, eta, &lattice);
+    let report = run_hydrostatic_tank(jacobi(), QuinticSpline, exact_integral, &config).unwrap();
+    check_tank(&report, config.rows, eta, &bounds(0.15, 0.08, 1e-4));
+
+    let config = HydrostaticTankConfig {
+        rows: 10,
+        ..HydrostaticTankConfig::default()
+    };
+    let bounds = bounds(0.05, 0.10, 1e-3);
+    let iisph3 = Iisph::<f64, 3>::new(av());
+    let report = run_hydrostatic_tank(iisph3.clone(), QuinticSpline, integral, &config).unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
+    let report = run_hydrostatic_tank(
+        Pcisph::<f64, 3>::new(av()),
+        QuinticSpline,
+        integral,
+        &config,
+    )
+    .unwrap();
+    check_tank(&report, config.rows, eta, &bounds);
+    let bicgstab3 = iisph3.with_solver(IisphSolver::bicgstab()).unwrap();
+    let report = run_hydrostatic_tank(bicgstab3, QuinticSpline, integral, &config).unwrap();
     check_tank(&report, config.rows, eta, &bounds);
 }

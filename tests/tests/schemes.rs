@@ -264,6 +264,7 @@ impl BoundaryModel<f64, 2> for FrozenParticles {
             p: &self.p,
             measure: &self.volume,
             normal: &[],
+            closure: sph_core::SurfaceClosure::Exact,
         }
     }
 }

@@ -55,7 +55,9 @@
 //! by `2 p_i`. Ferrand et al.'s vertex particles (mass on the wall) are not implemented.
 
 use rayon::prelude::*;
-use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
+use sph_core::boundary::{
+    BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure,
+};
 use sph_core::{Error, Kernel, Particles, Real, Vector, unit_ball_volume};
 
 use crate::extrapolation::wall_state;
@@ -80,6 +82,7 @@ pub struct BoundaryIntegral<R: Real, const D: usize> {
     gamma: Vec<R>,
     /// `Q` at `q = k * SUPPORT / TABLE_INTERVALS`, `k = 0..=TABLE_INTERVALS`.
     kernel_mass: Vec<R>,
+    closure: SurfaceClosure,
 }
 
 impl<R: Real, const D: usize> BoundaryIntegral<R, D> {
@@ -141,7 +144,21 @@ impl<R: Real, const D: usize> BoundaryIntegral<R, D> {
             p: vec![R::zero(); n],
             gamma: Vec::new(),
             kernel_mass: Vec::new(),
+            closure: SurfaceClosure::Exact,
         })
+    }
+
+    /// The same walls with the wall terms closed by `closure`: with
+    /// [`SurfaceClosure::LatticeCorrected`], `gamma_i - (dx^2 / 24) lap gamma_i` and the
+    /// matching surface term, what a particle lattice of the fluid's rest spacing sees.
+    pub fn with_closure(mut self, closure: SurfaceClosure) -> Self {
+        self.closure = closure;
+        self
+    }
+
+    /// How the wall terms are closed.
+    pub fn closure(&self) -> SurfaceClosure {
+        self.closure
     }
 
     /// `gamma_i` of the last preparation, one per fluid particle.
@@ -251,11 +268,13 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
         gamma.resize(fluid.len(), R::one());
         let this = &*self;
         let omega = R::of(D as f64 * unit_ball_volume::<D>());
+        let corrected = self.closure == SurfaceClosure::LatticeCorrected;
         gamma.par_iter_mut().enumerate().for_each(|(i, g)| {
             let xi = fluid.x()[i];
             let h = fluid.h(i);
             let mut missing = R::zero();
             let mut winding = R::zero();
+            let mut laplacian = R::zero();
             let mut last = None;
             // Rows list points in ascending order, so an element's points are adjacent.
             for &s in c.contributors_near_fluid.neighbors(i) {
@@ -274,6 +293,9 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
                     let delta = r_si.dot(&this.normal[s]);
                     side = delta;
                     if r > R::zero() {
+                        if corrected {
+                            laplacian += this.weight[s] * c.kernel.dw_dr(r, h) * delta / r;
+                        }
                         smooth += this.weight[s] * delta * this.kernel_mass::<K>(r / h)
                             / r.powi(D as i32);
                     }
@@ -290,6 +312,10 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
                 R::one()
             };
             *g = source - missing / omega;
+            if corrected {
+                let dx2 = (fluid.m()[i] / rho0).powf(R::of(2.0 / D as f64));
+                *g -= dx2 / R::of(24.0) * laplacian;
+            }
         });
         self.gamma = gamma;
         Ok(())
@@ -305,6 +331,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
             p: &self.p,
             measure: &self.weight,
             normal: &self.normal,
+            closure: self.closure,
         }
     }
 

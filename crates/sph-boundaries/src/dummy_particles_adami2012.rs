@@ -21,7 +21,9 @@
 //! settled pressure 1.2 % low near the bottom (L2 error 1.26 % against 0.64 %).
 
 use rayon::prelude::*;
-use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
+use sph_core::boundary::{
+    BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure,
+};
 use sph_core::{Error, Field, Kernel, Particles, Real, Vector};
 
 use crate::extrapolation::wall_state;
@@ -166,6 +168,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
             p: &self.p,
             measure: &self.volume,
             normal: &[],
+            closure: SurfaceClosure::Exact,
         }
     }
 }

@@ -24,7 +24,9 @@
 //! [`crate::Polyline::segment_planes`]) reflects only the particles whose foot lies on it.
 //! Walls are static.
 
-use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
+use sph_core::boundary::{
+    BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure,
+};
 use sph_core::{Error, Kernel, Particles, Real, Vector};
 
 use crate::geometry::Plane;
@@ -245,6 +247,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for MirroredGhosts<R, D> {
             p: &self.p,
             measure: &self.volume,
             normal: &[],
+            closure: SurfaceClosure::Exact,
         }
     }
 }

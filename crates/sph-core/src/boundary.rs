@@ -31,6 +31,30 @@ pub enum ContributorKind {
     Surface,
 }
 
+/// How a surface contributor's kernel term is closed against the fluid's particle sums.
+///
+/// A fluid lattice of spacing `dx` whose last row lies `dx / 2` from a wall is a midpoint
+/// rule for the kernel integral over the fluid side. Its Euler-Maclaurin error,
+/// `-(dx^2 / 24) f'` at the wall for each axis, makes the particle sums exceed the exact
+/// wall terms: for the quintic spline at `h = 1.2 dx` the first row's
+/// `sum_j V_j W_ij` exceeds `gamma_i` by 1.2 % of the full support (1.8 % at an edge,
+/// 2.0 % in a 3D corner) and `sum_j V_j grad W_ij` exceeds `grad gamma_i` by 4 %. Summed
+/// over the axes, the error is the Laplacian's: `sum_j V_j W_ij = gamma_i - (dx^2 / 24)
+/// lap gamma_i + O(dx^4)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SurfaceClosure {
+    /// The exact wall terms: `gamma_i` the kernel volume on the fluid side, the pair term
+    /// `S_s W_is n_s` (Ferrand et al. 2013).
+    #[default]
+    Exact,
+    /// The wall terms a particle lattice sees: `gamma_i - (dx^2 / 24) lap gamma_i` and
+    /// its gradient, with `dx = (m_i / rho0)^(1/D)` the particle's rest spacing. The pair
+    /// term becomes `S_s [W_is n_s + (dx^2 / 24) grad_i (grad' W(x_s - x_i) . n_s)]`
+    /// (`lap gamma_i = sum_s S_s grad' W(x_s - x_i) . n_s` by the divergence theorem).
+    /// Leaves 0.1-0.2 % of the density error and 0.4 % of the gradient's at the first row.
+    LatticeCorrected,
+}
+
 /// The boundary contributors of one step, as the operators read them.
 ///
 /// All slices have one entry per contributor, except `normal`, which is empty for
@@ -54,6 +78,8 @@ pub struct Contributors<'a, R: Real, const D: usize> {
     pub measure: &'a [R],
     /// Unit normals pointing out of the fluid (surface kind only).
     pub normal: &'a [Vector<R, D>],
+    /// How surface terms are closed (surface kind only).
+    pub closure: SurfaceClosure,
 }
 
 impl<R: Real, const D: usize> Contributors<'_, R, D> {
@@ -68,6 +94,7 @@ impl<R: Real, const D: usize> Contributors<'_, R, D> {
             p: &[],
             measure: &[],
             normal: &[],
+            closure: SurfaceClosure::Exact,
         }
     }
 

@@ -30,7 +30,7 @@
 //! (Randles & Libersky 1996; Bonet & Lok 1999) is exact for linear fields. References:
 //! Monaghan (1992, 1994, 2005); Morris, Fox & Zhu (1997); Monaghan & Gingold (1983).
 
-use crate::boundary::{ContributorKind, Contributors};
+use crate::boundary::{ContributorKind, Contributors, SurfaceClosure};
 use crate::{
     Domain, EquationOfState, Kernel, Matrix, NeighborList, Real, SmoothingLength, Vector,
     try_inverse,
@@ -82,7 +82,8 @@ pub struct Pair<R: Real, const D: usize> {
     pub h: R,
     /// `W_ij` (0 for surface contributors).
     pub w: R,
-    /// `grad_i W_ij`, or `W_ib n_b` for a surface contributor.
+    /// `grad_i W_ij`, or `W_ib n_b` for a surface contributor (plus the lattice term of
+    /// [`SurfaceClosure::LatticeCorrected`]).
     pub grad_w: Vector<R, D>,
     /// `V_j` (or `S_b` for a surface contributor).
     pub weight: R,
@@ -235,7 +236,15 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
             let rho = b.rho[ku];
             let (w, grad_w) = match b.kind {
                 ContributorKind::Volume => self.kernel.w_and_grad(&r_ij, r, hi),
-                ContributorKind::Surface => (R::zero(), b.normal[ku] * self.kernel.w(r, hi)),
+                ContributorKind::Surface => {
+                    let n = b.normal[ku];
+                    let mut g = n * self.kernel.w(r, hi);
+                    if b.closure == SurfaceClosure::LatticeCorrected {
+                        let dx2 = (self.fluid.m[i] / self.eos.rho0()).powf(R::of(2.0 / D as f64));
+                        g += lattice_correction(&self.kernel, &r_ij, r, hi, &n) * dx2;
+                    }
+                    (R::zero(), g)
+                }
             };
             visit(&Pair {
                 partner: Partner::Boundary(k),
@@ -402,6 +411,31 @@ pub fn symmetric_term<R: Real, const D: usize>(
 #[inline(always)]
 pub fn eta_squared<R: Real>(h: R) -> R {
     R::of(0.01) * h * h
+}
+
+/// `(1 / 24) grad_i (grad' W(x_s - x_i) . n)` with `r_ij = x_i - x_s`: per `dx^2`, the
+/// Euler-Maclaurin correction of a surface term ([`SurfaceClosure::LatticeCorrected`]).
+/// With `u = x_s - x_i`, `grad_u (W'(r) u . n / r) = (u . n) (W'' / r - W' / r^2) u / r
+/// + (W' / r) n`, and `grad_i = -grad_u`; `W''` by a central difference of `W'` over
+/// `1e-4 h` (relative error about 1e-8 in `f64`, where the kernel is smooth).
+fn lattice_correction<R: Real, const D: usize, K: Kernel<R, D>>(
+    kernel: &K,
+    r_ij: &Vector<R, D>,
+    r: R,
+    h: R,
+    n: &Vector<R, D>,
+) -> Vector<R, D> {
+    if r <= R::zero() {
+        return Vector::<R, D>::zeros();
+    }
+    let step = h * R::of(1e-4);
+    let (below, above) = ((r - step).max(R::zero()), r + step);
+    let dw = kernel.dw_dr(r, h);
+    let d2w = (kernel.dw_dr(above, h) - kernel.dw_dr(below, h)) / (above - below);
+    let u = -r_ij;
+    let un = u.dot(n);
+    let grad_u = u * (un * (d2w / r - dw / (r * r)) / r) + n * (dw / r);
+    -grad_u / R::of(24.0)
 }
 
 /// One pair's Morris (1997) viscous term for a uniform dynamic viscosity `mu`,

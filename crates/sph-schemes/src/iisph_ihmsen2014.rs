@@ -389,7 +389,7 @@ fn diagonal<R: Real, const D: usize, K: Kernel<R, D>>(
             // diagonal).
             Partner::Boundary(k) => {
                 let k = k as usize;
-                let share = wall.share(k, boundary_kernel(it, pair, k));
+                let share = wall.share(k, boundary_kernel(it, pair));
                 rho0 * pair.weight * (inv_rho2 + share * inv_rho0_2)
             }
         };

@@ -227,16 +227,15 @@ pub(crate) fn wall_volume_fraction<R: Real, const D: usize, K>(
     it.gamma.map_or(R::zero(), |g| R::one() - g[i])
 }
 
-/// `W_ib` of a boundary pair: the kernel value, which a surface pair carries in
-/// `grad_w = W_ib n_b` (its `w` is 0).
-pub(crate) fn boundary_kernel<R: Real, const D: usize, K>(
+/// `W_ib` of a boundary pair (a surface pair's `w` is 0: its kernel value is carried in
+/// `grad_w`, with the lattice term of a corrected closure, so it is evaluated here).
+pub(crate) fn boundary_kernel<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
     pair: &Pair<R, D>,
-    k: usize,
 ) -> R {
     match pair.kind {
         ContributorKind::Volume => pair.w,
-        ContributorKind::Surface => pair.grad_w.dot(&it.boundary.normal[k]),
+        ContributorKind::Surface => it.kernel.w(pair.r, pair.h),
     }
 }
 
@@ -322,7 +321,7 @@ impl<R: Real> WallPressure<R> {
             it.for_each_boundary_pair(i, |pair| {
                 if let Partner::Boundary(k) = pair.partner {
                     let k = k as usize;
-                    let w = boundary_kernel(it, pair, k);
+                    let w = boundary_kernel(it, pair);
                     self.entries.push((k as u32, w));
                     self.weight[k] += w;
                     // r_ij = x_i - x_b, so x_b - x_f = -r_ij.
