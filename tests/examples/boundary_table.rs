@@ -9,7 +9,7 @@ use sph_boundaries::{
     BoundaryIntegral, DummyParticles, GhostPressure, MirroredGhosts, WallBox, WallSlip,
 };
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{BoundaryModel, Error};
+use sph_core::{BoundaryModel, Error, SurfaceClosure};
 use sph_kernels::QuinticSpline;
 use sph_schemes::{DeltaSph, Formulation, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{HydrostaticReport, HydrostaticTankConfig, TankGeometry, run_hydrostatic_tank};
@@ -31,6 +31,10 @@ fn mirrored(
 fn integral(tank: &TankGeometry<2>) -> Result<BoundaryIntegral<f64, 2>, Error> {
     let surface = WallBox::new(tank.lower, tank.upper)?.surface_quadrature(tank.dx, 3)?;
     BoundaryIntegral::new(surface)
+}
+
+fn lattice_integral(tank: &TankGeometry<2>) -> Result<BoundaryIntegral<f64, 2>, Error> {
+    Ok(integral(tank)?.with_closure(SurfaceClosure::LatticeCorrected))
 }
 
 fn row<F: Formulation<f64, 2>, B: BoundaryModel<f64, 2>>(
@@ -63,11 +67,12 @@ fn main() -> Result<(), String> {
     let av = || Wcsph::new(Viscosity::Artificial(ArtificialViscosity::new(0.02, 0.0)));
     let delta = || DeltaSph::new(0.02).map_err(|e| e.to_string());
     let mut rows = Vec::new();
-    let models: [(&str, usize); 4] = [
+    let models: [(&str, usize); 5] = [
         ("fixed ghosts (Adami et al. 2012)", 0),
         ("mirrored ghosts, hydrostatic pressure", 1),
         ("mirrored ghosts, copied pressure", 2),
         ("boundary integral (Ferrand et al. 2013)", 3),
+        ("boundary integral, lattice-corrected closure", 4),
     ];
     for (label, model) in models {
         for scheme in 0..3 {
@@ -96,6 +101,9 @@ fn main() -> Result<(), String> {
                     mirrored(GhostPressure::Copied),
                     &config,
                 ),
+                (4, 0) => row(label, av(), lattice_integral, &config),
+                (4, 1) => row(label, delta()?, lattice_integral, &config),
+                (4, _) => row(label, RiemannSph::new(), lattice_integral, &config),
                 (_, 0) => row(label, av(), integral, &config),
                 (_, 1) => row(label, delta()?, integral, &config),
                 (_, _) => row(label, RiemannSph::new(), integral, &config),

@@ -48,11 +48,17 @@
 //! `sph_core::operators::morris_term`), which is what the Morris sum over a linear
 //! (no-slip) extension of the velocity into the wall would give.
 //!
-//! Known limitation (measured, see `MODELS.md`): under gravity the first fluid rows
-//! disorder. Beside a plane wall the discrete closure `sum_j V_j grad W_ij + sum_s S_s W_is
-//! n_s` of a particle lattice is +4 % (first row) and -3.5 % (second row) of `|grad gamma|`
-//! for the quintic spline at `h = 1.2 dx`, and the symmetric pressure gradient multiplies it
-//! by `2 p_i`. Ferrand et al.'s vertex particles (mass on the wall) are not implemented.
+//! The exact wall terms do not close against a particle lattice (measured, see
+//! `MODELS.md`): beside a plane wall `sum_j V_j grad W_ij + sum_s S_s W_is n_s` is +4 %
+//! (first row) and -3.5 % (second row) of `|grad gamma|` for the quintic spline at
+//! `h = 1.2 dx`, the symmetric pressure gradient multiplies it by `2 p_i`, and under
+//! gravity the first rows disorder; the lattice's `sum_j V_j W_ij` exceeds `gamma_i` by
+//! 1.2 % (2 % in a 3D corner). This is the midpoint rule's Euler-Maclaurin error, and
+//! [`SurfaceClosure::LatticeCorrected`] (via [`BoundaryIntegral::with_closure`]) removes its
+//! leading term: `gamma_i - (dx^2 / 24) lap gamma_i`, with
+//! `lap gamma_i = sum_s S_s W'(r_is) delta_is / r_is`, and the matching pair term in the
+//! operators, leaving 0.2 % of the density error. The default is Ferrand et al.'s exact
+//! closure. Ferrand et al.'s vertex particles (mass on the wall) are not implemented.
 
 use rayon::prelude::*;
 use sph_core::boundary::{

@@ -8,11 +8,11 @@ use sph_boundaries::{
 use sph_core::boundary::{BoundaryContext, Contributors};
 use sph_core::{
     Axis, BoundaryModel, Domain, EquationOfState, IntegralNeglect, Kernel, Particles, Permutation,
-    Real, SmoothingLength, Vector,
+    Real, SmoothingLength, SurfaceClosure, Vector,
 };
 use sph_io::{
-    BlockShape, BoundarySection, Case, EosKind, GhostPressureKind, InitialPressure, IntegratorKind,
-    NeighborKind, SlipKind, Wall,
+    BlockShape, BoundarySection, Case, ClosureKind, EosKind, GhostPressureKind, InitialPressure,
+    IntegratorKind, NeighborKind, SlipKind, Wall,
 };
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
 use sph_schemes::{AdaptiveTimeStep, BodyForce, DensityFilter, Integrator, TimeStep};
@@ -481,7 +481,7 @@ where
             };
             AnyBoundary::Mirrored(MirroredGhosts::new(planes, R::of(support), slip, pressure)?)
         }
-        BoundarySection::BoundaryIntegral { element } => {
+        BoundarySection::BoundaryIntegral { element, closure } => {
             let mut walls = case.walls.iter();
             let first = walls
                 .next()
@@ -490,7 +490,11 @@ where
             for w in walls {
                 surface.extend(<Dim as WallGeometry<R, D>>::quadrature(case, w, element)?);
             }
-            AnyBoundary::Integral(BoundaryIntegral::new(surface)?)
+            let closure = match closure {
+                ClosureKind::Exact => SurfaceClosure::Exact,
+                ClosureKind::LatticeCorrected => SurfaceClosure::LatticeCorrected,
+            };
+            AnyBoundary::Integral(BoundaryIntegral::new(surface)?.with_closure(closure))
         }
     })
 }

@@ -182,13 +182,16 @@ fn mesh_walls_hold_a_3d_tank() {
                      [[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [1.0, 1.0, 0.5]\n\
                      pressure = \"hydrostatic\"\n[body_force]\ngravity = [0.0, 0.0, -9.81]\n\
                      [output]\nevery = 0.05\n[[wall]]\nkind = \"mesh\"\nfile = \"cube.obj\"\n";
-    for model in ["mirrored_ghosts", "boundary_integral"] {
+    for (model, section) in [
+        ("mirrored_ghosts", "kind = \"mirrored_ghosts\""),
+        ("boundary_integral", "kind = \"boundary_integral\""),
+        (
+            "lattice_corrected",
+            "kind = \"boundary_integral\"\nclosure = \"lattice_corrected\"",
+        ),
+    ] {
         let file = dir.join(format!("{model}.toml"));
-        std::fs::write(
-            &file,
-            format!("{case_text}[boundary]\nkind = \"{model}\"\n"),
-        )
-        .unwrap();
+        std::fs::write(&file, format!("{case_text}[boundary]\n{section}\n")).unwrap();
         let out = dir.join(model);
         let o = run(&[
             "run",

@@ -496,7 +496,22 @@ pub enum BoundarySection {
         /// Wall element size in units of `dx` (default 1).
         #[serde(default = "default_one")]
         element: f64,
+        /// `"exact"` (default, Ferrand et al.'s wall terms) or `"lattice_corrected"` (closed
+        /// for the particle lattice; `sph_core::SurfaceClosure`).
+        #[serde(default)]
+        closure: ClosureKind,
     },
+}
+
+/// How the boundary integral's wall terms are closed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClosureKind {
+    /// The exact kernel volume and surface term (default).
+    #[default]
+    Exact,
+    /// Corrected for the particle lattice's midpoint-rule error.
+    LatticeCorrected,
 }
 
 fn default_one() -> f64 {
@@ -837,7 +852,7 @@ impl Case {
                     area * thickness * support / dx.powi(d as i32)
                 }
                 BoundarySection::MirroredGhosts { .. } => area * support / dx.powi(d as i32),
-                BoundarySection::BoundaryIntegral { element } => {
+                BoundarySection::BoundaryIntegral { element, .. } => {
                     // 3 points per segment (2D) or per triangle, two triangles per cell (3D).
                     let e = element * dx;
                     if d == 2 {
@@ -1049,7 +1064,9 @@ impl Case {
             BoundarySection::DummyParticles { thickness } => {
                 positive("boundary.thickness", thickness)?
             }
-            BoundarySection::BoundaryIntegral { element } => positive("boundary.element", element)?,
+            BoundarySection::BoundaryIntegral { element, .. } => {
+                positive("boundary.element", element)?
+            }
             _ => {}
         }
         let domain = match &self.domain {

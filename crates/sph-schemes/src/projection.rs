@@ -55,6 +55,15 @@
 //! 0.24 dx; BiCGSTAB 1.10 % / 1.8e-3 / 0.17 dx, then 0.51 % / 3.6e-5 / 0.24 dx; PCISPH
 //! 0.78 % / 1.6e-3 / 0.10 dx, then 0.37 % / 1.7e-5 / 0.19 dx.
 //!
+//! The density reads any error of the wall terms as compression: with the boundary
+//! integral's exact closure a particle lattice at rest is 1.2 % dense by a wall and 2 % in
+//! a 3D corner (the midpoint rule's Euler-Maclaurin error, [`sph_core::SurfaceClosure`]),
+//! the first solve turns that into velocities, and a fluid that cannot pull keeps them: in
+//! the 3D tank (`H/dx = 10`) the column expanded by 3 %, a corner particle lost its
+//! pressure and fell through the floor, in every solver (measured). With
+//! `SurfaceClosure::LatticeCorrected` the rest lattice is within 0.2 % and that tank holds
+//! (smoothed pressure error 0.31-0.47 %, `E_k/(M g H)` 2.4e-4).
+//!
 //! Negative pressures are clamped: the pressure is the multiplier of the constraint
 //! "not compressed", so a free-surface particle that is too light keeps `p = 0`. The solve
 //! is the linear complementarity problem `p >= 0`, `rho_pred(p) <= rho0`,
