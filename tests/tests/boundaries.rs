@@ -158,6 +158,13 @@ fn boundary_integral_in_the_hydrostatic_tank() {
     // and -3.5 % (second row) of |grad gamma|, and the symmetric pressure gradient multiplies
     // it by 2 p_i. What is asserted is what holds: delta-SPH keeps the interior within
     // 0.5 % and no particle crosses a wall with any formulation.
+    // With the wall terms closed for the lattice (SurfaceClosure::LatticeCorrected, the
+    // leading Euler-Maclaurin term of that error removed), measured the same day: WCSPH
+    // interior 0.62 %, wall band 0.81 %, closest approach 0.46 dx; delta-SPH 0.027 %,
+    // 1.2 %, 0.46 dx; Riemann-SPH 0.60 %, 5.1 %, 0.30 dx. Asserted: nobody within dx/4 of
+    // a wall; WCSPH within 1 % / 1.5 %, delta-SPH within 0.2 % / 2 %. (At H/dx = 45,
+    // MODELS.md: delta-SPH 0.067 % / 0.96 %, inside the 0.5 % / 1 %; E_k/(M g H)
+    // 2.2e-6 still misses its 1e-6.)
     let config = HydrostaticTankConfig {
         rows: 22,
         ..HydrostaticTankConfig::default()
@@ -174,6 +181,33 @@ fn boundary_integral_in_the_hydrostatic_tank() {
         assert!(r.min_wall_distance > 0.0, "a particle crossed a wall: {r}");
     }
     assert!(reports[1].mean_linf < 0.005, "{}", reports[1]);
+    let lattice = |tank: &TankGeometry<2>| {
+        Ok(integral::<2>(tank)?.with_closure(SurfaceClosure::LatticeCorrected))
+    };
+    let corrected = [
+        sph_tests::run_hydrostatic_tank(wcsph(), QuinticSpline, lattice, &config).unwrap(),
+        sph_tests::run_hydrostatic_tank(delta_sph::<2>(), QuinticSpline, lattice, &config).unwrap(),
+        sph_tests::run_hydrostatic_tank(RiemannSph::new(), QuinticSpline, lattice, &config)
+            .unwrap(),
+    ];
+    let dx = 0.9 / config.rows as f64;
+    for r in &corrected {
+        println!("{r}");
+        assert!(
+            r.min_wall_distance > 0.25 * dx,
+            "closer than dx/4 to a wall: {r}"
+        );
+    }
+    for (r, interior, wall) in [(&corrected[0], 0.01, 0.015), (&corrected[1], 0.002, 0.02)] {
+        assert!(
+            r.mean_linf < interior && r.mean_wall_linf < wall,
+            "interior {:.3} % (bound {:.1} %), wall band {:.3} % (bound {:.1} %): {r}",
+            100.0 * r.mean_linf,
+            100.0 * interior,
+            100.0 * r.mean_wall_linf,
+            100.0 * wall
+        );
+    }
 }
 
 #[test]
