@@ -426,6 +426,29 @@ fn check_tank(report: &HydrostaticReport, rows: usize, eta: f64, bounds: &TankBo
     }
 }
 
+/// Runs the tank with IISPH (relaxed Jacobi), PCISPH and IISPH (BiCGSTAB) in `D`
+/// dimensions on the walls `boundary` builds, each held to `bounds`.
+fn check_projection_schemes<B, const D: usize>(
+    boundary: fn(&TankGeometry<D>) -> Result<B, sph_core::Error>,
+    config: &HydrostaticTankConfig,
+    bounds: &TankBounds,
+) where
+    B: sph_core::BoundaryModel<f64, D>,
+    Iisph<f64, D>: Formulation<f64, D>,
+    Pcisph<f64, D>: Formulation<f64, D>,
+{
+    let eta = 1e-3;
+    let jacobi = Iisph::<f64, D>::new(av());
+    let report = run_hydrostatic_tank(jacobi.clone(), QuinticSpline, boundary, config).unwrap();
+    check_tank(&report, config.rows, eta, bounds);
+    let pcisph = Pcisph::<f64, D>::new(av());
+    let report = run_hydrostatic_tank(pcisph, QuinticSpline, boundary, config).unwrap();
+    check_tank(&report, config.rows, eta, bounds);
+    let bicgstab = jacobi.with_solver(IisphSolver::bicgstab()).unwrap();
+    let report = run_hydrostatic_tank(bicgstab, QuinticSpline, boundary, config).unwrap();
+    check_tank(&report, config.rows, eta, bounds);
+}
+
 #[test]
 fn incompressible_schemes_hold_the_hydrostatic_tank() {
     // The Adami et al. tank (gravity ramped in over t = 1, end time 2) at H/dx = 22 in 2D
@@ -445,7 +468,6 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
     // Bounds: 2D smoothed within 1 %, raw L2 within 6 %, E_k within 1e-4; 3D smoothed
     // within 3 %, raw L2 within 12 %, E_k within 1e-3. The boundary issue's goal
     // E_k <= 1e-6 is not reached: the free-surface corners at the side walls keep moving.
-    let eta = 1e-3;
     let config = HydrostaticTankConfig {
         rows: 22,
         ..HydrostaticTankConfig::default()
@@ -456,27 +478,12 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
         raw_l2,
         kinetic_floor,
     };
-    let report = run_hydrostatic_tank(jacobi(), QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.01, 0.06, 1e-4));
-    let report =
-        run_hydrostatic_tank(Pcisph::<f64, 2>::new(av()), QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.01, 0.06, 1e-4));
-    let report = run_hydrostatic_tank(bicgstab(), QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.01, 0.06, 1e-4));
-
+    check_projection_schemes(dummies::<2>, &config, &bounds(0.01, 0.06, 1e-4));
     let config = HydrostaticTankConfig {
         rows: 10,
         ..HydrostaticTankConfig::default()
     };
-    let iisph3 = Iisph::<f64, 3>::new(av());
-    let report = run_hydrostatic_tank(iisph3.clone(), QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.03, 0.12, 1e-3));
-    let report =
-        run_hydrostatic_tank(Pcisph::<f64, 3>::new(av()), QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.03, 0.12, 1e-3));
-    let bicgstab3 = iisph3.with_solver(IisphSolver::bicgstab()).unwrap();
-    let report = run_hydrostatic_tank(bicgstab3, QuinticSpline, dummies, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.03, 0.12, 1e-3));
+    check_projection_schemes(dummies::<3>, &config, &bounds(0.03, 0.12, 1e-3));
 }
 
 #[test]
@@ -499,7 +506,6 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     // its pressure clamped at zero fell through the floor.
     // Bounds: 2D those of fixed ghosts (smoothed 1 %, raw L2 6 %, E_k 1e-4, 0.25 dx), the
     // exact closure raw L2 8 % and 0.15 dx; 3D smoothed 1 %, raw L2 10 %, E_k 1e-3, 0.05 dx.
-    let eta = 1e-3;
     let config = HydrostaticTankConfig {
         rows: 22,
         ..HydrostaticTankConfig::default()
@@ -510,39 +516,12 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
         raw_l2,
         kinetic_floor,
     };
-    let lattice = bounds(0.25, 0.06, 1e-4);
-    let report = run_hydrostatic_tank(jacobi(), QuinticSpline, integral, &config).unwrap();
-    check_tank(&report, config.rows, eta, &lattice);
-    let report = run_hydrostatic_tank(
-        Pcisph::<f64, 2>::new(av()),
-        QuinticSpline,
-        integral,
-        &config,
-    )
-    .unwrap();
-    check_tank(&report, config.rows, eta, &lattice);
-    let report = run_hydrostatic_tank(bicgstab(), QuinticSpline, integral, &config).unwrap();
-    check_tank(&report, config.rows, eta, &lattice);
+    check_projection_schemes(integral::<2>, &config, &bounds(0.25, 0.06, 1e-4));
     let report = run_hydrostatic_tank(jacobi(), QuinticSpline, exact_integral, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds(0.15, 0.08, 1e-4));
-
+    check_tank(&report, config.rows, 1e-3, &bounds(0.15, 0.08, 1e-4));
     let config = HydrostaticTankConfig {
         rows: 10,
         ..HydrostaticTankConfig::default()
     };
-    let bounds = bounds(0.05, 0.10, 1e-3);
-    let iisph3 = Iisph::<f64, 3>::new(av());
-    let report = run_hydrostatic_tank(iisph3.clone(), QuinticSpline, integral, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds);
-    let report = run_hydrostatic_tank(
-        Pcisph::<f64, 3>::new(av()),
-        QuinticSpline,
-        integral,
-        &config,
-    )
-    .unwrap();
-    check_tank(&report, config.rows, eta, &bounds);
-    let bicgstab3 = iisph3.with_solver(IisphSolver::bicgstab()).unwrap();
-    let report = run_hydrostatic_tank(bicgstab3, QuinticSpline, integral, &config).unwrap();
-    check_tank(&report, config.rows, eta, &bounds);
+    check_projection_schemes(integral::<3>, &config, &bounds(0.05, 0.10, 1e-3));
 }
