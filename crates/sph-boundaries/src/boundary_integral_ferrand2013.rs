@@ -319,7 +319,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
             };
             *g = source - missing / omega;
             if corrected {
-                let dx2 = (fluid.m()[i] / rho0).powf(R::of(2.0 / D as f64));
+                let dx2 = SurfaceClosure::spacing_squared::<R, D>(fluid.m()[i], rho0);
                 *g -= dx2 / R::of(24.0) * laplacian;
             }
         });

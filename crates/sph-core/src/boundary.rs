@@ -55,6 +55,14 @@ pub enum SurfaceClosure {
     LatticeCorrected,
 }
 
+impl SurfaceClosure {
+    /// `dx^2` of [`SurfaceClosure::LatticeCorrected`] for a particle of mass `m`:
+    /// `(m / rho0)^(2/D)`, its rest spacing squared.
+    pub fn spacing_squared<R: Real, const D: usize>(m: R, rho0: R) -> R {
+        (m / rho0).powf(R::of(2.0 / D as f64))
+    }
+}
+
 /// The boundary contributors of one step, as the operators read them.
 ///
 /// All slices have one entry per contributor, except `normal`, which is empty for

@@ -229,6 +229,8 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
         }
         let xi = self.fluid.x[i];
         let hi = self.h(i);
+        let lattice_dx2 = (b.closure == SurfaceClosure::LatticeCorrected)
+            .then(|| SurfaceClosure::spacing_squared::<R, D>(self.fluid.m[i], self.eos.rho0()));
         for &k in self.boundary_pairs.neighbors(i) {
             let ku = k as usize;
             let r_ij = self.domain.separation(&xi, &b.x[ku]);
@@ -239,8 +241,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
                 ContributorKind::Surface => {
                     let n = b.normal[ku];
                     let mut g = n * self.kernel.w(r, hi);
-                    if b.closure == SurfaceClosure::LatticeCorrected {
-                        let dx2 = (self.fluid.m[i] / self.eos.rho0()).powf(R::of(2.0 / D as f64));
+                    if let Some(dx2) = lattice_dx2 {
                         g += lattice_correction(&self.kernel, &r_ij, r, hi, &n) * dx2;
                     }
                     (R::zero(), g)

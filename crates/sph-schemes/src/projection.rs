@@ -49,9 +49,8 @@
 //! `gamma_i grad p / rho`, so without it a particle by a wall carries only the fraction
 //! `gamma_i` of its share of the column's weight (0.38 at the corner particle of a 3D
 //! lattice), and the rest had to come from its own pressure times the discrete closure
-//! error. Measured at
-//! `H/dx = 22` in 2D, smoothed pressure error / `E_k/(M g H)` / closest approach to a
-//! wall, undivided then divided: Jacobi 1.44 % / 1.8e-3 / 0.19 dx, then 0.37 % / 3.2e-5 /
+//! error. Measured at `H/dx = 22` in 2D, smoothed pressure error / `E_k/(M g H)` /
+//! closest approach to a wall, undivided then divided: Jacobi 1.44 % / 1.8e-3 / 0.19 dx, then 0.37 % / 3.2e-5 /
 //! 0.24 dx; BiCGSTAB 1.10 % / 1.8e-3 / 0.17 dx, then 0.51 % / 3.6e-5 / 0.24 dx; PCISPH
 //! 0.78 % / 1.6e-3 / 0.10 dx, then 0.37 % / 1.7e-5 / 0.19 dx.
 //!
