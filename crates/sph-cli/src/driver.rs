@@ -42,6 +42,10 @@ pub struct Surge {
     /// left clinging to the wall above the water does not count, nor one that crossed the
     /// wall. NaN if no particle is there.
     pub back_height: f64,
+    /// The root-mean-square distance of the fluid particles from their centroid along each
+    /// axis (the unused axes of 2D 0): a uniform ellipse of semi-axes `a`, `b` has `a / 2`,
+    /// `b / 2`, so an affine deformation scales it exactly (the elliptical drop's measure).
+    pub spread: [f64; 3],
 }
 
 /// [`Surge`] of positions `x` (`x[k]` the coordinates of particle `k`), the back wall at
@@ -51,6 +55,7 @@ pub fn surge_of<const D: usize>(x: &[[f64; D]], back: f64, dx: f64) -> Surge {
         return Surge {
             front_quantile: f64::NAN,
             back_height: f64::NAN,
+            spread: [f64::NAN; 3],
         };
     }
     let mut along: Vec<f64> = x.iter().map(|p| p[0]).collect();
@@ -66,9 +71,16 @@ pub fn surge_of<const D: usize>(x: &[[f64; D]], back: f64, dx: f64) -> Surge {
         .windows(2)
         .position(|w| w[1] - w[0] > 2.0 * dx)
         .map_or(column.last().copied(), |k| Some(column[k]));
+    let n = x.len() as f64;
+    let mut spread = [0.0; 3];
+    for (k, s) in spread.iter_mut().enumerate().take(D) {
+        let mean = x.iter().map(|p| p[k]).sum::<f64>() / n;
+        *s = (x.iter().map(|p| (p[k] - mean).powi(2)).sum::<f64>() / n).sqrt();
+    }
     Surge {
         front_quantile: front,
         back_height: top.unwrap_or(f64::NAN),
+        spread,
     }
 }
 

@@ -9,7 +9,10 @@
 
 pub mod driver;
 pub mod formulation;
+pub mod plot;
+pub mod report;
 pub mod run;
+pub mod score;
 pub mod setup;
 pub mod study;
 

@@ -4,7 +4,7 @@
 //! sph run CASE.toml [--out DIR] [--set key=value ...] [--threads N] [--quiet] [--force]
 //! sph check CASE.toml [--set key=value ...]
 //! sph restart CHECKPOINT [--until T] [--out DIR] [--threads N] [--quiet]
-//! sph study STUDY.toml [--out DIR] [--jobs N] [--threads N] [--check]
+//! sph study STUDY.toml [--out DIR] [--jobs N] [--threads N] [--check] [--report FILE]
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -57,13 +57,18 @@ enum Command {
         set: Vec<String>,
     },
     /// Run a study: one case over a matrix of variants, each run scored against published
-    /// data; writes `summary.csv` and `summary.md` (and each run under `runs/`).
+    /// data; writes `summary.csv`, `summary.md`, `plots/*.png` (and each run under
+    /// `runs/`). A study set (a file with a `studies` list) runs each of its studies into
+    /// a folder of its own under the output directory.
     Study {
-        /// The study file.
+        /// The study file, or a study set.
         study: PathBuf,
         /// Output directory (default: `out/` and the study file name without `.toml`).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also write a Markdown report (setup, goals met and missed, tables, plots) here.
+        #[arg(long, value_name = "FILE")]
+        report: Option<PathBuf>,
         /// Runs at once (default 1); the threads are shared among them.
         #[arg(long, default_value_t = 1)]
         jobs: usize,
@@ -164,6 +169,7 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
         Command::Study {
             study,
             out,
+            report,
             jobs,
             threads: n,
             check,
@@ -172,45 +178,55 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             if jobs == 0 {
                 return Err(CliError::Setup("--jobs must be at least 1".into()));
             }
-            let parsed = sph_io::Study::read(&study)?;
+            let out = out.unwrap_or_else(|| default_out(&study));
+            let text = std::fs::read_to_string(&study)
+                .map_err(|e| CliError::Io(sph_io::Error::file(&study, e)))?;
+            // A set runs each study into out/<study file stem>.
+            let (set, studies) = if sph_io::StudySet::is_set(&text) {
+                let set = sph_io::StudySet::read(&study)?;
+                let studies = set
+                    .study_paths()
+                    .iter()
+                    .map(|path| Ok((sph_io::Study::read(path)?, out.join(stem(path)))))
+                    .collect::<Result<Vec<_>, CliError>>()?;
+                (Some(set), studies)
+            } else {
+                (None, vec![(sph_io::Study::read(&study)?, out.clone())])
+            };
             if check {
-                sph_cli::study::check_study(&parsed, &mut |line: &str| println!("{line}"))?;
+                for (parsed, _) in &studies {
+                    sph_cli::study::check_study(parsed, &mut |line: &str| println!("{line}"))?;
+                }
                 return Ok(None);
             }
-            let out = out.unwrap_or_else(|| default_out(&study));
-            let total = parsed.combinations().len();
-            let done = std::sync::atomic::AtomicUsize::new(0);
-            let log = |row: &sph_cli::study::StudyRow| {
-                let k = done.fetch_add(1, Ordering::SeqCst) + 1;
-                let what = row.combination.labels.join(" / ");
-                match (&row.error, &row.summary) {
-                    (Some(e), _) => eprintln!("[{k}/{total}] {what}: FAILED: {e}"),
-                    (None, Some(s)) => {
-                        let scores: Vec<String> = row
-                            .scores
-                            .iter()
-                            .map(|s| format!("{} {:.4}", s.name, s.value))
-                            .collect();
-                        eprintln!(
-                            "[{k}/{total}] {what}: {} particles, {} steps, {:.1} s; {}",
-                            s.particles,
-                            s.steps,
-                            s.wall_seconds,
-                            scores.join(", ")
-                        );
-                    }
-                    (None, None) => eprintln!("[{k}/{total}] {what}: not run"),
-                }
-            };
-            let rows = sph_cli::study::run_study(&parsed, &out, jobs, stop_flag(), &log)?;
-            let failed = rows.iter().filter(|r| r.error.is_some()).count();
-            println!(
-                "{}: {} runs, {failed} failed; wrote {} and {}",
-                study.display(),
-                rows.len(),
-                out.join("summary.csv").display(),
-                out.join("summary.md").display()
-            );
+            let mut outcomes = Vec::new();
+            for (parsed, dir) in &studies {
+                outcomes.push(run_one_study(parsed, dir, jobs)?);
+            }
+            if let Some(path) = report {
+                let sections: Vec<sph_cli::report::ReportSection> = studies
+                    .iter()
+                    .zip(&outcomes)
+                    .map(|((parsed, dir), outcome)| sph_cli::report::ReportSection {
+                        study: parsed,
+                        rows: &outcome.rows,
+                        out: dir.clone(),
+                        plots: outcome.plots.clone(),
+                    })
+                    .collect();
+                let title = set
+                    .as_ref()
+                    .map_or_else(|| studies[0].0.heading(), |s| s.title.clone());
+                let command: Vec<String> = std::env::args().skip(1).collect();
+                sph_cli::report::write_report(
+                    &path,
+                    &title,
+                    set.as_ref().and_then(|s| s.intro.as_deref()),
+                    &format!("sph {}", command.join(" ")),
+                    &sections,
+                )?;
+                println!("wrote {}", path.display());
+            }
             Ok(None)
         }
         Command::Check { case, set } => {
@@ -257,6 +273,55 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             Ok(Some(summary))
         }
     }
+}
+
+/// Runs one study into `out`, telling stderr of each finished run.
+fn run_one_study(
+    parsed: &sph_io::Study,
+    out: &Path,
+    jobs: usize,
+) -> Result<sph_cli::study::StudyOutcome, CliError> {
+    let total = parsed.combinations().len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let heading = parsed.heading();
+    let log = |row: &sph_cli::study::StudyRow| {
+        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+        let what = row.combination.labels.join(" / ");
+        match (&row.error, &row.summary) {
+            (Some(e), _) => eprintln!("[{k}/{total}] {what}: FAILED: {e}"),
+            (None, Some(s)) => {
+                let scores: Vec<String> = row
+                    .scores
+                    .iter()
+                    .map(|s| format!("{} {:.4}", s.name, s.value))
+                    .collect();
+                eprintln!(
+                    "[{k}/{total}] {what}: {} particles, {} steps, {:.1} s; {}",
+                    s.particles,
+                    s.steps,
+                    s.wall_seconds,
+                    scores.join(", ")
+                );
+            }
+            (None, None) => eprintln!("[{k}/{total}] {what}: not run"),
+        }
+    };
+    let outcome = sph_cli::study::run_study(parsed, out, jobs, stop_flag(), &log)?;
+    let failed = outcome.rows.iter().filter(|r| r.error.is_some()).count();
+    println!(
+        "{heading}: {} runs, {failed} failed; wrote {}, {} and {} plots",
+        outcome.rows.len(),
+        out.join("summary.csv").display(),
+        out.join("summary.md").display(),
+        outcome.plots.len()
+    );
+    Ok(outcome)
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "study".into())
 }
 
 fn default_out(case: &Path) -> PathBuf {

@@ -134,6 +134,7 @@ fn series_header(case: &Case) -> Vec<String> {
     h.push("front_x".into());
     h.push("front_x_quantile".into());
     h.push("back_height".into());
+    h.extend(axes[..d].iter().map(|a| format!("spread_{a}")));
     if case.formulation.is_projection() {
         h.push("pressure_iterations".into());
         h.push("average_density_error".into());
@@ -168,6 +169,7 @@ fn series_row(
     row.push(g.front);
     row.push(surge.front_quantile);
     row.push(surge.back_height);
+    row.extend(&surge.spread[..d]);
     if case.formulation.is_projection() {
         // The initial row precedes any solve.
         let s = solve.unwrap_or_default();

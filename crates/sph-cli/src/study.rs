@@ -8,19 +8,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
-use sph_io::{Case, Combination, Metric, ReferenceTable, Study};
+use sph_io::{Case, Combination, Study};
 
 use crate::CliError;
 use crate::run::{RunOptions, Summary};
-
-/// One named score of a run.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Score {
-    /// Column name, e.g. `front_rms`.
-    pub name: &'static str,
-    /// The value (NaN where the run did not reach what the score needs).
-    pub value: f64,
-}
+pub use crate::score::{Curve, Score, rms_relative};
+use crate::score::{plot_specs, reference_table, score_run};
 
 /// What one combination gave.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,13 +24,25 @@ pub struct StudyRow {
     pub summary: Option<Summary>,
     /// The metric's scores (empty if the run failed).
     pub scores: Vec<Score>,
+    /// The metric's curves, drawn in the study's plots (empty if the run failed).
+    pub curves: Vec<Curve>,
     /// Why the run or its scoring failed.
     pub error: Option<String>,
 }
 
+/// What a study gave: its rows and its plots.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudyOutcome {
+    /// One row per combination, in combination order.
+    pub rows: Vec<StudyRow>,
+    /// The plot files, relative to the study's output folder.
+    pub plots: Vec<PlotFile>,
+}
+
 /// Runs every combination of `study` (`jobs` at once, each on its share of the threads
-/// of the current rayon pool) into `out`, writes `summary.csv` and `summary.md` there, and
-/// returns the rows in combination order. `log` is told of each finished run. The thread
+/// of the current rayon pool) into `out`, writes `summary.csv`, `summary.md` and the plots
+/// (`plots/*.png`, see [`write_plots`]) there, and returns the rows in combination order
+/// with the plot files. `log` is told of each finished run. The thread
 /// count changes no result: every run is bit-identical across thread counts.
 pub fn run_study(
     study: &Study,
@@ -45,7 +50,7 @@ pub fn run_study(
     jobs: usize,
     stop: Arc<AtomicBool>,
     log: &(dyn Fn(&StudyRow) + Sync),
-) -> Result<Vec<StudyRow>, CliError> {
+) -> Result<StudyOutcome, CliError> {
     std::fs::create_dir_all(out).map_err(|e| CliError::Io(sph_io::Error::file(out, e)))?;
     let combinations = study.combinations();
     let jobs = jobs.clamp(1, combinations.len());
@@ -84,27 +89,16 @@ pub fn run_study(
         .flatten()
         .collect();
     write_summary(study, &rows, out)?;
-    Ok(rows)
+    let plots = write_plots(study, &rows, out)?;
+    Ok(StudyOutcome { rows, plots })
 }
 
 /// Validates `study` without running it: every combination's case (with its overrides)
 /// and the metric's reference tables; `line` is told one line per combination. The first
 /// invalid combination is the error.
 pub fn check_study(study: &Study, line: &mut dyn FnMut(&str)) -> Result<(), CliError> {
-    let tables: Vec<&str> = match &study.metric {
-        Metric::DamBreakFront {
-            front_table,
-            height_table,
-            ..
-        } => std::iter::once(front_table.as_str())
-            .chain(height_table.as_deref())
-            .collect(),
-    };
-    let dir = study
-        .reference_folder()
-        .ok_or_else(|| CliError::Setup("no reference folder: set reference_dir".into()))?;
-    for name in tables {
-        ReferenceTable::read(&dir.join(name))?;
+    for name in study.reference_tables() {
+        reference_table(study, name)?;
     }
     for c in study.combinations() {
         let case = Case::read_with(&study.case_path(), &c.set)?;
@@ -124,6 +118,7 @@ fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) ->
         combination: c.clone(),
         summary: None,
         scores: Vec::new(),
+        curves: Vec::new(),
         error: None,
     };
     let ran = (|| -> Result<(Case, Summary), CliError> {
@@ -142,8 +137,11 @@ fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) ->
     })();
     match ran {
         Ok((case, summary)) => {
-            match score(study, &case, &dir.join("series.csv")) {
-                Ok(scores) => row.scores = scores,
+            match score_run(study, &case, &dir.join("series.csv")) {
+                Ok(scored) => {
+                    row.scores = scored.scores;
+                    row.curves = scored.curves;
+                }
                 Err(e) => row.error = Some(format!("scoring: {e}")),
             }
             row.summary = Some(summary);
@@ -153,154 +151,9 @@ fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) ->
     row
 }
 
-/// The metric's scores of the run whose series is at `series`.
-pub fn score(study: &Study, case: &Case, series: &Path) -> Result<Vec<Score>, CliError> {
-    let series = ReferenceTable::read(series)?;
-    let reference = |name: &str| -> Result<ReferenceTable, CliError> {
-        let dir = study.reference_folder().ok_or_else(|| {
-            CliError::Setup(format!(
-                "no reference folder for {name}: set reference_dir in the study or SPH_REFERENCE_DIR"
-            ))
-        })?;
-        Ok(ReferenceTable::read(&dir.join(name))?)
-    };
-    let g = case.gravity().iter().map(|g| g * g).sum::<f64>().sqrt();
-    match &study.metric {
-        Metric::DamBreakFront {
-            column_width,
-            column_height,
-            back_wall,
-            floor,
-            front_table,
-            height_table,
-            window,
-            max_shift,
-        } => {
-            let front = reference(front_table)?;
-            let height = height_table.as_deref().map(reference).transpose()?;
-            let shape = DamBreak {
-                a: *column_width,
-                column_height: *column_height,
-                back_wall: *back_wall,
-                floor: *floor,
-                g,
-            };
-            shape.scores(&series, &front, height.as_ref(), *window, *max_shift)
-        }
-    }
-}
-
-/// The collapsing column of [`Metric::DamBreakFront`].
-struct DamBreak {
-    a: f64,
-    column_height: f64,
-    back_wall: f64,
-    floor: f64,
-    g: f64,
-}
-
-impl DamBreak {
-    fn scores(
-        &self,
-        series: &ReferenceTable,
-        front: &ReferenceTable,
-        height: Option<&ReferenceTable>,
-        window: [f64; 2],
-        max_shift: f64,
-    ) -> Result<Vec<Score>, CliError> {
-        let t = series.values("time")?;
-        let x = series.values("front_x_quantile")?;
-        let big_t: Vec<f64> = t
-            .iter()
-            .map(|t| t * (2.0 * self.g / self.a).sqrt())
-            .collect();
-        let z: Vec<f64> = x.iter().map(|x| (x - self.back_wall) / self.a).collect();
-        let reference: Vec<(f64, f64)> = front
-            .rows
-            .iter()
-            .map(|r| (r[0], r[1]))
-            .filter(|&(tt, _)| (window[0]..=window[1]).contains(&tt))
-            .collect();
-        if reference.is_empty() {
-            return Err(CliError::Setup(format!(
-                "{}: no rows with T in [{}, {}]",
-                front.origin, window[0], window[1]
-            )));
-        }
-        let rms_at = |shift: f64| rms_relative(&big_t, &z, &reference, shift);
-        let unshifted = rms_at(0.0);
-        // The best shift on a grid of 0.001 in T, then the nearest grid point wins ties
-        // towards zero, so the result does not depend on the scan order.
-        let steps = (max_shift / 1e-3).round() as i64;
-        let (mut best_shift, mut best) = (0.0, unshifted);
-        for k in 1..=steps {
-            for s in [k as f64 * 1e-3, -(k as f64) * 1e-3] {
-                let e = rms_at(s);
-                if e < best {
-                    (best_shift, best) = (s, e);
-                }
-            }
-        }
-        let mut scores = vec![
-            Score {
-                name: "front_rms",
-                value: unshifted,
-            },
-            Score {
-                name: "front_rms_shifted",
-                value: best,
-            },
-            Score {
-                name: "front_shift",
-                value: best_shift,
-            },
-        ];
-        if let Some(table) = height {
-            let tau: Vec<f64> = t.iter().map(|t| t * (self.g / self.a).sqrt()).collect();
-            let y = series.values("back_height")?;
-            let h: Vec<f64> = y
-                .iter()
-                .map(|y| (y - self.floor) / self.column_height)
-                .collect();
-            let end = tau.last().copied().unwrap_or(0.0);
-            let rows: Vec<(f64, f64)> = table
-                .rows
-                .iter()
-                .map(|r| (r[0], r[1]))
-                .filter(|&(tt, _)| tt > 0.0 && tt <= end)
-                .collect();
-            scores.push(Score {
-                name: "height_rms",
-                value: rms_relative(&tau, &h, &rows, 0.0),
-            });
-        }
-        Ok(scores)
-    }
-}
-
-/// `sqrt(mean_k ((f(T_k + shift) - Z_k) / Z_k)^2)` over the reference points `(T_k, Z_k)`,
-/// `f` the piecewise-linear curve through `(t, f)`; NaN if a point falls outside it. A
-/// positive `shift` compares the simulation later than the experiment: it is the lag of
-/// the experiment behind the simulation.
-pub fn rms_relative(t: &[f64], f: &[f64], reference: &[(f64, f64)], shift: f64) -> f64 {
-    let mut sum = 0.0;
-    for &(tk, zk) in reference {
-        let at = tk + shift;
-        let Some(i) = t.windows(2).position(|w| w[0] <= at && at <= w[1]) else {
-            return f64::NAN;
-        };
-        let s = if t[i + 1] > t[i] {
-            (at - t[i]) / (t[i + 1] - t[i])
-        } else {
-            0.0
-        };
-        let value = f[i] + s * (f[i + 1] - f[i]);
-        sum += ((value - zk) / zk).powi(2);
-    }
-    (sum / reference.len() as f64).sqrt()
-}
-
-fn write_summary(study: &Study, rows: &[StudyRow], out: &Path) -> Result<(), CliError> {
+/// The summary table of a study: the header (axis names, particles, steps, wall time,
+/// ns per particle-step, the scores, the error) and one row of cells per run.
+pub fn summary_table(study: &Study, rows: &[StudyRow]) -> (Vec<String>, Vec<Vec<String>>) {
     let mut header: Vec<String> = study.axes.iter().map(|a| a.name.clone()).collect();
     header.extend(
         ["particles", "steps", "wall_s", "ns_per_particle_step"]
@@ -310,7 +163,7 @@ fn write_summary(study: &Study, rows: &[StudyRow], out: &Path) -> Result<(), Cli
     let score_names: Vec<&str> = rows
         .iter()
         .find(|r| !r.scores.is_empty())
-        .map(|r| r.scores.iter().map(|s| s.name).collect())
+        .map(|r| r.scores.iter().map(|s| s.name.as_str()).collect())
         .unwrap_or_default();
     header.extend(score_names.iter().map(|s| s.to_string()));
     header.push("error".into());
@@ -337,7 +190,29 @@ fn write_summary(study: &Study, rows: &[StudyRow], out: &Path) -> Result<(), Cli
         v.push(r.error.clone().unwrap_or_default());
         v
     };
-    let csv_cell = |s: &str| {
+    (header, rows.iter().map(cells).collect())
+}
+
+/// A Markdown table of `header` and `cells`.
+pub fn markdown_table(header: &[String], cells: &[Vec<String>]) -> String {
+    let cell = |s: &String| s.replace('|', "\\|").replace('\n', " ");
+    let mut md = format!(
+        "| {} |\n|{}\n",
+        header.iter().map(cell).collect::<Vec<_>>().join(" | "),
+        "---|".repeat(header.len())
+    );
+    for row in cells {
+        md += &format!(
+            "| {} |\n",
+            row.iter().map(cell).collect::<Vec<_>>().join(" | ")
+        );
+    }
+    md
+}
+
+fn write_summary(study: &Study, rows: &[StudyRow], out: &Path) -> Result<(), CliError> {
+    let (header, cells) = summary_table(study, rows);
+    let csv_cell = |s: &String| {
         if s.contains([',', '"', '\n']) {
             format!("\"{}\"", s.replace('"', "\"\""))
         } else {
@@ -345,28 +220,83 @@ fn write_summary(study: &Study, rows: &[StudyRow], out: &Path) -> Result<(), Cli
         }
     };
     let mut csv = header.join(",") + "\n";
-    let mut md = format!(
-        "# Study of {}\n\n| {} |\n|{}\n",
-        study.case.display(),
-        header.join(" | "),
-        "---|".repeat(header.len())
-    );
-    for r in rows {
-        let c = cells(r);
-        csv += &(c.iter().map(|s| csv_cell(s)).collect::<Vec<_>>().join(",") + "\n");
-        md += &format!(
-            "| {} |\n",
-            c.iter()
-                .map(|s| s.replace('|', "\\|").replace('\n', " "))
-                .collect::<Vec<_>>()
-                .join(" | ")
-        );
+    for row in &cells {
+        csv += &(row.iter().map(csv_cell).collect::<Vec<_>>().join(",") + "\n");
     }
-    let write = |name: &str, text: &str| -> Result<(), CliError> {
-        let path: PathBuf = out.join(name);
-        sph_io::write_atomic(&path, |w| std::io::Write::write_all(w, text.as_bytes()))
-            .map_err(CliError::Io)
+    let md = format!(
+        "# Study of {}\n\n{}",
+        study.case.display(),
+        markdown_table(&header, &cells)
+    );
+    write_text(&out.join("summary.csv"), &csv)?;
+    write_text(&out.join("summary.md"), &md)
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), CliError> {
+    sph_io::write_atomic(path, |w| std::io::Write::write_all(w, text.as_bytes()))
+        .map_err(CliError::Io)
+}
+
+/// One plot file of a study: its path under the output folder and what it shows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlotFile {
+    /// The path, relative to the study's output folder (`plots/<key>[_<group>].png`).
+    pub path: PathBuf,
+    /// The caption.
+    pub title: String,
+}
+
+/// Draws the study's plots into `out/plots/`: for each of the metric's plots, the curve of
+/// every run over the reference data. With more than one axis, the runs are split by the
+/// first axis' value, one file each (`front_delta-SPH.png`), so that a plot stays
+/// readable; the legend names the other axes' labels. Returns the files in order.
+pub fn write_plots(
+    study: &Study,
+    rows: &[StudyRow],
+    out: &Path,
+) -> Result<Vec<PlotFile>, CliError> {
+    let specs = plot_specs(study)?;
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir).map_err(|e| CliError::Io(sph_io::Error::file(&dir, e)))?;
+    let split = study.axes.len() > 1;
+    let groups: Vec<Option<&str>> = if split {
+        study.axes[0]
+            .values
+            .iter()
+            .map(|v| Some(v.label.as_str()))
+            .collect()
+    } else {
+        vec![None]
     };
-    write("summary.csv", &csv)?;
-    write("summary.md", &md)
+    let mut files = Vec::new();
+    for spec in &specs {
+        for group in &groups {
+            let curves: Vec<(String, &[(f64, f64)])> = rows
+                .iter()
+                .filter(|r| group.is_none_or(|g| r.combination.labels[0] == g))
+                .filter_map(|r| {
+                    let curve = r.curves.iter().find(|c| c.key == spec.key)?;
+                    let labels = if split {
+                        &r.combination.labels[1..]
+                    } else {
+                        &r.combination.labels[..]
+                    };
+                    Some((labels.join(", "), curve.points.as_slice()))
+                })
+                .collect();
+            let (name, title) = match group {
+                Some(g) => (
+                    format!("{}_{}.png", spec.key, Combination::slug_of(g)),
+                    format!("{}: {g}", spec.title),
+                ),
+                None => (format!("{}.png", spec.key), spec.title.clone()),
+            };
+            crate::plot::write_png(&dir.join(&name), spec, &title, &curves)?;
+            files.push(PlotFile {
+                path: PathBuf::from("plots").join(name),
+                title,
+            });
+        }
+    }
+    Ok(files)
 }

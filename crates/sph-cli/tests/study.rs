@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use sph_cli::driver::surge_of;
-use sph_cli::study::rms_relative;
+use sph_cli::report::check_goal;
+use sph_cli::score::{self, Score, first_above, window_mean};
+use sph_cli::study::{StudyRow, rms_relative};
 
 fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -249,4 +251,191 @@ values = [{{ label = "25", set = [] }}]
         "height RMS {:.2} % (bound 10.5 %)",
         100.0 * height
     );
+}
+
+#[test]
+fn the_wall_pressure_measures_find_a_ramps_crossing_and_mean() {
+    // p = t - 1 sampled every 0.5: it crosses 0.1 at t = 1.1, between samples.
+    let record: Vec<(f64, f64)> = (0..=10)
+        .map(|k| (0.5 * k as f64, 0.5 * k as f64 - 1.0))
+        .collect();
+    let arrival = first_above(&record, 0.1);
+    assert!((arrival - 1.1).abs() < 1e-12, "arrival {arrival}");
+    assert!(first_above(&record, 10.0).is_nan());
+    // The mean of a linear record over [1.2, 3.7] is its value at the midpoint, 1.45.
+    let mean = window_mean(&record, [1.2, 3.7]);
+    assert!((mean - 1.45).abs() < 1e-12, "mean {mean}");
+    // A window beyond the record is no score.
+    assert!(window_mean(&record, [4.0, 6.0]).is_nan());
+}
+
+/// A study of `metric` over one combination of `case`, written to `dir`.
+fn one_run_study(dir: &Path, case: &str, set: &str, metric: &str, extra: &str) -> PathBuf {
+    let study = dir.join("study.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "case = \"{}\"\nset = [{set}]\n{extra}\n[[axis]]\nname = \"run\"\nvalues = [{{ label = \"only\", set = [] }}]\n{metric}",
+            workspace().join(case).display()
+        ),
+    )
+    .unwrap();
+    study
+}
+
+#[test]
+fn the_elliptical_drop_metric_scores_the_ode_itself_as_exact_and_a_2_percent_error_as_such() {
+    let dir = scratch("drop-metric");
+    let study_path = one_run_study(
+        &dir,
+        "cases/elliptical_drop.toml",
+        "",
+        "[metric]\nkind = \"elliptical_drop\"\ntable = \"elliptical_drop_monaghan1994.csv\"\n",
+        "",
+    );
+    let study = sph_io::Study::read(&study_path).unwrap();
+    let case =
+        sph_io::Case::read_with(&workspace().join("cases/elliptical_drop.toml"), &[]).unwrap();
+    let table = score::reference_table(&study, "elliptical_drop_monaghan1994.csv").unwrap();
+    // A series that follows the ODE exactly (spreads a / 2 and 1 / (2 a)), then one whose
+    // major axis runs 2 % long at every time but the start.
+    for (stretch, expected) in [(1.0, 0.0), (1.02, 0.02)] {
+        let mut csv = String::from("time,spread_x,spread_y\n");
+        for (k, r) in table.rows.iter().enumerate() {
+            let s = if k == 0 { 1.0 } else { stretch };
+            csv += &format!("{},{},{}\n", r[0], 0.5 * r[1], 0.5 * r[2] * s);
+        }
+        let series = dir.join("series.csv");
+        std::fs::write(&series, csv).unwrap();
+        let scored = score::score_run(&study, &case, &series).unwrap();
+        let value = |name: &str| scored.scores.iter().find(|s| s.name == name).unwrap().value;
+        let (minor, major) = (value("minor_error_max"), value("major_error_max"));
+        assert!(minor < 1e-12, "minor {minor}");
+        assert!(
+            (major - expected).abs() < 1e-12,
+            "major {major}, expected {expected}"
+        );
+        assert_eq!(scored.curves.len(), 2);
+    }
+}
+
+#[test]
+fn a_goal_counts_the_combinations_that_meet_it_among_those_it_applies_to() {
+    let study = sph_io::Study::parse(
+        r#"
+case = "c.toml"
+[[axis]]
+name = "scheme"
+values = [{ label = "A", set = [] }, { label = "B", set = [] }]
+[[axis]]
+name = "res"
+values = [{ label = "25", set = [] }, { label = "50", set = [] }]
+[metric]
+kind = "elliptical_drop"
+table = "t.csv"
+[[goal]]
+score = "e"
+at_most = 0.03
+only = { res = "50" }
+"#,
+        "test",
+    )
+    .unwrap();
+    let row = |labels: [&str; 2], value: Option<f64>| StudyRow {
+        combination: sph_io::Combination {
+            labels: labels.iter().map(|s| s.to_string()).collect(),
+            set: vec![],
+        },
+        summary: None,
+        scores: value
+            .map(|v| {
+                vec![Score {
+                    name: "e".into(),
+                    value: v,
+                }]
+            })
+            .unwrap_or_default(),
+        curves: vec![],
+        error: value.is_none().then(|| "blew up".into()),
+    };
+    // The res = 25 rows do not count, however good or bad.
+    let rows = vec![
+        row(["A", "25"], Some(0.001)),
+        row(["A", "50"], Some(-0.02)),
+        row(["B", "25"], Some(0.9)),
+        row(["B", "50"], None),
+    ];
+    let outcome = check_goal(&study, &study.goals[0], &rows);
+    assert_eq!((outcome.scored, outcome.met, outcome.unscored), (1, 1, 1));
+    assert_eq!(outcome.best, Some((0.02, vec!["A".into(), "50".into()])));
+    let rows = vec![row(["A", "50"], Some(0.05)), row(["B", "50"], Some(0.04))];
+    let outcome = check_goal(&study, &study.goals[0], &rows);
+    assert_eq!((outcome.scored, outcome.met), (2, 0));
+    assert_eq!(outcome.best, Some((0.04, vec!["B".into(), "50".into()])));
+    // A goal on an axis the study does not have is refused.
+    let text = std::fs::read_to_string(workspace().join("studies/validation/elliptical_drop.toml"))
+        .unwrap();
+    let bad = text.replace("only = { \"1/dx\" = \"40\" }", "only = { \"dx\" = \"40\" }");
+    assert_ne!(bad, text);
+    let err = sph_io::Study::parse(&bad, "bad").unwrap_err().to_string();
+    assert!(err.contains("no axis named `dx`"), "{err}");
+}
+
+#[test]
+fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
+    // The elliptical drop at 1/dx = 10 (about 300 particles, to t = 0.002) in a set of
+    // one study with two goals, one that the run meets and one that it cannot.
+    let dir = scratch("report");
+    let goals = "[[goal]]\nscore = \"major_error_max\"\nat_most = 0.5\n\
+                 [[goal]]\nscore = \"minor_error_max\"\nat_most = 0.0\nsource = \"impossible\"\n";
+    one_run_study(
+        &dir,
+        "cases/elliptical_drop.toml",
+        "\"fluid.dx=0.1\", \"simulation.end_time=0.002\"",
+        &format!(
+            "[metric]\nkind = \"elliptical_drop\"\ntable = \"elliptical_drop_monaghan1994.csv\"\n{goals}"
+        ),
+        "title = \"Drop\"\nabout = \"A coarse drop.\"",
+    );
+    std::fs::write(
+        dir.join("set.toml"),
+        "title = \"Report test\"\nintro = \"Intro text.\"\nstudies = [\"study.toml\"]\n",
+    )
+    .unwrap();
+    let report = dir.join("REPORT.md");
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
+        .args(["study", dir.join("set.toml").to_str().unwrap(), "--out"])
+        .arg(&out)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(&report).unwrap();
+    for expected in [
+        "# Report test",
+        "Intro text.",
+        "## Drop",
+        "A coarse drop.",
+        "`|major_error_max| <= 0.5`: met by 1 of 1",
+        "`|minor_error_max| <= 0` (impossible): **missed** by every one of 1",
+        "| run | particles | steps |",
+        "![Semi-axis along x](out/study/plots/semi_axis_x.png)",
+    ] {
+        assert!(md.contains(expected), "no `{expected}` in\n{md}");
+    }
+    // Each plot is a 900 x 560 RGB PNG with the first curve's colour in it, more than
+    // the legend's sample line (24 x 2 pixels) alone.
+    for name in ["semi_axis_x.png", "semi_axis_y.png"] {
+        let file = std::fs::File::open(out.join("study/plots").join(name)).unwrap();
+        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .unwrap();
+        let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut pixels).unwrap();
+        assert_eq!((info.width, info.height), (900, 560));
+        let curve = pixels.chunks(3).filter(|p| p == &[31, 119, 180]).count();
+        assert!(curve > 150, "{name}: {curve} pixels of the curve's colour");
+    }
 }

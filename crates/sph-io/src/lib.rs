@@ -32,5 +32,5 @@ pub use ply::write_ply;
 pub use points::{PointCloud, pad, write_atomic};
 pub use reference::ReferenceTable;
 pub use series::Series;
-pub use study::{Axis, AxisValue, Combination, Metric, Study};
+pub use study::{Axis, AxisValue, Combination, Goal, Metric, Sensor, Study, StudySet};
 pub use vtk::{PvdEntry, PvdSeries, write_vtu};

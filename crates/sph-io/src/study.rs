@@ -45,6 +45,15 @@ pub struct Study {
     pub axes: Vec<Axis>,
     /// How a run is scored.
     pub metric: Metric,
+    /// The report's heading for this study (default: the case file's name).
+    #[serde(default)]
+    pub title: Option<String>,
+    /// The report's text for this study, in Markdown: the setup and the metric, in words.
+    #[serde(default)]
+    pub about: Option<String>,
+    /// Bounds on scores that the report checks against every combination.
+    #[serde(default, rename = "goal")]
+    pub goals: Vec<Goal>,
     /// The folder of published reference tables, relative to the study file (default: the
     /// `shared/reference` folder beside the study or a folder above it).
     #[serde(default)]
@@ -52,6 +61,9 @@ pub struct Study {
     /// The folder holding the study file (set by [`Study::read`]).
     #[serde(skip)]
     pub base_dir: PathBuf,
+    /// The study file (set by [`Study::read`]).
+    #[serde(skip)]
+    pub source: Option<PathBuf>,
 }
 
 /// One axis of the matrix: a name (a column of the summary) and its values.
@@ -73,6 +85,38 @@ pub struct AxisValue {
     /// `key=value` overrides; a value may be a whole inline table
     /// (`formulation={ kind = "wcsph" }`) to replace a section.
     pub set: Vec<String>,
+}
+
+/// A bound on one score, checked in the report: `score <= at_most` over the combinations
+/// whose labels match `only` (every combination if `only` is empty).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Goal {
+    /// The score's column name, e.g. `"front_rms"`.
+    pub score: String,
+    /// The bound; a score is compared by its absolute value (a shift, an arrival-time
+    /// difference, may be negative).
+    pub at_most: f64,
+    /// Axis name to label: the goal applies to these combinations only, e.g.
+    /// `{ "a/dx" = "100" }`.
+    #[serde(default)]
+    pub only: std::collections::BTreeMap<String, String>,
+    /// Where the goal comes from, e.g. `"issue 7"`.
+    #[serde(default)]
+    pub source: Option<String>,
+}
+
+/// One pressure sensor of [`Metric::WallPressure`].
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensor {
+    /// The name (the scores are suffixed with it), e.g. `"sensor1"`.
+    pub name: String,
+    /// The series column of the simulated pressure, e.g. `"p_sensor1"`.
+    pub column: String,
+    /// The measured record (columns `t sqrt(g / H)`, `p / (rho g H)`), a file of the
+    /// reference folder.
+    pub table: String,
 }
 
 /// How a run is scored against published data.
@@ -108,6 +152,35 @@ pub enum Metric {
         #[serde(default = "default_max_shift")]
         max_shift: f64,
     },
+    /// Pressure records on a wall struck by a surge (Lobovsky et al. 2014). Time is
+    /// `t sqrt(g / H)` and pressure `p / (rho0 g H)`, `H` the column height. For each sensor:
+    /// the arrival, the first time the pressure exceeds `threshold`; the plateau, the mean
+    /// pressure over `plateau` (in `t sqrt(g / H)`); the peak, reported and not compared
+    /// (the experiment's peaks scatter by a factor of about 2 between realisations).
+    WallPressure {
+        /// The column height `H`.
+        height: f64,
+        /// The sensors.
+        sensors: Vec<Sensor>,
+        /// The arrival threshold, in `rho0 g H` (default 0.1).
+        #[serde(default = "default_threshold")]
+        threshold: f64,
+        /// The window of the post-impact plateau, in `t sqrt(g / H)`.
+        plateau: [f64; 2],
+    },
+    /// The evolving elliptical drop (Monaghan 1994): the semi-axes of the drop against the
+    /// ODE solution. The simulated semi-axis along `x` is `a(t) = s_x(t) / s_x(0)`, `s_x` the
+    /// root-mean-square distance of the particles from their centroid along `x` (the
+    /// series' `spread_x`); the flow is affine, so the ratio is exact for any lattice. Along
+    /// `y` likewise, against `1 / a`.
+    EllipticalDrop {
+        /// The ODE table (columns `t`, `a`, `1 / a`), a file of the reference folder.
+        table: String,
+    },
+}
+
+fn default_threshold() -> f64 {
+    0.1
 }
 
 fn default_front_window() -> [f64; 2] {
@@ -127,24 +200,28 @@ pub struct Combination {
 }
 
 impl Combination {
-    /// A file-name-safe name: the labels joined by `_`, anything but letters, digits, `-`
-    /// and `.` replaced by `-`.
+    /// A file-name-safe name: the labels joined by `_`, each made safe by
+    /// [`Combination::slug_of`].
     pub fn slug(&self) -> String {
         self.labels
             .iter()
-            .map(|l| {
-                l.chars()
-                    .map(|c| {
-                        if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
-                            c
-                        } else {
-                            '-'
-                        }
-                    })
-                    .collect::<String>()
-            })
+            .map(|l| Combination::slug_of(l))
             .collect::<Vec<_>>()
             .join("_")
+    }
+
+    /// `label` with anything but ASCII letters, digits, `-` and `.` replaced by `-`.
+    pub fn slug_of(label: &str) -> String {
+        label
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect()
     }
 }
 
@@ -157,6 +234,7 @@ impl Study {
             .parent()
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from("."));
+        study.source = Some(path.to_path_buf());
         Ok(study)
     }
 
@@ -198,11 +276,70 @@ impl Study {
                     ));
                 }
             }
+            Metric::WallPressure {
+                height,
+                ref sensors,
+                threshold,
+                plateau,
+            } => {
+                if height.is_nan() || height <= 0.0 || threshold.is_nan() || threshold <= 0.0 {
+                    return Err(invalid("metric: height and threshold must be positive"));
+                }
+                if sensors.is_empty() {
+                    return Err(invalid("metric: wall_pressure needs at least one sensor"));
+                }
+                if plateau[0].partial_cmp(&plateau[1]) != Some(std::cmp::Ordering::Less) {
+                    return Err(invalid("metric: plateau must be ascending"));
+                }
+            }
+            Metric::EllipticalDrop { .. } => {}
+        }
+        if let Some(goal) = study.goals.iter().find(|g| g.at_most.is_nan()) {
+            return Err(invalid(&format!(
+                "goal on `{}`: at_most is NaN",
+                goal.score
+            )));
+        }
+        for goal in &study.goals {
+            if let Some(name) = goal
+                .only
+                .keys()
+                .find(|name| !study.axes.iter().any(|a| &a.name == *name))
+            {
+                return Err(invalid(&format!(
+                    "goal on `{}`: no axis named `{name}`",
+                    goal.score
+                )));
+            }
         }
         Ok(Study {
             base_dir: PathBuf::from("."),
             ..study
         })
+    }
+
+    /// The tables of the reference folder the metric reads.
+    pub fn reference_tables(&self) -> Vec<&str> {
+        match &self.metric {
+            Metric::DamBreakFront {
+                front_table,
+                height_table,
+                ..
+            } => std::iter::once(front_table.as_str())
+                .chain(height_table.as_deref())
+                .collect(),
+            Metric::WallPressure { sensors, .. } => {
+                sensors.iter().map(|s| s.table.as_str()).collect()
+            }
+            Metric::EllipticalDrop { table } => vec![table.as_str()],
+        }
+    }
+
+    /// The heading of the study in a report: its title, else the case file's name.
+    pub fn heading(&self) -> String {
+        self.title
+            .clone()
+            .unwrap_or_else(|| self.case.display().to_string())
     }
 
     /// The case file's path.
@@ -254,5 +391,65 @@ impl Study {
             .flat_map(|start| start.ancestors().map(|a| a.join("shared/reference")))
             .chain([PathBuf::from("/work/shared/reference")])
             .find(|candidate| candidate.is_dir())
+    }
+}
+
+/// A set of studies reported together (`sph study SET.toml --report VALIDATION.md`): a file
+/// with a `studies` list.
+///
+/// ```toml
+/// title = "Validation"
+/// intro = "Every number below is computed by the command that wrote this file."
+/// studies = ["validation/martin_moyce.toml", "validation/elliptical_drop.toml"]
+/// ```
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySet {
+    /// The report's title.
+    pub title: String,
+    /// The report's opening text, in Markdown.
+    #[serde(default)]
+    pub intro: Option<String>,
+    /// The study files, relative to the set file, in report order.
+    pub studies: Vec<PathBuf>,
+    /// The folder holding the set file (set by [`StudySet::read`]).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+impl StudySet {
+    /// Whether `text` is a study set rather than a study: it has a top-level `studies` key.
+    pub fn is_set(text: &str) -> bool {
+        text.lines().any(|l| {
+            let l = l.trim_start();
+            l.strip_prefix("studies")
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        })
+    }
+
+    /// Reads a set file.
+    pub fn read(path: &Path) -> Result<StudySet, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, e))?;
+        let origin = path.display().to_string();
+        let located = LocatedText::new(&text, &origin);
+        let (set, _): (StudySet, _) = deserialize_located(&located)?;
+        if set.studies.is_empty() {
+            return Err(Error::Study {
+                origin,
+                reason: "a study set needs at least one study".into(),
+            });
+        }
+        Ok(StudySet {
+            base_dir: path
+                .parent()
+                .map(Path::to_path_buf)
+                .unwrap_or_else(|| PathBuf::from(".")),
+            ..set
+        })
+    }
+
+    /// The study files' paths.
+    pub fn study_paths(&self) -> Vec<PathBuf> {
+        self.studies.iter().map(|s| self.base_dir.join(s)).collect()
     }
 }

@@ -1,0 +1,474 @@
+//! A study's metrics: the scores of one run against published data, and the curves its
+//! plots draw over the reference.
+//!
+//! - [`Metric::DamBreakFront`]: the collapsing column of Martin & Moyce (1952).
+//! - [`Metric::WallPressure`]: the wall pressure records of Lobovsky et al. (2014).
+//! - [`Metric::EllipticalDrop`]: the evolving elliptical drop of Monaghan (1994).
+
+use std::path::Path;
+
+use sph_io::{Case, Metric, ReferenceTable, Sensor, Study};
+
+use crate::CliError;
+
+/// One named score of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Score {
+    /// Column name, e.g. `front_rms`.
+    pub name: String,
+    /// The value (NaN where the run did not reach what the score needs).
+    pub value: f64,
+}
+
+fn score(name: impl Into<String>, value: f64) -> Score {
+    Score {
+        name: name.into(),
+        value,
+    }
+}
+
+/// How a plot draws its reference data.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReferenceStyle {
+    /// A marker per point (a table of a few dozen points).
+    Markers,
+    /// A thin line (a measured record of thousands of samples).
+    Line,
+}
+
+/// One plot of a study: its axes and the reference the runs' curves are drawn over.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlotSpec {
+    /// The file stem and the key of the runs' curves, e.g. `front`.
+    pub key: String,
+    /// The caption.
+    pub title: String,
+    /// The horizontal axis' label.
+    pub x_label: String,
+    /// The vertical axis' label.
+    pub y_label: String,
+    /// The reference points.
+    pub reference: Vec<(f64, f64)>,
+    /// The reference's legend entry.
+    pub reference_label: String,
+    /// How the reference is drawn.
+    pub reference_style: ReferenceStyle,
+}
+
+/// One run's curve for the plot with the same key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    /// The [`PlotSpec::key`].
+    pub key: String,
+    /// The points, in time order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// What a metric makes of one run.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Scored {
+    /// The scores, in column order.
+    pub scores: Vec<Score>,
+    /// The curves for the study's plots.
+    pub curves: Vec<Curve>,
+}
+
+/// Reads table `name` of the study's reference folder.
+pub fn reference_table(study: &Study, name: &str) -> Result<ReferenceTable, CliError> {
+    let dir = study.reference_folder().ok_or_else(|| {
+        CliError::Setup(format!(
+            "no reference folder for {name}: set reference_dir in the study or SPH_REFERENCE_DIR"
+        ))
+    })?;
+    Ok(ReferenceTable::read(&dir.join(name))?)
+}
+
+/// The points `(x, y)` of two columns of a table.
+fn pairs(table: &ReferenceTable, x: usize, y: usize) -> Vec<(f64, f64)> {
+    table.rows.iter().map(|r| (r[x], r[y])).collect()
+}
+
+/// The study's plots, with their reference data.
+pub fn plot_specs(study: &Study) -> Result<Vec<PlotSpec>, CliError> {
+    let table = |name: &str| reference_table(study, name);
+    let spec =
+        |key: &str, title: String, x: &str, y: &str, reference, label: &str, style| PlotSpec {
+            key: key.into(),
+            title,
+            x_label: x.into(),
+            y_label: y.into(),
+            reference,
+            reference_label: label.into(),
+            reference_style: style,
+        };
+    Ok(match &study.metric {
+        Metric::DamBreakFront {
+            front_table,
+            height_table,
+            ..
+        } => {
+            let mut specs = vec![spec(
+                "front",
+                "Surge front".into(),
+                "T = t sqrt(2 g / a)",
+                "Z = x / a",
+                pairs(&table(front_table)?, 0, 1),
+                "Martin & Moyce (1952)",
+                ReferenceStyle::Markers,
+            )];
+            if let Some(name) = height_table {
+                specs.push(spec(
+                    "height",
+                    "Height at the back wall".into(),
+                    "tau = t sqrt(g / a)",
+                    "H / (n^2 a)",
+                    pairs(&table(name)?, 0, 1),
+                    "Martin & Moyce (1952)",
+                    ReferenceStyle::Markers,
+                ));
+            }
+            specs
+        }
+        Metric::WallPressure { sensors, .. } => sensors
+            .iter()
+            .map(|s| {
+                Ok(spec(
+                    &format!("pressure_{}", s.name),
+                    format!("Wall pressure at {}", s.name),
+                    "t sqrt(g / H)",
+                    "p / (rho0 g H)",
+                    pairs(&table(&s.table)?, 0, 1),
+                    "Lobovsky et al. (2014)",
+                    ReferenceStyle::Line,
+                ))
+            })
+            .collect::<Result<_, CliError>>()?,
+        Metric::EllipticalDrop { table: name } => {
+            let t = table(name)?;
+            vec![
+                spec(
+                    "semi_axis_x",
+                    "Semi-axis along x".into(),
+                    "t (s)",
+                    "a",
+                    pairs(&t, 0, 1),
+                    "Monaghan (1994), ODE",
+                    ReferenceStyle::Markers,
+                ),
+                spec(
+                    "semi_axis_y",
+                    "Semi-axis along y".into(),
+                    "t (s)",
+                    "1 / a",
+                    pairs(&t, 0, 2),
+                    "Monaghan (1994), ODE",
+                    ReferenceStyle::Markers,
+                ),
+            ]
+        }
+    })
+}
+
+/// The metric's scores and curves of the run of `case` whose series is at `series`.
+pub fn score_run(study: &Study, case: &Case, series: &Path) -> Result<Scored, CliError> {
+    let series = ReferenceTable::read(series)?;
+    let g = case.gravity().iter().map(|g| g * g).sum::<f64>().sqrt();
+    match &study.metric {
+        Metric::DamBreakFront {
+            column_width,
+            column_height,
+            back_wall,
+            floor,
+            front_table,
+            height_table,
+            window,
+            max_shift,
+        } => {
+            let front = reference_table(study, front_table)?;
+            let height = height_table
+                .as_deref()
+                .map(|name| reference_table(study, name))
+                .transpose()?;
+            let shape = DamBreak {
+                a: *column_width,
+                column_height: *column_height,
+                back_wall: *back_wall,
+                floor: *floor,
+                g,
+            };
+            shape.scores(&series, &front, height.as_ref(), *window, *max_shift)
+        }
+        Metric::WallPressure {
+            height,
+            sensors,
+            threshold,
+            plateau,
+        } => {
+            let records = sensors
+                .iter()
+                .map(|s| reference_table(study, &s.table))
+                .collect::<Result<Vec<_>, _>>()?;
+            let impact = WallPressure {
+                height: *height,
+                rho_g_h: case.fluid.density * g * height,
+                g,
+                threshold: *threshold,
+                plateau: *plateau,
+            };
+            impact.scores(&series, sensors, &records)
+        }
+        Metric::EllipticalDrop { table } => {
+            elliptical_drop(&series, &reference_table(study, table)?)
+        }
+    }
+}
+
+/// The collapsing column of [`Metric::DamBreakFront`].
+struct DamBreak {
+    a: f64,
+    column_height: f64,
+    back_wall: f64,
+    floor: f64,
+    g: f64,
+}
+
+impl DamBreak {
+    fn scores(
+        &self,
+        series: &ReferenceTable,
+        front: &ReferenceTable,
+        height: Option<&ReferenceTable>,
+        window: [f64; 2],
+        max_shift: f64,
+    ) -> Result<Scored, CliError> {
+        let t = series.values("time")?;
+        let x = series.values("front_x_quantile")?;
+        let big_t: Vec<f64> = t
+            .iter()
+            .map(|t| t * (2.0 * self.g / self.a).sqrt())
+            .collect();
+        let z: Vec<f64> = x.iter().map(|x| (x - self.back_wall) / self.a).collect();
+        let reference: Vec<(f64, f64)> = pairs(front, 0, 1)
+            .into_iter()
+            .filter(|&(tt, _)| (window[0]..=window[1]).contains(&tt))
+            .collect();
+        if reference.is_empty() {
+            return Err(CliError::Setup(format!(
+                "{}: no rows with T in [{}, {}]",
+                front.origin, window[0], window[1]
+            )));
+        }
+        let rms_at = |shift: f64| rms_relative(&big_t, &z, &reference, shift);
+        let unshifted = rms_at(0.0);
+        // The best shift on a grid of 0.001 in T, then the nearest grid point wins ties
+        // towards zero, so the result does not depend on the scan order.
+        let steps = (max_shift / 1e-3).round() as i64;
+        let (mut best_shift, mut best) = (0.0, unshifted);
+        for k in 1..=steps {
+            for s in [k as f64 * 1e-3, -(k as f64) * 1e-3] {
+                let e = rms_at(s);
+                if e < best {
+                    (best_shift, best) = (s, e);
+                }
+            }
+        }
+        let mut scored = Scored {
+            scores: vec![
+                score("front_rms", unshifted),
+                score("front_rms_shifted", best),
+                score("front_shift", best_shift),
+            ],
+            curves: vec![Curve {
+                key: "front".into(),
+                points: big_t.iter().copied().zip(z.iter().copied()).collect(),
+            }],
+        };
+        if let Some(table) = height {
+            let tau: Vec<f64> = t.iter().map(|t| t * (self.g / self.a).sqrt()).collect();
+            let y = series.values("back_height")?;
+            let h: Vec<f64> = y
+                .iter()
+                .map(|y| (y - self.floor) / self.column_height)
+                .collect();
+            let end = tau.last().copied().unwrap_or(0.0);
+            let rows: Vec<(f64, f64)> = pairs(table, 0, 1)
+                .into_iter()
+                .filter(|&(tt, _)| tt > 0.0 && tt <= end)
+                .collect();
+            scored
+                .scores
+                .push(score("height_rms", rms_relative(&tau, &h, &rows, 0.0)));
+            scored.curves.push(Curve {
+                key: "height".into(),
+                points: tau.into_iter().zip(h).collect(),
+            });
+        }
+        Ok(scored)
+    }
+}
+
+/// The surge's impact of [`Metric::WallPressure`].
+struct WallPressure {
+    height: f64,
+    rho_g_h: f64,
+    g: f64,
+    threshold: f64,
+    plateau: [f64; 2],
+}
+
+impl WallPressure {
+    fn scores(
+        &self,
+        series: &ReferenceTable,
+        sensors: &[Sensor],
+        records: &[ReferenceTable],
+    ) -> Result<Scored, CliError> {
+        let scale = (self.g / self.height).sqrt();
+        let t: Vec<f64> = series.values("time")?.iter().map(|t| t * scale).collect();
+        let mut scored = Scored::default();
+        for (sensor, record) in sensors.iter().zip(records) {
+            let p: Vec<f64> = series
+                .values(&sensor.column)?
+                .iter()
+                .map(|p| p / self.rho_g_h)
+                .collect();
+            let simulated: Vec<(f64, f64)> = t.iter().copied().zip(p).collect();
+            let measured = pairs(record, 0, 1);
+            let name = &sensor.name;
+            let arrival = first_above(&simulated, self.threshold);
+            let measured_arrival = first_above(&measured, self.threshold);
+            let plateau = window_mean(&simulated, self.plateau);
+            let measured_plateau = window_mean(&measured, self.plateau);
+            let peak = simulated.iter().map(|&(_, p)| p).fold(f64::NAN, f64::max);
+            scored.scores.extend([
+                score(format!("arrival_{name}"), arrival - measured_arrival),
+                score(
+                    format!("plateau_{name}"),
+                    (plateau - measured_plateau) / measured_plateau,
+                ),
+                score(format!("peak_{name}"), peak),
+            ]);
+            scored.curves.push(Curve {
+                key: format!("pressure_{name}"),
+                points: simulated,
+            });
+        }
+        Ok(scored)
+    }
+}
+
+/// The first `t` at which the piecewise-linear record `(t, p)` reaches `threshold`
+/// (interpolated between samples); NaN if it never does.
+pub fn first_above(record: &[(f64, f64)], threshold: f64) -> f64 {
+    if let Some(&(t, p)) = record.first()
+        && p >= threshold
+    {
+        return t;
+    }
+    record
+        .windows(2)
+        .find(|w| w[0].1 < threshold && w[1].1 >= threshold)
+        .map_or(f64::NAN, |w| {
+            let s = (threshold - w[0].1) / (w[1].1 - w[0].1);
+            w[0].0 + s * (w[1].0 - w[0].0)
+        })
+}
+
+/// The time average of the piecewise-linear record `(t, p)` over `[t0, t1]` (the
+/// trapezoidal rule on the samples inside and the window's ends); NaN if the record does
+/// not cover the window.
+pub fn window_mean(record: &[(f64, f64)], [t0, t1]: [f64; 2]) -> f64 {
+    let at = |t: f64| -> Option<f64> {
+        let i = record.windows(2).position(|w| w[0].0 <= t && t <= w[1].0)?;
+        let (a, b) = (record[i], record[i + 1]);
+        let s = if b.0 > a.0 {
+            (t - a.0) / (b.0 - a.0)
+        } else {
+            0.0
+        };
+        Some(a.1 + s * (b.1 - a.1))
+    };
+    let (Some(p0), Some(p1)) = (at(t0), at(t1)) else {
+        return f64::NAN;
+    };
+    let mut points = vec![(t0, p0)];
+    points.extend(record.iter().copied().filter(|&(t, _)| t0 < t && t < t1));
+    points.push((t1, p1));
+    let area: f64 = points
+        .windows(2)
+        .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+        .sum();
+    area / (t1 - t0)
+}
+
+/// [`Metric::EllipticalDrop`]: the largest relative error of each semi-axis over the
+/// table's times up to the run's end: `minor_error_max` along `x` (`a`, which shrinks),
+/// `major_error_max` along `y` (`1 / a`).
+fn elliptical_drop(series: &ReferenceTable, table: &ReferenceTable) -> Result<Scored, CliError> {
+    let t = series.values("time")?;
+    let axis = |column: &str| -> Result<Vec<f64>, CliError> {
+        let s = series.values(column)?;
+        let s0 = s.first().copied().unwrap_or(f64::NAN);
+        Ok(s.iter().map(|s| s / s0).collect())
+    };
+    let (a, b) = (axis("spread_x")?, axis("spread_y")?);
+    let end = t.last().copied().unwrap_or(0.0);
+    let (mut minor, mut major) = (0.0_f64, 0.0_f64);
+    for row in table.rows.iter().filter(|r| r[0] <= end * (1.0 + 1e-12)) {
+        let at = row[0].min(end);
+        // A NaN (a series that stops short) makes the score NaN, not 0.
+        let error = |f: &[f64], reference: f64| (interpolate(&t, f, at) / reference - 1.0).abs();
+        minor = nan_max(minor, error(&a, row[1]));
+        major = nan_max(major, error(&b, row[2]));
+    }
+    Ok(Scored {
+        scores: vec![
+            score("minor_error_max", minor),
+            score("major_error_max", major),
+        ],
+        curves: vec![
+            Curve {
+                key: "semi_axis_x".into(),
+                points: t.iter().copied().zip(a).collect(),
+            },
+            Curve {
+                key: "semi_axis_y".into(),
+                points: t.iter().copied().zip(b).collect(),
+            },
+        ],
+    })
+}
+
+/// The larger of `a` and `b`, NaN if either is.
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// The piecewise-linear curve through `(t, f)` at `at`; NaN outside it.
+fn interpolate(t: &[f64], f: &[f64], at: f64) -> f64 {
+    let Some(i) = t.windows(2).position(|w| w[0] <= at && at <= w[1]) else {
+        return f64::NAN;
+    };
+    let s = if t[i + 1] > t[i] {
+        (at - t[i]) / (t[i + 1] - t[i])
+    } else {
+        0.0
+    };
+    f[i] + s * (f[i + 1] - f[i])
+}
+
+/// `sqrt(mean_k ((f(T_k + shift) - Z_k) / Z_k)^2)` over the reference points `(T_k, Z_k)`,
+/// `f` the piecewise-linear curve through `(t, f)`; NaN if a point falls outside it. A
+/// positive `shift` compares the simulation later than the experiment: it is the lag of
+/// the experiment behind the simulation.
+pub fn rms_relative(t: &[f64], f: &[f64], reference: &[(f64, f64)], shift: f64) -> f64 {
+    let sum: f64 = reference
+        .iter()
+        .map(|&(tk, zk)| ((interpolate(t, f, tk + shift) - zk) / zk).powi(2))
+        .sum();
+    (sum / reference.len() as f64).sqrt()
+}
