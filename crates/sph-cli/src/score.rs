@@ -327,10 +327,12 @@ impl WallPressure {
         let t: Vec<f64> = series.values("time")?.iter().map(|t| t * scale).collect();
         let mut scored = Scored::default();
         for (sensor, record) in sensors.iter().zip(records) {
+            // A probe with no fluid within its support reads NaN: the sensor is dry, at the
+            // ambient pressure 0.
             let p: Vec<f64> = series
                 .values(&sensor.column)?
                 .iter()
-                .map(|p| p / self.rho_g_h)
+                .map(|p| if p.is_nan() { 0.0 } else { p / self.rho_g_h })
                 .collect();
             let simulated: Vec<(f64, f64)> = t.iter().copied().zip(p).collect();
             let measured = pairs(record, 0, 1);

@@ -156,7 +156,8 @@ pub enum Metric {
     /// `t sqrt(g / H)` and pressure `p / (rho0 g H)`, `H` the column height. For each sensor:
     /// the arrival, the first time the pressure exceeds `threshold`; the plateau, the mean
     /// pressure over `plateau` (in `t sqrt(g / H)`); the peak, reported and not compared
-    /// (the experiment's peaks scatter by a factor of about 2 between realisations).
+    /// (the experiment's peaks scatter by a factor of about 2 between realisations). A probe
+    /// with no fluid within its support (NaN in the series) reads 0, a dry sensor.
     WallPressure {
         /// The column height `H`.
         height: f64,
