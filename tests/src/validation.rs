@@ -210,40 +210,10 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
 }
 
 /// The settled surface height `H' / H` of a column that starts at rest density with depth
-/// `H`: its mass `rho0 H` per width equals `int_0^H' rho(d) dd` with `rho(d)` the Tait density
-/// at depth `d` (`rho_tait7` of `hydrostatic_profiles.csv`, a function of depth: the table's
-/// `y/H` is `1 - d/H`), integrated by the trapezoidal rule on the table's rows.
+/// `H`, from the `rho_tait7` column of `hydrostatic_profiles.csv`: see
+/// [`ReferenceTable::settled_surface`].
 pub fn settled_surface(table: &ReferenceTable) -> Result<f64, String> {
-    let (cy, cr) = (
-        table.column("y_over_H").map_err(|e| e.to_string())?,
-        table.column("rho_tait7").map_err(|e| e.to_string())?,
-    );
-    // (depth / H, rho / rho0), depth ascending.
-    let mut rows: Vec<(f64, f64)> = table.rows.iter().map(|r| (1.0 - r[cy], r[cr])).collect();
-    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mass = |depth: f64| -> f64 {
-        let mut m = 0.0;
-        for w in rows.windows(2) {
-            let (d0, r0) = w[0];
-            let (d1, r1) = w[1];
-            if d0 >= depth {
-                break;
-            }
-            let top = d1.min(depth);
-            let r_top = r0 + (r1 - r0) * (top - d0) / (d1 - d0);
-            m += 0.5 * (r0 + r_top) * (top - d0);
-        }
-        m
-    };
-    // mass(H') = 1 (in rho0 H); bisection on [0.9, 1].
-    let (mut lo, mut hi) = (0.9, 1.0);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if mass(mid) < 1.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Ok(0.5 * (lo + hi))
+    table
+        .settled_surface("y_over_H", "rho_tait7")
+        .map_err(|e| e.to_string())
 }

@@ -70,17 +70,24 @@ pub fn write_png(
     register_font()?;
     let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
     let all = || {
-        spec.reference
+        spec.references
             .iter()
+            .flat_map(|r| r.points.iter())
             .chain(curves.iter().flat_map(|(_, c)| c.iter()))
             .filter(finite)
     };
     let x_range = padded_range(all().map(|p| p.0));
     let y_range = padded_range(all().map(|p| p.1));
-    let falling = match (spec.reference.first(), spec.reference.last()) {
-        (Some(a), Some(b)) => a.1 > b.1,
-        _ => false,
+    // The legend goes in whichever upper corner holds fewer points.
+    let in_corner = |left: bool| {
+        let (xs, ys) = (&x_range, &y_range);
+        let x_cut = xs.start + if left { 0.35 } else { 0.65 } * (xs.end - xs.start);
+        let y_cut = ys.start + 0.6 * (ys.end - ys.start);
+        all()
+            .filter(|p| p.1 > y_cut && if left { p.0 < x_cut } else { p.0 > x_cut })
+            .count()
     };
+    let legend_right = in_corner(false) < in_corner(true);
     let mut buffer = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buffer, SIZE).into_drawing_area();
@@ -113,22 +120,30 @@ pub fn write_png(
                 .label(label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
         }
-        let reference = spec.reference.iter().filter(finite).copied();
-        match spec.reference_style {
-            ReferenceStyle::Markers => chart
-                .draw_series(reference.map(|p| Circle::new(p, 4, BLACK.filled())))
-                .map_err(|e| plot_error(path, e))?
-                .label(spec.reference_label.as_str())
-                .legend(|(x, y)| Circle::new((x + 12, y), 4, BLACK.filled())),
-            ReferenceStyle::Line => chart
-                .draw_series(LineSeries::new(reference, BLACK.stroke_width(1)))
-                .map_err(|e| plot_error(path, e))?
-                .label(spec.reference_label.as_str())
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK)),
-        };
+        for reference in &spec.references {
+            let points = reference.points.iter().filter(finite).copied();
+            let label = reference.label.as_str();
+            match reference.style {
+                ReferenceStyle::Markers => chart
+                    .draw_series(points.map(|p| Circle::new(p, 4, BLACK.filled())))
+                    .map_err(|e| plot_error(path, e))?
+                    .label(label)
+                    .legend(|(x, y)| Circle::new((x + 12, y), 4, BLACK.filled())),
+                ReferenceStyle::OpenMarkers => chart
+                    .draw_series(points.map(|p| Circle::new(p, 5, BLACK.stroke_width(2))))
+                    .map_err(|e| plot_error(path, e))?
+                    .label(label)
+                    .legend(|(x, y)| Circle::new((x + 12, y), 5, BLACK.stroke_width(2))),
+                ReferenceStyle::Line => chart
+                    .draw_series(LineSeries::new(points, BLACK.stroke_width(1)))
+                    .map_err(|e| plot_error(path, e))?
+                    .label(label)
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK)),
+            };
+        }
         chart
             .configure_series_labels()
-            .position(if falling {
+            .position(if legend_right {
                 SeriesLabelPosition::UpperRight
             } else {
                 SeriesLabelPosition::UpperLeft

@@ -3,6 +3,8 @@
 //!
 //! - [`Metric::DamBreakFront`]: the collapsing column of Martin & Moyce (1952).
 //! - [`Metric::WallPressure`]: the wall pressure records of Lobovsky et al. (2014).
+//! - [`Metric::HydrostaticProfile`]: a tank at rest (Adami, Hu & Adams 2012) against the
+//!   exact weakly compressible profile.
 //! - [`Metric::EllipticalDrop`]: the evolving elliptical drop of Monaghan (1994).
 
 use std::path::Path;
@@ -34,9 +36,22 @@ pub enum ReferenceStyle {
     Markers,
     /// A thin line (a measured record of thousands of samples).
     Line,
+    /// An open marker per point (a second table, a cross-check).
+    OpenMarkers,
 }
 
-/// One plot of a study: its axes and the reference the runs' curves are drawn over.
+/// Published data drawn on a plot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reference {
+    /// The points.
+    pub points: Vec<(f64, f64)>,
+    /// The legend entry.
+    pub label: String,
+    /// How it is drawn.
+    pub style: ReferenceStyle,
+}
+
+/// One plot of a study: its axes and the references the runs' curves are drawn over.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotSpec {
     /// The file stem and the key of the runs' curves, e.g. `front`.
@@ -47,12 +62,8 @@ pub struct PlotSpec {
     pub x_label: String,
     /// The vertical axis' label.
     pub y_label: String,
-    /// The reference points.
-    pub reference: Vec<(f64, f64)>,
-    /// The reference's legend entry.
-    pub reference_label: String,
-    /// How the reference is drawn.
-    pub reference_style: ReferenceStyle,
+    /// The reference data; the first is the one scored.
+    pub references: Vec<Reference>,
 }
 
 /// One run's curve for the plot with the same key.
@@ -91,23 +102,25 @@ fn pairs(table: &ReferenceTable, x: usize, y: usize) -> Vec<(f64, f64)> {
 /// The study's plots, with their reference data.
 pub fn plot_specs(study: &Study) -> Result<Vec<PlotSpec>, CliError> {
     let table = |name: &str| reference_table(study, name);
-    let spec =
-        |key: &str, title: String, x: &str, y: &str, reference, label: &str, style| PlotSpec {
-            key: key.into(),
-            title,
-            x_label: x.into(),
-            y_label: y.into(),
-            reference,
-            reference_label: label.into(),
-            reference_style: style,
-        };
+    let spec = |key: &str, title: String, x: &str, y: &str, points, label: &str, style| PlotSpec {
+        key: key.into(),
+        title,
+        x_label: x.into(),
+        y_label: y.into(),
+        references: vec![Reference {
+            points,
+            label: label.into(),
+            style,
+        }],
+    };
     Ok(match &study.metric {
         Metric::DamBreakFront {
             front_table,
             height_table,
+            cross_check_table,
             ..
         } => {
-            let mut specs = vec![spec(
+            let mut front = spec(
                 "front",
                 "Surge front".into(),
                 "T = t sqrt(2 g / a)",
@@ -115,7 +128,15 @@ pub fn plot_specs(study: &Study) -> Result<Vec<PlotSpec>, CliError> {
                 pairs(&table(front_table)?, 0, 1),
                 "Martin & Moyce (1952)",
                 ReferenceStyle::Markers,
-            )];
+            );
+            if let Some(name) = cross_check_table {
+                front.references.push(Reference {
+                    points: pairs(&table(name)?, 0, 1),
+                    label: "Koshizuka & Oka (1996)".into(),
+                    style: ReferenceStyle::OpenMarkers,
+                });
+            }
+            let mut specs = vec![front];
             if let Some(name) = height_table {
                 specs.push(spec(
                     "height",
@@ -143,6 +164,23 @@ pub fn plot_specs(study: &Study) -> Result<Vec<PlotSpec>, CliError> {
                 ))
             })
             .collect::<Result<_, CliError>>()?,
+        Metric::HydrostaticProfile {
+            table: name,
+            column,
+            ..
+        } => {
+            let t = table(name)?;
+            let (y, p) = (t.column("y_over_H")?, t.column(column)?);
+            vec![spec(
+                "profile",
+                "Pressure at the probes, mean over the last acoustic period".into(),
+                "p / (rho0 g H)",
+                "y / H",
+                pairs(&t, p, y),
+                "exact, weakly compressible",
+                ReferenceStyle::Markers,
+            )]
+        }
         Metric::EllipticalDrop { table: name } => {
             let t = table(name)?;
             vec![
@@ -181,14 +219,17 @@ pub fn score_run(study: &Study, case: &Case, series: &Path) -> Result<Scored, Cl
             floor,
             front_table,
             height_table,
+            cross_check_table,
             window,
             max_shift,
         } => {
             let front = reference_table(study, front_table)?;
-            let height = height_table
-                .as_deref()
-                .map(|name| reference_table(study, name))
-                .transpose()?;
+            let optional = |name: &Option<String>| {
+                name.as_deref()
+                    .map(|name| reference_table(study, name))
+                    .transpose()
+            };
+            let (height, cross_check) = (optional(height_table)?, optional(cross_check_table)?);
             let shape = DamBreak {
                 a: *column_width,
                 column_height: *column_height,
@@ -196,7 +237,38 @@ pub fn score_run(study: &Study, case: &Case, series: &Path) -> Result<Scored, Cl
                 floor: *floor,
                 g,
             };
-            shape.scores(&series, &front, height.as_ref(), *window, *max_shift)
+            let mut scored = shape.scores(&series, &front, height.as_ref(), *window, *max_shift)?;
+            if let Some(table) = cross_check {
+                let Curve { points, .. } = &scored.curves[0];
+                let (t, z): (Vec<f64>, Vec<f64>) = points.iter().copied().unzip();
+                let rows: Vec<(f64, f64)> = pairs(&table, 0, 1)
+                    .into_iter()
+                    .filter(|&(tt, _)| (window[0]..=window[1]).contains(&tt))
+                    .collect();
+                let value = rms_relative(&t, &z, &rows, 0.0);
+                scored
+                    .scores
+                    .insert(3, score("front_rms_cross_check", value));
+            }
+            Ok(scored)
+        }
+        Metric::HydrostaticProfile {
+            depth,
+            table,
+            column,
+            density_column,
+        } => {
+            let exact = reference_table(study, table)?;
+            let settled = match density_column {
+                Some(rho) => exact.settled_surface("y_over_H", rho)?,
+                None => 1.0,
+            };
+            let profile = Profile {
+                depth: *depth,
+                surface: settled * depth,
+                g,
+            };
+            profile.scores(case, &series, &exact, column)
         }
         Metric::WallPressure {
             height,
@@ -401,6 +473,72 @@ pub fn window_mean(record: &[(f64, f64)], [t0, t1]: [f64; 2]) -> f64 {
         .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
         .sum();
     area / (t1 - t0)
+}
+
+/// [`Metric::HydrostaticProfile`]: a column of depth `depth` whose surface settled at
+/// `surface`.
+struct Profile {
+    depth: f64,
+    surface: f64,
+    g: f64,
+}
+
+impl Profile {
+    /// The probes' mean pressures over the last acoustic period against the exact profile,
+    /// read at the depth below the settled surface, and the kinetic energy left.
+    fn scores(
+        &self,
+        case: &Case,
+        series: &ReferenceTable,
+        exact: &ReferenceTable,
+        column: &str,
+    ) -> Result<Scored, CliError> {
+        let Profile { depth, surface, g } = *self;
+        let last = |name: &str| -> Result<f64, CliError> {
+            Ok(series.values(name)?.last().copied().unwrap_or(f64::NAN))
+        };
+        // The end state still rings with the column's fundamental acoustic mode, of period
+        // 4 H / c0 (a free surface over a wall): its mean over the last period is the profile.
+        let t = series.values("time")?;
+        let end = t.last().copied().unwrap_or(f64::NAN);
+        let period = 4.0 * depth / case.sound_speed();
+        let scale = case.fluid.density * g * depth;
+        let mut points = Vec::new();
+        let (mut worst, mut squares) = (0.0_f64, 0.0);
+        for probe in &case.probes {
+            let y = probe.position.last().copied().unwrap_or(f64::NAN) / depth;
+            let record: Vec<(f64, f64)> = t
+                .iter()
+                .copied()
+                .zip(series.values(&format!("p_{}", probe.name))?)
+                .collect();
+            let p = window_mean(&record, [end - period, end]) / scale;
+            // The table is a function of depth below the surface (its y / H is 1 - d / H).
+            let at = (1.0 - (surface / depth - y)).clamp(0.0, 1.0);
+            let error = p - exact.interpolate("y_over_H", column, at)?;
+            worst = nan_max(worst, error.abs());
+            squares += error * error;
+            points.push((p, y));
+        }
+        if points.is_empty() {
+            return Err(CliError::Setup(
+                "hydrostatic_profile: the case has no [[probe]]".into(),
+            ));
+        }
+        let l2 = (squares / points.len() as f64).sqrt();
+        let floor = last("kinetic_energy")? / (last("mass")? * g * depth);
+        Ok(Scored {
+            scores: vec![
+                score("p_linf", worst),
+                score("p_l2", l2),
+                score("kinetic_floor", floor),
+            ],
+            curves: vec![Curve {
+                key: "profile".into(),
+                points,
+            }],
+        })
+    }
 }
 
 /// [`Metric::EllipticalDrop`]: the largest relative error of each semi-axis over the

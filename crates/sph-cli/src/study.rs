@@ -183,7 +183,7 @@ pub fn summary_table(study: &Study, rows: &[StudyRow]) -> (Vec<String>, Vec<Vec<
                 r.scores
                     .iter()
                     .find(|s| s.name == *name)
-                    .map(|s| format!("{:.6}", s.value))
+                    .map(|s| score_cell(s.value))
                     .unwrap_or_default(),
             );
         }
@@ -191,6 +191,16 @@ pub fn summary_table(study: &Study, rows: &[StudyRow]) -> (Vec<String>, Vec<Vec<
         v
     };
     (header, rows.iter().map(cells).collect())
+}
+
+/// A score as a table cell: six decimals, or three significant digits in scientific
+/// notation below 1e-3 (an energy floor of 1e-7 is not `0.000000`).
+fn score_cell(value: f64) -> String {
+    if value != 0.0 && value.abs() < 1e-3 {
+        format!("{value:.3e}")
+    } else {
+        format!("{value:.6}")
+    }
 }
 
 /// A Markdown table of `header` and `cells`.

@@ -46,7 +46,8 @@ values = [
   {{ label = "bad delta", set = ['formulation={{ kind = "delta_sph", delta = -1.0 }}'] }},
   {{ label = "dt too long", set = ["time.dt=2e-3"] }},
 ]
-{METRIC}"#,
+{METRIC}cross_check_table = "koshizuka_oka_1996_front_pysph.csv"
+"#,
         case.display()
     )
 }
@@ -75,7 +76,7 @@ fn a_study_runs_every_combination_and_keeps_failures_as_rows() {
     assert_eq!(
         lines[0],
         "variant,particles,steps,wall_s,ns_per_particle_step,front_rms,front_rms_shifted,\
-         front_shift,height_rms,error"
+         front_shift,front_rms_cross_check,height_rms,error"
     );
     assert_eq!(lines.len(), 5, "{csv}");
     // In combination order, whatever finished first.
@@ -95,7 +96,10 @@ fn a_study_runs_every_combination_and_keeps_failures_as_rows() {
         // improve on none and stays within the searched +-0.5.
         assert!(front_rms < 0.15, "{line}");
         assert!(shifted <= front_rms && shift.abs() <= 0.5, "{line}");
-        assert!(cells[9].is_empty(), "{line}");
+        // Koshizuka & Oka's front, digitised apart, is within 15 % too.
+        let cross_check: f64 = cells[8].parse().unwrap();
+        assert!(cross_check < 0.15, "{line}");
+        assert!(cells[10].is_empty(), "{line}");
     }
     assert!(lines[3].contains("formulation.delta"), "{}", lines[3]);
     assert!(lines[4].contains("blow-up at step"), "{}", lines[4]);
@@ -437,5 +441,64 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
         assert_eq!((info.width, info.height), (900, 560));
         let curve = pixels.chunks(3).filter(|p| p == &[31, 119, 180]).count();
         assert!(curve > 150, "{name}: {curve} pixels of the curve's colour");
+    }
+}
+
+#[test]
+fn the_hydrostatic_metric_averages_out_the_acoustic_ringing_and_sees_an_offset() {
+    let dir = scratch("hydrostatic-metric");
+    let case_path = "cases/hydrostatic_tank_adami2012.toml";
+    let metric = "[metric]\nkind = \"hydrostatic_profile\"\ndepth = 0.9\n\
+                  table = \"hydrostatic_profiles.csv\"\ncolumn = \"p_tait7\"\n\
+                  density_column = \"rho_tait7\"\n";
+    let study = sph_io::Study::read(&one_run_study(&dir, case_path, "", metric, "")).unwrap();
+    let case = sph_io::Case::read_with(&workspace().join(case_path), &[]).unwrap();
+    let table = score::reference_table(&study, "hydrostatic_profiles.csv").unwrap();
+    let surface = table.settled_surface("y_over_H", "rho_tait7").unwrap();
+    assert!((surface - 0.995).abs() < 1e-3, "settled surface {surface}");
+    let (rho_g_h, depth) = (1000.0 * 1.0 * 0.9, 0.9);
+    let period = 4.0 * depth / case.sound_speed();
+    let exact = |y: f64| {
+        let at = 1.0 - (surface - y / depth);
+        rho_g_h * table.interpolate("y_over_H", "p_tait7", at).unwrap()
+    };
+    // Each probe rings at the acoustic period with 2 % of rho0 g H about the exact value
+    // (plus `offset`), sampled 200 times a period over the last three periods.
+    for (offset, expected) in [(0.0, 0.0), (0.01, 0.01)] {
+        let names: Vec<String> = case
+            .probes
+            .iter()
+            .map(|p| format!("p_{}", p.name))
+            .collect();
+        let mut csv = format!("time,kinetic_energy,mass,{}\n", names.join(","));
+        for k in 0..=600 {
+            let t = 2.0 - 3.0 * period + k as f64 * period / 200.0;
+            let ring = 0.02 * (2.0 * std::f64::consts::PI * t / period).sin();
+            let p: Vec<String> = case
+                .probes
+                .iter()
+                .map(|p| (exact(p.position[1]) + (ring + offset) * rho_g_h).to_string())
+                .collect();
+            csv += &format!("{t},1e-4,1800,{}\n", p.join(","));
+        }
+        let series = dir.join("series.csv");
+        std::fs::write(&series, csv).unwrap();
+        let scored = score::score_run(&study, &case, &series).unwrap();
+        let value = |name: &str| scored.scores.iter().find(|s| s.name == name).unwrap().value;
+        let (linf, l2) = (value("p_linf"), value("p_l2"));
+        assert!(
+            (linf - expected).abs() < 1e-6,
+            "p_linf {linf}, expected {expected}"
+        );
+        assert!(
+            (l2 - expected).abs() < 1e-6,
+            "p_l2 {l2}, expected {expected}"
+        );
+        // E_k / (M g H) = 1e-4 / (1800 * 1 * 0.9).
+        let floor = value("kinetic_floor");
+        assert!(
+            (floor - 1e-4 / 1620.0).abs() < 1e-15,
+            "kinetic floor {floor}"
+        );
     }
 }

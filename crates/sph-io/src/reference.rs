@@ -138,11 +138,62 @@ impl ReferenceTable {
         }
         Ok(value)
     }
+
+    /// The settled surface height `H' / H` of a column that starts at rest density with depth
+    /// `H` and keeps its mass: `rho0 H = int_0^H' rho(d) dd`, `rho(d) / rho0` the table's
+    /// column `rho` at depth `d` below the surface (the column `y` holds `y / H = 1 - d / H`),
+    /// integrated by the trapezoidal rule on the table's rows and solved by bisection on
+    /// `[0.9, 1]`. A compressible column sinks by about `g H / (2 c0^2)` of its depth.
+    pub fn settled_surface(&self, y: &str, rho: &str) -> Result<f64, Error> {
+        let (cy, cr) = (self.column(y)?, self.column(rho)?);
+        // (depth / H, rho / rho0), depth ascending.
+        let mut rows: Vec<(f64, f64)> = self.rows.iter().map(|r| (1.0 - r[cy], r[cr])).collect();
+        rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mass = |depth: f64| -> f64 {
+            let mut m = 0.0;
+            for w in rows.windows(2) {
+                let (d0, r0) = w[0];
+                let (d1, r1) = w[1];
+                if d0 >= depth {
+                    break;
+                }
+                let top = d1.min(depth);
+                let r_top = r0 + (r1 - r0) * (top - d0) / (d1 - d0);
+                m += 0.5 * (r0 + r_top) * (top - d0);
+            }
+            m
+        };
+        let (mut lo, mut hi) = (0.9, 1.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if mass(mid) < 1.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Ok(0.5 * (lo + hi))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::ReferenceTable;
+
+    #[test]
+    fn a_column_denser_with_depth_settles_below_its_initial_height() {
+        // rho / rho0 = 1 + 0.01 d: the mass H' + 0.005 H'^2 = 1 gives H' = 0.995037...
+        let mut text = String::from("y,rho\n");
+        for k in 0..=20 {
+            let y = 0.05 * k as f64;
+            text += &format!("{y},{}\n", 1.0 + 0.01 * (1.0 - y));
+        }
+        let table = ReferenceTable::parse(&text, "linear").unwrap();
+        let settled = table.settled_surface("y", "rho").unwrap();
+        let exact = (-1.0 + (1.0_f64 + 0.02).sqrt()) / 0.01;
+        assert!((settled - exact).abs() < 1e-12, "{settled} against {exact}");
+        assert!(table.settled_surface("y", "p").is_err());
+    }
 
     fn parabola() -> ReferenceTable {
         let mut text = String::from("# u = y (1 - y)\ny,u\n");

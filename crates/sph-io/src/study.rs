@@ -145,6 +145,10 @@ pub enum Metric {
         /// The height table (columns `tau`, `H`), if any.
         #[serde(default)]
         height_table: Option<String>,
+        /// A second front table (columns `T`, `Z`) to cross-check against, e.g. Koshizuka
+        /// & Oka (1996): scored as `front_rms_cross_check`, unshifted, over the same window.
+        #[serde(default)]
+        cross_check_table: Option<String>,
         /// The window of `T` the front error is taken over (default `[0.84, 3.33]`).
         #[serde(default = "default_front_window")]
         window: [f64; 2],
@@ -168,6 +172,28 @@ pub enum Metric {
         threshold: f64,
         /// The window of the post-impact plateau, in `t sqrt(g / H)`.
         plateau: [f64; 2],
+    },
+    /// A tank of fluid at rest (Adami, Hu & Adams 2012, sec. 6): the pressure at each of the
+    /// case's probes, averaged over the last acoustic period `4 H / c0` of the run (the
+    /// column's fundamental mode still rings at the end), `p / (rho0 g H)` against the exact weakly compressible
+    /// profile at the probe's `y / H` (the floor at `y = 0`), with `p_linf` and `p_l2` the
+    /// largest and the root-mean-square differences; and `kinetic_floor`, the kinetic energy
+    /// left at the end, `E_k / (M g H)`.
+    HydrostaticProfile {
+        /// The water depth `H`.
+        depth: f64,
+        /// The profile table (column `y_over_H` and `column`), a file of the reference
+        /// folder.
+        table: String,
+        /// The table's column for the case's equation of state, e.g. `"p_tait7"`.
+        column: String,
+        /// The table's density column, e.g. `"rho_tait7"`, for a column that starts at
+        /// rest density and keeps its mass: its surface settles below `H`
+        /// ([`crate::ReferenceTable::settled_surface`]) and the profile is read at the depth
+        /// below the settled surface. Without it the surface stays at `H` (a column that
+        /// starts from the hydrostatic density).
+        #[serde(default)]
+        density_column: Option<String>,
     },
     /// The evolving elliptical drop (Monaghan 1994): the semi-axes of the drop against the
     /// ODE solution. The simulated semi-axis along `x` is `a(t) = s_x(t) / s_x(0)`, `s_x` the
@@ -293,6 +319,11 @@ impl Study {
                     return Err(invalid("metric: plateau must be ascending"));
                 }
             }
+            Metric::HydrostaticProfile { depth, .. } => {
+                if depth.is_nan() || depth <= 0.0 {
+                    return Err(invalid("metric: depth must be positive"));
+                }
+            }
             Metric::EllipticalDrop { .. } => {}
         }
         if let Some(goal) = study.goals.iter().find(|g| g.at_most.is_nan()) {
@@ -325,10 +356,13 @@ impl Study {
             Metric::DamBreakFront {
                 front_table,
                 height_table,
+                cross_check_table,
                 ..
             } => std::iter::once(front_table.as_str())
                 .chain(height_table.as_deref())
+                .chain(cross_check_table.as_deref())
                 .collect(),
+            Metric::HydrostaticProfile { table, .. } => vec![table.as_str()],
             Metric::WallPressure { sensors, .. } => {
                 sensors.iter().map(|s| s.table.as_str()).collect()
             }
