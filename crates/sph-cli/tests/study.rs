@@ -502,3 +502,59 @@ fn the_hydrostatic_metric_averages_out_the_acoustic_ringing_and_sees_an_offset()
         );
     }
 }
+
+#[test]
+fn the_dam_break_reaches_lobovskys_sensors_late_at_h_over_dx_20() {
+    // The bundled case (delta-SPH, fixed ghosts, Wendland C2 at h = 2 dx) at H / dx = 20
+    // (800 particles). Measured (2026-12-14): the impact at sensors 1-4 arrives 0.63,
+    // 0.61, 0.56 and 0.43 in t sqrt(g / H) after the measured one (the surge front
+    // crosses the tank at about 1.9 m/s here against 2 sqrt(g H) = 3.4 m/s of the shallow-
+    // water theory: at 15 mm spacing the tongue is one particle thick); the post-impact
+    // plateau at sensors 1-3 is 13 %, 14 % and 10 % above the record. Held with about
+    // 15 % margin, so that a change in the surge or the probes shows.
+    let dir = scratch("lobovsky");
+    let set = "\"output.formats=[]\", \"output.series_every=5\", \"fluid.dx=0.015\"";
+    let text =
+        std::fs::read_to_string(workspace().join("studies/validation/lobovsky.toml")).unwrap();
+    let metric = &text[text.find("[metric]").unwrap()..];
+    let study = one_run_study(&dir, "cases/dam_break_2d.toml", set, metric, "");
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
+        .args(["study", study.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let value = |name: &str| -> f64 {
+        let k = header.iter().position(|h| *h == name).unwrap();
+        row[k].parse().unwrap()
+    };
+    for (sensor, arrival_bound) in [
+        ("sensor1", 0.72),
+        ("sensor2", 0.70),
+        ("sensor3", 0.65),
+        ("sensor4", 0.5),
+    ] {
+        let arrival = value(&format!("arrival_{sensor}"));
+        println!(
+            "{sensor}: arrival {arrival:+.3}, plateau {:+.1} %",
+            100.0 * value(&format!("plateau_{sensor}"))
+        );
+        assert!(
+            arrival > 0.0 && arrival < arrival_bound,
+            "{sensor}: arrival {arrival:+.3} after the measured (bound {arrival_bound})"
+        );
+    }
+    for sensor in ["sensor1", "sensor2", "sensor3"] {
+        let plateau = value(&format!("plateau_{sensor}"));
+        assert!(
+            plateau.abs() < 0.17,
+            "{sensor}: plateau {:+.1} % off the record (bound 17 %)",
+            100.0 * plateau
+        );
+    }
+}
