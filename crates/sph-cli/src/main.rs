@@ -4,7 +4,7 @@
 //! sph run CASE.toml [--out DIR] [--set key=value ...] [--threads N] [--quiet] [--force]
 //! sph check CASE.toml [--set key=value ...]
 //! sph restart CHECKPOINT [--until T] [--out DIR] [--threads N] [--quiet]
-//! sph study STUDY.toml [--out DIR] [--jobs N] [--threads N] [--check] [--report FILE]
+//! sph study STUDY.toml [--out DIR] [--jobs N] [--threads N] [--check] [--report FILE] [--rescore]
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -69,6 +69,11 @@ enum Command {
         /// Also write a Markdown report (setup, goals met and missed, tables, plots) here.
         #[arg(long, value_name = "FILE")]
         report: Option<PathBuf>,
+        /// Run nothing: score the runs an earlier `sph study` left in the output directory
+        /// again with the current metrics (its summary.csv gives particles, steps, wall
+        /// time and errors), and write the summaries, plots and report again.
+        #[arg(long)]
+        rescore: bool,
         /// Runs at once (default 1); the threads are shared among them.
         #[arg(long, default_value_t = 1)]
         jobs: usize,
@@ -170,6 +175,7 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             study,
             out,
             report,
+            rescore,
             jobs,
             threads: n,
             check,
@@ -201,7 +207,18 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             }
             let mut outcomes = Vec::new();
             for (parsed, dir) in &studies {
-                outcomes.push(run_one_study(parsed, dir, jobs)?);
+                outcomes.push(if rescore {
+                    let outcome = sph_cli::study::rescore_study(parsed, dir)?;
+                    println!(
+                        "{}: re-scored {} runs in {}",
+                        parsed.heading(),
+                        outcome.rows.len(),
+                        dir.display()
+                    );
+                    outcome
+                } else {
+                    run_one_study(parsed, dir, jobs)?
+                });
             }
             if let Some(path) = report {
                 let sections: Vec<sph_cli::report::ReportSection> = studies

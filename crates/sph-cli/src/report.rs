@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use sph_io::{Goal, Study};
 
 use crate::CliError;
-use crate::study::{PlotFile, StudyRow, markdown_table, summary_table};
+use crate::study::{PlotFile, StudyRow, markdown_table, score_cell, summary_table};
 
 /// One study's part of a report.
 pub struct ReportSection<'a> {
@@ -103,17 +103,19 @@ fn goal_line(goal: &Goal, outcome: &GoalOutcome) -> String {
     match &outcome.best {
         None => format!("- {head}: **not scored** (no combination gave a value){unscored}."),
         Some((best, labels)) if outcome.met > 0 => format!(
-            "- {head}: met by {} of {}; best {best:.4} ({}){unscored}.",
+            "- {head}: met by {} of {}; best {} ({}){unscored}.",
             outcome.met,
             outcome.scored,
+            score_cell(*best),
             labels.join(" / ")
         ),
         Some((best, labels)) => format!(
-            "- {head}: **missed** by every one of {}; the best, {best:.4} ({}), is {:.4} above \
-             the bound ({:.0} % over){unscored}.",
+            "- {head}: **missed** by every one of {}; the best, {} ({}), is {} above the bound \
+             ({:.0} % over){unscored}.",
             outcome.scored,
+            score_cell(*best),
             labels.join(" / "),
-            best - goal.at_most,
+            score_cell(best - goal.at_most),
             100.0 * (best - goal.at_most) / goal.at_most
         ),
     }
@@ -122,8 +124,25 @@ fn goal_line(goal: &Goal, outcome: &GoalOutcome) -> String {
 /// A path from the folder of `from` to `to`, both relative to the working directory (or
 /// both absolute), written with `/`.
 fn relative_to(from: &Path, to: &Path) -> String {
-    let base = from.parent().unwrap_or(Path::new(""));
-    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let base = match from.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let absolute = |p: &Path| -> PathBuf {
+        let p = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        // `.` and `..` resolved textually, so that `a/./b` and `a/b` compare equal.
+        let mut out = PathBuf::new();
+        for c in p.components() {
+            match c {
+                std::path::Component::CurDir => {}
+                std::path::Component::ParentDir => {
+                    out.pop();
+                }
+                c => out.push(c),
+            }
+        }
+        out
+    };
     let (base, to) = (absolute(base), absolute(to));
     let common = base
         .components()

@@ -15,12 +15,38 @@ use crate::run::{RunOptions, Summary};
 pub use crate::score::{Curve, Score, rms_relative};
 use crate::score::{plot_specs, reference_table, score_run};
 
+/// The figures of a finished run that a study's table keeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunFigures {
+    /// Fluid particles.
+    pub particles: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Wall-clock seconds of the stepping.
+    pub wall_seconds: f64,
+    /// Wall-clock nanoseconds per particle and step.
+    pub ns_per_particle_step: f64,
+}
+
+impl From<&Summary> for RunFigures {
+    fn from(s: &Summary) -> Self {
+        RunFigures {
+            particles: s.particles,
+            steps: s.steps,
+            wall_seconds: s.wall_seconds,
+            ns_per_particle_step: s.ns_per_particle_step,
+        }
+    }
+}
+
 /// What one combination gave.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudyRow {
     /// The combination.
     pub combination: Combination,
-    /// The run's summary, if it ran to the end.
+    /// The run's table figures, if it ran to the end (here, or in the study re-scored).
+    pub figures: Option<RunFigures>,
+    /// The run's summary, if it ran to the end in this invocation.
     pub summary: Option<Summary>,
     /// The metric's scores (empty if the run failed).
     pub scores: Vec<Score>,
@@ -116,6 +142,7 @@ pub fn check_study(study: &Study, line: &mut dyn FnMut(&str)) -> Result<(), CliE
 fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) -> StudyRow {
     let mut row = StudyRow {
         combination: c.clone(),
+        figures: None,
         summary: None,
         scores: Vec::new(),
         curves: Vec::new(),
@@ -144,11 +171,119 @@ fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) ->
                 }
                 Err(e) => row.error = Some(format!("scoring: {e}")),
             }
+            row.figures = Some(RunFigures::from(&summary));
             row.summary = Some(summary);
         }
         Err(e) => row.error = Some(e.to_string()),
     }
     row
+}
+
+/// Re-scores the runs of an earlier `sph study` of `study` in `out` without running them:
+/// each combination's scores and curves come from its `runs/<combination>/series.csv`
+/// with the current metric, its table figures (particles, steps, wall time) and any error
+/// from the earlier `summary.csv`. Writes `summary.csv`, `summary.md` and the plots again.
+/// A combination missing from the earlier summary is an error.
+pub fn rescore_study(study: &Study, out: &Path) -> Result<StudyOutcome, CliError> {
+    let path = out.join("summary.csv");
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| CliError::Io(sph_io::Error::file(&path, e)))?;
+    let mut lines = text.lines().map(split_csv_line);
+    let header = lines.next().unwrap_or_default();
+    let earlier: Vec<Vec<String>> = lines.collect();
+    let axes = study.axes.len();
+    let column = |name: &str| -> Result<usize, CliError> {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| CliError::Setup(format!("{}: no column `{name}`", path.display())))
+    };
+    let (particles, steps, wall, ns, error) = (
+        column("particles")?,
+        column("steps")?,
+        column("wall_s")?,
+        column("ns_per_particle_step")?,
+        column("error")?,
+    );
+    let mut rows = Vec::new();
+    for c in study.combinations() {
+        let cells = earlier
+            .iter()
+            .find(|r| r.len() == header.len() && r[..axes] == c.labels[..])
+            .ok_or_else(|| {
+                CliError::Setup(format!(
+                    "{}: no row for {}: run the study first",
+                    path.display(),
+                    c.labels.join(" / ")
+                ))
+            })?;
+        let mut row = StudyRow {
+            combination: c.clone(),
+            figures: None,
+            summary: None,
+            scores: Vec::new(),
+            curves: Vec::new(),
+            error: None,
+        };
+        if !cells[error].is_empty() {
+            row.error = Some(cells[error].clone());
+            rows.push(row);
+            continue;
+        }
+        let number = |k: usize| -> Result<f64, CliError> {
+            cells[k]
+                .parse::<f64>()
+                .map_err(|e| CliError::Setup(format!("{}: `{}`: {e}", path.display(), cells[k])))
+        };
+        row.figures = Some(RunFigures {
+            particles: number(particles)? as usize,
+            steps: number(steps)? as u64,
+            wall_seconds: number(wall)?,
+            ns_per_particle_step: number(ns)?,
+        });
+        let (case, _) = crate::read_case(&study.case_path(), &c.set)?;
+        match score_run(
+            study,
+            &case,
+            &out.join("runs").join(c.slug()).join("series.csv"),
+        ) {
+            Ok(scored) => {
+                row.scores = scored.scores;
+                row.curves = scored.curves;
+            }
+            Err(e) => row.error = Some(format!("scoring: {e}")),
+        }
+        rows.push(row);
+    }
+    write_summary(study, &rows, out)?;
+    let plots = write_plots(study, &rows, out)?;
+    Ok(StudyOutcome { rows, plots })
+}
+
+/// The cells of one line of our CSV: `,`-separated, a cell with `,`, `"` or a line break
+/// quoted with `"` and its `"` doubled (as [`write_summary`] writes them).
+fn split_csv_line(line: &str) -> Vec<String> {
+    let mut cells = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                if let Some(s) = cells.last_mut() {
+                    s.push('"');
+                }
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => cells.push(String::new()),
+            (c, _) => {
+                if let Some(s) = cells.last_mut() {
+                    s.push(c);
+                }
+            }
+        }
+    }
+    cells
 }
 
 /// The summary table of a study: the header (axis names, particles, steps, wall time,
@@ -169,7 +304,7 @@ pub fn summary_table(study: &Study, rows: &[StudyRow]) -> (Vec<String>, Vec<Vec<
     header.push("error".into());
     let cells = |r: &StudyRow| -> Vec<String> {
         let mut v = r.combination.labels.clone();
-        match &r.summary {
+        match &r.figures {
             Some(s) => v.extend([
                 s.particles.to_string(),
                 s.steps.to_string(),
@@ -195,7 +330,7 @@ pub fn summary_table(study: &Study, rows: &[StudyRow]) -> (Vec<String>, Vec<Vec<
 
 /// A score as a table cell: six decimals, or three significant digits in scientific
 /// notation below 1e-3 (an energy floor of 1e-7 is not `0.000000`).
-fn score_cell(value: f64) -> String {
+pub fn score_cell(value: f64) -> String {
     if value != 0.0 && value.abs() < 1e-3 {
         format!("{value:.3e}")
     } else {

@@ -350,6 +350,7 @@ only = { res = "50" }
             labels: labels.iter().map(|s| s.to_string()).collect(),
             set: vec![],
         },
+        figures: None,
         summary: None,
         scores: value
             .map(|v| {
@@ -429,6 +430,26 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
     ] {
         assert!(md.contains(expected), "no `{expected}` in\n{md}");
     }
+    // Re-scoring the same runs gives the same summary, without running anything.
+    let summary = out.join("study/summary.csv");
+    let first = std::fs::read_to_string(&summary).unwrap();
+    std::fs::remove_file(out.join("study/plots/semi_axis_x.png")).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
+        .args([
+            "study",
+            dir.join("set.toml").to_str().unwrap(),
+            "--rescore",
+            "--out",
+        ])
+        .arg(&out)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(log.contains("Drop: re-scored 1 runs"), "{log}");
+    assert_eq!(std::fs::read_to_string(&summary).unwrap(), first);
     // Each plot is a 900 x 560 RGB PNG with the first curve's colour in it, more than
     // the legend's sample line (24 x 2 pixels) alone.
     for name in ["semi_axis_x.png", "semi_axis_y.png"] {
