@@ -13,7 +13,7 @@ use sph_io::{Case, Combination, Study};
 use crate::CliError;
 use crate::run::{RunOptions, Summary};
 pub use crate::score::{Curve, Score, rms_relative};
-use crate::score::{plot_specs, reference_table, score_run};
+use crate::score::{Scored, plot_specs, reference_table, score_run};
 
 /// The figures of a finished run that a study's table keeps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,6 +35,19 @@ impl From<&Summary> for RunFigures {
             steps: s.steps,
             wall_seconds: s.wall_seconds,
             ns_per_particle_step: s.ns_per_particle_step,
+        }
+    }
+}
+
+impl StudyRow {
+    /// Keeps the metric's scores and curves, or its error as the row's.
+    fn take_scores(&mut self, scored: Result<Scored, CliError>) {
+        match scored {
+            Ok(scored) => {
+                self.scores = scored.scores;
+                self.curves = scored.curves;
+            }
+            Err(e) => self.error = Some(format!("scoring: {e}")),
         }
     }
 }
@@ -164,13 +177,7 @@ fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) ->
     })();
     match ran {
         Ok((case, summary)) => {
-            match score_run(study, &case, &dir.join("series.csv")) {
-                Ok(scored) => {
-                    row.scores = scored.scores;
-                    row.curves = scored.curves;
-                }
-                Err(e) => row.error = Some(format!("scoring: {e}")),
-            }
+            row.take_scores(score_run(study, &case, &dir.join("series.csv")));
             row.figures = Some(RunFigures::from(&summary));
             row.summary = Some(summary);
         }
@@ -242,17 +249,8 @@ pub fn rescore_study(study: &Study, out: &Path) -> Result<StudyOutcome, CliError
             ns_per_particle_step: number(ns)?,
         });
         let (case, _) = crate::read_case(&study.case_path(), &c.set)?;
-        match score_run(
-            study,
-            &case,
-            &out.join("runs").join(c.slug()).join("series.csv"),
-        ) {
-            Ok(scored) => {
-                row.scores = scored.scores;
-                row.curves = scored.curves;
-            }
-            Err(e) => row.error = Some(format!("scoring: {e}")),
-        }
+        let series = out.join("runs").join(c.slug()).join("series.csv");
+        row.take_scores(score_run(study, &case, &series));
         rows.push(row);
     }
     write_summary(study, &rows, out)?;

@@ -227,14 +227,7 @@ values = [{{ label = "25", set = [] }}]
         ),
     )
     .unwrap();
-    let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
-        .args(["study", study.to_str().unwrap(), "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let csv = summary_of(&study, &dir.join("out"));
     let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
     let value = |k: usize| row[k].parse::<f64>().unwrap();
     let (front, shifted, shift, height) = (value(5), value(6), value(7), value(8));
@@ -271,6 +264,17 @@ fn the_wall_pressure_measures_find_a_ramps_crossing_and_mean() {
     assert!((mean - 1.45).abs() < 1e-12, "mean {mean}");
     // A window beyond the record is no score.
     assert!(window_mean(&record, [4.0, 6.0]).is_nan());
+}
+
+/// Runs `sph study` on `study` into `out` and returns its `summary.csv`.
+fn summary_of(study: &Path, out: &Path) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
+        .args(["study", study.to_str().unwrap(), "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read_to_string(out.join("summary.csv")).unwrap()
 }
 
 /// A study of `metric` over one combination of `case`, written to `dir`.
@@ -539,14 +543,7 @@ fn the_dam_break_reaches_lobovskys_sensors_late_at_h_over_dx_20() {
         std::fs::read_to_string(workspace().join("studies/validation/lobovsky.toml")).unwrap();
     let metric = &text[text.find("[metric]").unwrap()..];
     let study = one_run_study(&dir, "cases/dam_break_2d.toml", set, metric, "");
-    let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
-        .args(["study", study.to_str().unwrap(), "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let csv = summary_of(&study, &dir.join("out"));
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let row: Vec<&str> = lines.next().unwrap().split(',').collect();

@@ -1,5 +1,8 @@
 //! Study files: one case run over a matrix of variants (formulations, boundary models,
-//! kernels, resolutions) and scored with one metric. `sph study STUDY.toml` runs them.
+//! kernels, resolutions) and scored with one metric ([`Metric`]: `dam_break_front`,
+//! `wall_pressure`, `hydrostatic_profile`, `elliptical_drop`), with optional `[[goal]]`
+//! bounds on the scores ([`Goal`]). `sph study STUDY.toml` runs them; a [`StudySet`] runs
+//! several into one report.
 //!
 //! ```toml
 //! case = "../cases/dam_break_martin_moyce.toml"   # relative to the study file
@@ -22,6 +25,12 @@
 //! column_height = 0.1143
 //! front_table = "martin_moyce_1952_n2_2_front.csv"
 //! height_table = "martin_moyce_1952_n2_2_height.csv"
+//!
+//! [[goal]]
+//! score = "front_rms"
+//! at_most = 0.03
+//! only = { "a/dx" = "25" }
+//! source = "issue 7"
 //! ```
 
 use std::path::{Path, PathBuf};
