@@ -452,19 +452,11 @@ pub fn first_above(record: &[(f64, f64)], threshold: f64) -> f64 {
 /// trapezoidal rule on the samples inside and the window's ends); NaN if the record does
 /// not cover the window.
 pub fn window_mean(record: &[(f64, f64)], [t0, t1]: [f64; 2]) -> f64 {
-    let at = |t: f64| -> Option<f64> {
-        let i = record.windows(2).position(|w| w[0].0 <= t && t <= w[1].0)?;
-        let (a, b) = (record[i], record[i + 1]);
-        let s = if b.0 > a.0 {
-            (t - a.0) / (b.0 - a.0)
-        } else {
-            0.0
-        };
-        Some(a.1 + s * (b.1 - a.1))
-    };
-    let (Some(p0), Some(p1)) = (at(t0), at(t1)) else {
+    let (t, p): (Vec<f64>, Vec<f64>) = record.iter().copied().unzip();
+    let (p0, p1) = (interpolate(&t, &p, t0), interpolate(&t, &p, t1));
+    if p0.is_nan() || p1.is_nan() {
         return f64::NAN;
-    };
+    }
     let mut points = vec![(t0, p0)];
     points.extend(record.iter().copied().filter(|&(t, _)| t0 < t && t < t1));
     points.push((t1, p1));

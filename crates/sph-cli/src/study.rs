@@ -40,6 +40,18 @@ impl From<&Summary> for RunFigures {
 }
 
 impl StudyRow {
+    /// The row of combination `c` before it is run or scored.
+    fn unrun(c: &Combination) -> StudyRow {
+        StudyRow {
+            combination: c.clone(),
+            figures: None,
+            summary: None,
+            scores: Vec::new(),
+            curves: Vec::new(),
+            error: None,
+        }
+    }
+
     /// Keeps the metric's scores and curves, or its error as the row's.
     fn take_scores(&mut self, scored: Result<Scored, CliError>) {
         match scored {
@@ -153,14 +165,7 @@ pub fn check_study(study: &Study, line: &mut dyn FnMut(&str)) -> Result<(), CliE
 }
 
 fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) -> StudyRow {
-    let mut row = StudyRow {
-        combination: c.clone(),
-        figures: None,
-        summary: None,
-        scores: Vec::new(),
-        curves: Vec::new(),
-        error: None,
-    };
+    let mut row = StudyRow::unrun(c);
     let ran = (|| -> Result<(Case, Summary), CliError> {
         let (case, text) = crate::read_case(&study.case_path(), &c.set)?;
         crate::check_memory(&case, false)?;
@@ -224,14 +229,7 @@ pub fn rescore_study(study: &Study, out: &Path) -> Result<StudyOutcome, CliError
                     c.labels.join(" / ")
                 ))
             })?;
-        let mut row = StudyRow {
-            combination: c.clone(),
-            figures: None,
-            summary: None,
-            scores: Vec::new(),
-            curves: Vec::new(),
-            error: None,
-        };
+        let mut row = StudyRow::unrun(&c);
         if !cells[error].is_empty() {
             row.error = Some(cells[error].clone());
             rows.push(row);
