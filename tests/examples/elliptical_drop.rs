@@ -1,7 +1,7 @@
 //! The evolving elliptical drop (Monaghan 1994) through every weakly compressible
 //! formulation, compared with the ODE solution in `shared/reference/`:
 //!
-//! `cargo run --release -p sph-tests --example elliptical_drop [dx] [wendland]`
+//! `cargo run --release -p sph-tests --features examples --example elliptical_drop [dx] [wendland]`
 //!
 //! `dx` defaults to 0.025 (5025 particles); `wendland` swaps the quintic spline for
 //! Wendland C2.

@@ -2,7 +2,7 @@
 //! each weakly compressible formulation at H/dx = 22, 45 and 90, the pressure error on the
 //! centre line against the Tait profile, and the observed L2 orders.
 //!
-//! `cargo run --release -p sph-tests --example hydrostatic_convergence` (about 10 minutes on
+//! `cargo run --release -p sph-tests --features examples --example hydrostatic_convergence` (about 10 minutes on
 //! two cores).
 
 use sph_boundaries::{DummyParticles, WallBox};

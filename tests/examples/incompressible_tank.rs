@@ -1,5 +1,5 @@
 //! The hydrostatic tank with the incompressible schemes: prints the report of every
-//! scheme x solver x boundary model (`cargo run --release -p sph-tests --example
+//! scheme x solver x boundary model (`cargo run --release -p sph-tests --features examples --example
 //! incompressible_tank -- ROWS`).
 
 use sph_boundaries::{BoundaryIntegral, DummyParticles, WallBox};

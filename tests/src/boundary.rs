@@ -865,6 +865,9 @@ pub struct CollapsingColumnReport {
     pub front: f64,
     /// Where and when the first particle got behind a wall.
     pub first_crossing: Option<WallCrossing>,
+    /// How often the boundary model replaced a particle carried through a wall by its
+    /// image ([`sph_core::BoundaryModel::confine`]; mirrored ghosts only).
+    pub wall_images: u64,
 }
 
 /// A fluid particle found behind a wall.
@@ -882,12 +885,13 @@ impl std::fmt::Display for CollapsingColumnReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{}: {} particles, {} steps: closest approach to a wall {:.3} dx, {} particles crossed; lowest pressure next to a wall {:.3} rho0 g a; front Z = {:.3}",
+            "{}: {} particles, {} steps: closest approach to a wall {:.3} dx, {} particles crossed, {} replaced by their image; lowest pressure next to a wall {:.3} rho0 g a; front Z = {:.3}",
             self.name,
             self.particles,
             self.steps,
             self.min_wall_distance,
             self.crossed,
+            self.wall_images,
             self.min_wall_pressure,
             self.front
         )?;
@@ -996,5 +1000,6 @@ where
         min_wall_pressure: min_wall_pressure / (rho0 * g * a),
         front,
         first_crossing,
+        wall_images: sim.wall_images(),
     })
 }

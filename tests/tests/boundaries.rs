@@ -608,6 +608,54 @@ fn boundary_models_give_bit_identical_results_for_1_and_2_threads() {
     }
 }
 
+/// A particle carried through a mirror is replaced by its image: across a face, across
+/// both faces at a corner, and not at all inside the fluid or behind a bounded segment's
+/// ends.
+#[test]
+fn mirrored_ghosts_swap_a_particle_carried_through_a_wall_with_its_image() {
+    use sph_core::BoundaryModel;
+    let planes = WallBox::new(Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(1.0, 1.0))
+        .unwrap()
+        .planes();
+    let ghosts = MirroredGhosts::new(planes, 0.1, WallSlip::NoSlip, GhostPressure::Copied).unwrap();
+    let v = Vector::<f64, 2>::new(-1.0, -2.0);
+    let face = ghosts.confine(&Vector::<f64, 2>::new(0.5, -0.02), &v);
+    assert_eq!(
+        face,
+        Some((
+            Vector::<f64, 2>::new(0.5, 0.02),
+            Vector::<f64, 2>::new(-1.0, 2.0)
+        ))
+    );
+    let (x, u) = ghosts
+        .confine(&Vector::<f64, 2>::new(-0.01, -0.02), &v)
+        .expect("a particle behind a corner has an image");
+    assert!(
+        (x - Vector::<f64, 2>::new(0.01, 0.02)).norm() < 1e-15 && u == -v,
+        "corner image {x:?}, {u:?}"
+    );
+    assert_eq!(ghosts.confine(&Vector::<f64, 2>::new(0.5, 0.02), &v), None);
+    // Beyond the reach of the ghosts the particle is not the fluid's: it is left alone.
+    assert_eq!(ghosts.confine(&Vector::<f64, 2>::new(0.5, -0.2), &v), None);
+    let segment = Polyline::new(vec![
+        Vector::<f64, 2>::new(0.0, 0.0),
+        Vector::<f64, 2>::new(1.0, 0.0),
+    ])
+    .unwrap()
+    .segment_planes();
+    let bounded =
+        MirroredGhosts::new(segment, 0.1, WallSlip::NoSlip, GhostPressure::Copied).unwrap();
+    assert_eq!(
+        bounded.confine(&Vector::<f64, 2>::new(1.05, -0.02), &v),
+        None
+    );
+    assert!(
+        bounded
+            .confine(&Vector::<f64, 2>::new(0.95, -0.02), &v)
+            .is_some()
+    );
+}
+
 /// Mirrored ghosts' slip options on a uniform stream along a periodic channel with the
 /// Morris viscous term: free slip exerts no shear on it, no slip brakes it.
 #[test]
@@ -833,11 +881,13 @@ fn walls_hold_a_collapsing_column_where_its_surface_meets_them() {
     // 2026-12-14: bilateral 4 and 1 particles crossed (up to 0.43 and 0.22 dx deep);
     // unilateral closest approach 0.11 dx (delta-SPH), 0.32 dx (Riemann-SPH), 0.12 dx
     // (boundary integral).
-    // Not held here (measured with run_collapsing_column on 2026-12-14, to T = 3): WCSPH without
-    // density diffusion (pressure noise of -20 rho0 g a at the walls pushes one particle
-    // through the back wall at T = 1.8) and mirrored ghosts (the surge tip falls through
-    // the floor at T = 0.6 bilateral, 1.3 unilateral: a particle's force from its own image
-    // vanishes as it reaches the plane, grad W(0) = 0).
+    // Mirrored ghosts: the mirror alone lost the surge tip through the floor from T = 0.6
+    // (a particle's force from its own image vanishes as it reaches the plane,
+    // grad W(0) = 0); the model now swaps a crossing particle with its image, so nothing
+    // stays behind a wall, and the test checks that the swap is what holds it.
+    // Not held here (measured with run_collapsing_column on 2026-12-14, to T = 3): WCSPH
+    // without density diffusion (pressure noise of -20 rho0 g a at the walls pushes one
+    // particle through the back wall at T = 1.8).
     let config = CollapsingColumnConfig {
         columns: 20,
         end_time: 2.0,
@@ -897,4 +947,22 @@ fn walls_hold_a_collapsing_column_where_its_surface_meets_them() {
     for r in &bilateral {
         assert!(r.crossed > 0, "bilateral walls no longer pull: {r}");
     }
+    let mirrored = run(run_collapsing_column(
+        delta_sph::<2>(),
+        QuinticSpline,
+        mirrored::<2>(GhostPressure::Hydrostatic),
+        &config,
+    ));
+    assert!(
+        mirrored.crossed == 0 && mirrored.min_wall_distance >= 0.0,
+        "fluid behind a mirror: {mirrored}"
+    );
+    assert!(
+        mirrored.wall_images > 0,
+        "no particle reached a mirror, so the test no longer sees the surge tip: {mirrored}"
+    );
+    assert!(
+        mirrored.front > 2.2,
+        "the surge stalled (Martin & Moyce: Z = 2.33 at T = 1.98): {mirrored}"
+    );
 }

@@ -23,6 +23,18 @@
 //! a corner only gets the single reflections. A bounded wall segment (a [`Plane`] from
 //! [`crate::Polyline::segment_planes`]) reflects only the particles whose foot lies on it.
 //! Walls are static.
+//!
+//! A particle that a position update carries through a plane (depth `-reach < d_f < 0`)
+//! is replaced by its image, `x_f <- x_f + 2 d_f n` and `v_f <- (I - 2 n n^T) v_f`
+//! ([`BoundaryModel::confine`]). This is the mirror's own symmetry, not an added force: the
+//! fluid and its images form a system symmetric about the plane, in which the particle
+//! and its image cross the plane together in opposite directions, so after the crossing the
+//! image is the one on the fluid side. It is needed because the mirror alone cannot hold a
+//! thin layer: a particle's force from its own image is `grad W(2 d_f)`, which vanishes as
+//! `d_f -> 0`, so a surge tip with no fluid above it falls through under gravity (measured
+//! in the Martin & Moyce column: the tip crossed the floor from T = 0.6). The swap keeps
+//! mass, the tangential momentum and the kinetic energy; the normal momentum goes to the
+//! wall, as at a rigid wall.
 
 use sph_core::boundary::{
     BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure, WallContact,
@@ -212,6 +224,18 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for MirroredGhosts<R, D> {
 
     fn positions(&self) -> &[Vector<R, D>] {
         &self.x
+    }
+
+    fn confine(&self, x: &Vector<R, D>, v: &Vector<R, D>) -> Option<(Vector<R, D>, Vector<R, D>)> {
+        let mut image: Option<(Vector<R, D>, Vector<R, D>)> = None;
+        for plane in &self.planes {
+            let (y, u) = image.unwrap_or((*x, *v));
+            let d = plane.depth(&y);
+            if d < R::zero() && d > -self.reach && plane.covers(&y) {
+                image = Some((plane.reflect_point(&y), plane.reflect_vector(&u)));
+            }
+        }
+        image
     }
 
     fn prepare<K: Kernel<R, D>>(&mut self, c: &BoundaryContext<'_, R, D, K>) -> Result<(), Error> {

@@ -215,6 +215,19 @@ pub trait BoundaryModel<R: Real, const D: usize>: Send + Sync {
     fn renormalisation(&self) -> Option<&[R]> {
         None
     }
+
+    /// Called by the driver on every fluid particle after each position update: a model
+    /// whose wall is a mirror of the fluid returns the particle's image when the update
+    /// carried it through the wall (see `MirroredGhosts` in `sph-boundaries`), `None` when
+    /// it stays where it is. Models whose walls hold the fluid by their forces alone keep
+    /// this default, which never moves a particle.
+    fn confine(
+        &self,
+        _x: &Vector<R, D>,
+        _v: &Vector<R, D>,
+    ) -> Option<(Vector<R, D>, Vector<R, D>)> {
+        None
+    }
 }
 
 /// Integral neglect: no boundary term at all, the free-surface default.

@@ -287,6 +287,7 @@ where
             buffers: Buffers::new(n),
             rates_valid: false,
             last_solve: None,
+            wall_images: 0,
             time: R::zero(),
             step: 0,
         };
@@ -474,6 +475,8 @@ pub struct Simulation<
     buffers: Buffers<R, D>,
     rates_valid: bool,
     last_solve: Option<SolveReport>,
+    /// Particles the boundary model replaced by their image ([`BoundaryModel::confine`]).
+    wall_images: u64,
     time: R,
     step: u64,
 }
@@ -552,6 +555,13 @@ where
     /// The number of steps taken.
     pub fn steps(&self) -> u64 {
         self.step
+    }
+
+    /// How many times a position update carried a particle through a wall and the
+    /// boundary model replaced it by its image ([`BoundaryModel::confine`]), counted since
+    /// the simulation was built.
+    pub fn wall_images(&self) -> u64 {
+        self.wall_images
     }
 
     /// The global quantities of the current state.
@@ -960,6 +970,7 @@ where
                     });
                 self.lists_current = false;
                 self.velocity_from_saved(dt);
+                self.confine();
                 if continuity {
                     self.density_from_saved(dt);
                 }
@@ -1104,15 +1115,35 @@ where
             .for_each(|(r, (&r0, &d))| *r = r0 + dt * d);
     }
 
+    /// `x += dt v`, then the boundary's [`BoundaryModel::confine`] on each particle.
     fn drift(&mut self, dt: R) {
         self.lists_current = false;
         let domain = *self.finder.domain();
         let wrap = domain.has_periodic_axis();
+        let boundary = &self.boundary;
         let f = self.particles.fields_mut();
-        f.x.par_iter_mut().zip(f.v.par_iter()).for_each(|(x, v)| {
-            let new_x = *x + v * dt;
-            *x = if wrap { domain.wrap(&new_x) } else { new_x };
-        });
+        let images: u64 =
+            f.x.par_iter_mut()
+                .zip(f.v.par_iter_mut())
+                .map(|(x, v)| {
+                    let new_x = *x + *v * dt;
+                    *x = if wrap { domain.wrap(&new_x) } else { new_x };
+                    confine_particle(boundary, x, v)
+                })
+                .sum();
+        self.wall_images += images;
+    }
+
+    /// [`BoundaryModel::confine`] on every particle, for the updates that do not drift.
+    fn confine(&mut self) {
+        let boundary = &self.boundary;
+        let f = self.particles.fields_mut();
+        let images: u64 =
+            f.x.par_iter_mut()
+                .zip(f.v.par_iter_mut())
+                .map(|(x, v)| confine_particle(boundary, x, v))
+                .sum();
+        self.wall_images += images;
     }
 
     fn apply_filter(&mut self, filter: DensityFilter) -> Result<(), Error> {
@@ -1200,5 +1231,21 @@ where
             }
         }
         Ok(())
+    }
+}
+
+/// Replaces a particle by its image when the boundary model asks for it; 1 if it did.
+fn confine_particle<R: Real, const D: usize, B: BoundaryModel<R, D>>(
+    boundary: &B,
+    x: &mut Vector<R, D>,
+    v: &mut Vector<R, D>,
+) -> u64 {
+    match boundary.confine(x, v) {
+        Some((image_x, image_v)) => {
+            *x = image_x;
+            *v = image_v;
+            1
+        }
+        None => 0,
     }
 }
