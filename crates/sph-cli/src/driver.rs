@@ -92,6 +92,9 @@ pub trait Driver {
     fn fluid_count(&self) -> usize;
     /// Boundary contributor count (after the last evaluation).
     fn boundary_count(&self) -> usize;
+    /// Particles the boundary model replaced by their image since the driver was built
+    /// (`Simulation::wall_images`).
+    fn wall_images(&self) -> u64;
     /// One controlled step, shortened to land on `end`.
     fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error>;
     /// The global quantities now.
@@ -176,6 +179,9 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
     }
     fn boundary_count(&self) -> usize {
         self.sim.boundary().positions().len()
+    }
+    fn wall_images(&self) -> u64 {
+        self.sim.wall_images()
     }
     fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error> {
         let s = self.sim.step_towards(R::of(end))?;

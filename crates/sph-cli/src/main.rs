@@ -425,6 +425,12 @@ fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
         "  {} steps to t = {:.6} s in {:.1} s: {:.0} ns per particle-step ({} fluid, {} boundary)",
         s.steps, s.time, s.wall_seconds, s.ns_per_particle_step, s.particles, s.boundary_points
     );
+    if s.wall_images > 0 {
+        println!(
+            "  {} times a particle carried through a wall was replaced by its image (mirrored ghosts)",
+            s.wall_images
+        );
+    }
     println!(
         "  mass drift {:.1e}, energy change {:+.3} % (kinetic + internal + potential), \
          momentum change {:.2e} of M v_max, max density error {:.3} %",

@@ -38,6 +38,9 @@ pub struct Summary {
     pub particles: usize,
     /// Boundary contributors.
     pub boundary_points: usize,
+    /// Particles a position update carried through a wall that the boundary model
+    /// replaced by their image (mirrored ghosts), counted in this run.
+    pub wall_images: u64,
     /// Wall-clock seconds of the stepping (output included).
     pub wall_seconds: f64,
     /// Wall-clock nanoseconds per particle and step.
@@ -333,6 +336,7 @@ pub fn run(
     let mut next_frame = frame_time(out.state.next_grid_frame);
     let bar = progress_bar(options.progress, start.stats.time, end);
     let clock = Instant::now();
+    let start_images = driver.wall_images();
     let (mut steps, mut max_density_error) = (0u64, start.stats.max_density_error);
     let (mut solves, mut iterations) = (SolveSummary::default(), 0u64);
     let mut last = start;
@@ -428,6 +432,7 @@ pub fn run(
         time: last.stats.time,
         particles: n,
         boundary_points: driver.boundary_count(),
+        wall_images: driver.wall_images() - start_images,
         wall_seconds: wall,
         ns_per_particle_step: if steps > 0 {
             wall * 1e9 / (steps as f64 * n as f64)

@@ -314,6 +314,11 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for AnyBoundary<R, D> {
     fn renormalisation(&self) -> Option<&[R]> {
         each_boundary!(self, b => BoundaryModel::<R, D>::renormalisation(b))
     }
+    // Every method is forwarded, the defaulted ones too: a default here would silently
+    // switch off a model's behaviour (it did, for `confine`, until a test saw it).
+    fn confine(&self, x: &Vector<R, D>, v: &Vector<R, D>) -> Option<(Vector<R, D>, Vector<R, D>)> {
+        each_boundary!(self, b => BoundaryModel::<R, D>::confine(b, x, v))
+    }
 }
 
 /// Wall geometry in a given dimension: boxes in both, polylines in 2D, meshes in 3D.

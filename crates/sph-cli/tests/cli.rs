@@ -533,6 +533,51 @@ fn final_state(dir: &Path) -> sph_schemes::SimulationState<f64, 2> {
         .state
 }
 
+/// One row of particles on the floor under gravity, with mirrored ghosts: the mirror's
+/// force on a particle from its own image vanishes at the plane, so the row sinks into the
+/// floor, and only the model's swap with the image (`BoundaryModel::confine`) keeps it in
+/// the tank. The command's boundary wrapper must forward that method: it once did not,
+/// and the case then lost its particles through the floor without a word.
+#[test]
+fn mirrored_ghosts_keep_a_sinking_row_in_the_tank_through_the_command() {
+    let out = scratch("mirrored-row");
+    let o = run_case(
+        "dam_break_2d.toml",
+        &out,
+        &[
+            "boundary={ kind = \"mirrored_ghosts\" }",
+            "fluid.block=[{ lower = [0.0, 0.0], upper = [0.3, 0.0075] }]",
+            "simulation.end_time=0.2",
+            "output.formats=[]",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let swaps: u64 = stdout
+        .lines()
+        .find_map(|l| l.trim().strip_suffix(" times a particle carried through a wall was replaced by its image (mirrored ghosts)"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(
+        swaps > 0,
+        "no particle was swapped with its image: {}",
+        text(&o)
+    );
+    let state = final_state(&out);
+    let lowest = state
+        .particles
+        .x()
+        .iter()
+        .map(|x| x[1])
+        .fold(f64::MAX, f64::min);
+    assert!(
+        lowest >= 0.0,
+        "a particle is below the floor at y = {lowest:.2e} after {swaps} swaps"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// The weakly compressible dam break and its IISPH twin: the explicit integrators carry
 /// rates between steps, IISPH warm-starts each solve from the last step's pressures.
 const DAM_BREAKS: [&str; 2] = ["dam_break_2d.toml", "dam_break_2d_iisph.toml"];
