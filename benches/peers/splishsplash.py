@@ -101,10 +101,19 @@ def main() -> None:
     # ends the run after warmup + steps by moving STOP_AT to the current time.
     marks = []
     counts = {}
+    iterations = []
 
     def after_step() -> None:
         clock = sph.TimeManager.getCurrent()
         marks.append((time.perf_counter(), clock.getTime()))
+        # The pressure solve's iterations this step (and DFSPH's divergence solve's).
+        step = sph.Simulation.getCurrent().getTimeStep()
+        solves = [
+            step.getValueInt(getattr(type(step), name))
+            for name in ("SOLVER_ITERATIONS", "SOLVER_ITERATIONS_V")
+            if hasattr(type(step), name)
+        ]
+        iterations.append(solves)
         if len(marks) == args.warmup + args.steps + 1:
             base.setValueFloat(base.STOP_AT, clock.getTime())
             # run() frees the simulation when it returns: count the particles now.
@@ -120,6 +129,8 @@ def main() -> None:
     (start, t0), (end, t1) = marks[args.warmup], marks[args.warmup + args.steps]
     wall, simulated = end - start, t1 - t0
     n, walls = counts["fluid"], counts["walls"]
+    timed = iterations[args.warmup + 1 : args.warmup + args.steps + 1]
+    mean_iterations = [sum(c) / len(timed) for c in zip(*timed)] if timed and timed[0] else []
     print(json.dumps({
         "code": "SPlisHSPlasH 2.19.0",
         "method": args.method.upper(),
@@ -131,6 +142,7 @@ def main() -> None:
         "simulated_s": simulated,
         "ns_per_particle_step": 1e9 * wall / (n * args.steps),
         "wall_s_per_simulated_s": wall / simulated if simulated > 0 else None,
+        "iterations_per_step": mean_iterations,
     }))
 
 
