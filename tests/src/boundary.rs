@@ -487,6 +487,10 @@ pub struct PoiseuilleReport {
     /// The same against the steady profile, at the last start-up time (`t = 1` s, where the
     /// series is within 5e-4 u_max of steady).
     pub steady: f64,
+    /// `(y / L, (u - u_steady) / u_max)` per row at the last time: the signed profile
+    /// error, from which a slip (uniform offset near the walls) and a wrong viscous
+    /// response (an error shaped like the profile) can be told apart.
+    pub steady_rows: Vec<(f64, f64)>,
 }
 
 impl PoiseuilleReport {
@@ -556,7 +560,7 @@ where
         .build()
         .map_err(|e| e.to_string())?;
     let table = reference_table("poiseuille_morris1997_series.csv")?;
-    let profile_error = |p: &Particles<f64, 2>, column: &str| -> Result<f64, String> {
+    let profile_error = |p: &Particles<f64, 2>, column: &str| -> Result<Vec<(f64, f64)>, String> {
         let mut sum = vec![(0.0, 0.0, 0usize); config.across];
         for (x, v) in p.x().iter().zip(p.v()) {
             let row = ((x[1] / dx).floor().max(0.0) as usize).min(config.across - 1);
@@ -564,7 +568,7 @@ where
             sum[row].1 += v[0];
             sum[row].2 += 1;
         }
-        let mut worst = 0.0_f64;
+        let mut rows = Vec::with_capacity(config.across);
         for (y, u, count) in sum {
             if count == 0 {
                 continue;
@@ -573,12 +577,13 @@ where
             let exact = table
                 .interpolate_quadratic("y_m", column, y.clamp(0.0, width))
                 .map_err(|e| e.to_string())?;
-            worst = worst.max((u - exact).abs() / u_max);
+            rows.push((y / width, (u - exact) / u_max));
         }
-        Ok(worst)
+        Ok(rows)
     };
+    let worst = |rows: &[(f64, f64)]| rows.iter().map(|&(_, e)| e.abs()).fold(0.0, f64::max);
     let mut start_up = Vec::new();
-    let mut steady = f64::NAN;
+    let mut steady_rows = Vec::new();
     let mut steps = 0;
     let times: Vec<(f64, String)> = table
         .columns
@@ -590,15 +595,20 @@ where
         .collect();
     for (t, column) in &times {
         steps += sim.run_until(*t, |_| {}).map_err(|e| e.to_string())?;
-        start_up.push((*t, profile_error(sim.particles(), column)?));
-        steady = profile_error(sim.particles(), "u_t_inf")?;
+        start_up.push((*t, worst(&profile_error(sim.particles(), column)?)));
+        steady_rows = profile_error(sim.particles(), "u_t_inf")?;
     }
     Ok(PoiseuilleReport {
         name,
         particles: n,
         steps,
         start_up,
-        steady,
+        steady: if steady_rows.is_empty() {
+            f64::NAN
+        } else {
+            worst(&steady_rows)
+        },
+        steady_rows,
     })
 }
 

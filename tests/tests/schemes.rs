@@ -265,6 +265,7 @@ impl BoundaryModel<f64, 2> for FrozenParticles {
             measure: &self.volume,
             normal: &[],
             closure: sph_core::SurfaceClosure::Exact,
+            wall_shear: sph_core::WallShear::Continuous,
             // Frozen fluid particles, not a wall: they pull as fluid does.
             contact: sph_core::WallContact::Bilateral,
         }

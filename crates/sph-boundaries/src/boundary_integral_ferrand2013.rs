@@ -63,6 +63,7 @@
 use rayon::prelude::*;
 use sph_core::boundary::{
     BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure, WallContact,
+    WallShear,
 };
 use sph_core::{Error, Kernel, Particles, Real, Vector, unit_ball_volume};
 
@@ -89,6 +90,7 @@ pub struct BoundaryIntegral<R: Real, const D: usize> {
     /// `Q` at `q = k * SUPPORT / TABLE_INTERVALS`, `k = 0..=TABLE_INTERVALS`.
     kernel_mass: Vec<R>,
     closure: SurfaceClosure,
+    wall_shear: WallShear,
     contact: WallContact,
 }
 
@@ -152,6 +154,7 @@ impl<R: Real, const D: usize> BoundaryIntegral<R, D> {
             gamma: Vec::new(),
             kernel_mass: Vec::new(),
             closure: SurfaceClosure::Exact,
+            wall_shear: WallShear::Continuous,
             contact: WallContact::default(),
         })
     }
@@ -175,6 +178,14 @@ impl<R: Real, const D: usize> BoundaryIntegral<R, D> {
     /// How the wall terms are closed.
     pub fn closure(&self) -> SurfaceClosure {
         self.closure
+    }
+
+    /// The same walls with the wall shear of the Morris viscous term formed by
+    /// `wall_shear`: [`WallShear::Continuous`] (Ferrand et al.'s, the default) or
+    /// [`WallShear::ParticleClosed`] (closed against the fluid particles present).
+    pub fn with_wall_shear(mut self, wall_shear: WallShear) -> Self {
+        self.wall_shear = wall_shear;
+        self
     }
 
     /// `gamma_i` of the last preparation, one per fluid particle.
@@ -348,6 +359,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
             measure: &self.weight,
             normal: &self.normal,
             closure: self.closure,
+            wall_shear: self.wall_shear,
             contact: self.contact,
         }
     }

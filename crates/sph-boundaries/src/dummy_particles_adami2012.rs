@@ -179,6 +179,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
             measure: &self.volume,
             normal: &[],
             closure: SurfaceClosure::Exact,
+            wall_shear: sph_core::WallShear::Continuous,
             contact: self.contact,
         }
     }

@@ -8,11 +8,11 @@ use sph_boundaries::{
 use sph_core::boundary::{BoundaryContext, Contributors};
 use sph_core::{
     Axis, BoundaryModel, Domain, EquationOfState, IntegralNeglect, Kernel, Particles, Permutation,
-    Real, SmoothingLength, SurfaceClosure, Vector, WallContact,
+    Real, SmoothingLength, SurfaceClosure, Vector, WallContact, WallShear,
 };
 use sph_io::{
     BlockShape, BoundarySection, Case, ClosureKind, ContactKind, EosKind, GhostPressureKind,
-    InitialPressure, IntegratorKind, NeighborKind, SlipKind, Wall,
+    InitialPressure, IntegratorKind, NeighborKind, SlipKind, Wall, WallShearKind,
 };
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
 use sph_schemes::{AdaptiveTimeStep, BodyForce, DensityFilter, Integrator, TimeStep};
@@ -498,6 +498,7 @@ where
         BoundarySection::BoundaryIntegral {
             element,
             closure,
+            wall_shear,
             contact,
         } => {
             let mut walls = case.walls.iter();
@@ -515,6 +516,10 @@ where
             AnyBoundary::Integral(
                 BoundaryIntegral::new(surface)?
                     .with_closure(closure)
+                    .with_wall_shear(match wall_shear {
+                        WallShearKind::Continuous => WallShear::Continuous,
+                        WallShearKind::ParticleClosed => WallShear::ParticleClosed,
+                    })
                     .with_contact(wall_contact(contact)),
             )
         }

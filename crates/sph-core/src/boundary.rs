@@ -63,6 +63,33 @@ impl SurfaceClosure {
     }
 }
 
+/// How a surface contributor's viscous term, the wall shear, enters the Morris, Fox & Zhu
+/// (1997) viscous sum (surface kind only).
+///
+/// Ferrand et al. (2013) give each wall point the shear `-2 nu (v_i - v_s) S_s W_is /
+/// delta_is` (`delta_is` the wall-normal distance), which is what the Morris integral over
+/// the part of the support beyond the wall gives for the linear no-slip extension of the
+/// velocity. It closes the fluid's part only where the fluid's sum is its integral. On a
+/// particle lattice the fluid sum `b_i = sum_j s_ij r_ij` (`s_ij` the Morris pair factor)
+/// differs from the integral `-2 nu grad gamma_i` by a few per cent, and since the wall
+/// shear is a large term (`nu v_i / delta`, against the viscous force `nu v_i / L^2`) the
+/// difference acts as a slip: in Poiseuille flow at 40 particles across (quintic spline,
+/// `h = 1.2 dx`) the steady profile runs 0.27 % slow in the middle, 0.32 % at its worst.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WallShear {
+    /// Ferrand et al.'s wall shear, closed against the exact kernel integral.
+    #[default]
+    Continuous,
+    /// The wall shear closed against the particles present: with
+    /// `G_i = sum_s w_s (v_i - v_s) delta_s / (delta_s^2 + eta^2) / sum_s w_s`
+    /// (`w_s = S_s W_is`) the wall-normal velocity gradient the wall points give, the wall
+    /// term is `G_i (b_i . n_i)`, `n_i` the unit vector of `grad gamma_i`. For a velocity
+    /// linear in the distance from a plane wall and zero on it, the fluid sum is
+    /// `-G_i (b_i . n_i)` exactly, so the whole sum vanishes as the Laplacian does; in the
+    /// continuum `b_i . n_i = -2 nu |grad gamma_i|` and the term is Ferrand et al.'s.
+    ParticleClosed,
+}
+
 /// Whether a wall pair may carry tension, that is pull a fluid particle towards the wall.
 ///
 /// With the pressures of the model as published (fixed ghosts extrapolate `p_w` from the
@@ -132,6 +159,8 @@ pub struct Contributors<'a, R: Real, const D: usize> {
     pub normal: &'a [Vector<R, D>],
     /// How surface terms are closed (surface kind only).
     pub closure: SurfaceClosure,
+    /// How the wall shear enters the Morris viscous sum (surface kind only).
+    pub wall_shear: WallShear,
     /// Whether the pairs may carry tension.
     pub contact: WallContact,
 }
@@ -149,6 +178,7 @@ impl<R: Real, const D: usize> Contributors<'_, R, D> {
             measure: &[],
             normal: &[],
             closure: SurfaceClosure::Exact,
+            wall_shear: WallShear::Continuous,
             contact: WallContact::Bilateral,
         }
     }

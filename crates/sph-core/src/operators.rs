@@ -362,13 +362,30 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
     /// (the same for every particle):
     /// `sum_j m_j 2 mu (r_ij . grad W_ij) / (rho_i rho_j (r_ij^2 + eta^2)) v_ij`, with
     /// `eta^2 = regularisation h^2` (the paper's 0.01).
+    /// With [`WallShear::ParticleClosed`](crate::boundary::WallShear::ParticleClosed)
+    /// walls the wall shear is that of [`ClosedWallShear`].
     pub fn morris_viscous_acceleration(&self, i: usize, mu: R, regularisation: R) -> Vector<R, D> {
         let (vi, rho_i) = (self.fluid.v[i], self.fluid.rho[i]);
         let mut a = Vector::<R, D>::zeros();
+        if self.closes_wall_shear() {
+            let mut sum = ClosedWallShear::new(mu, regularisation);
+            self.for_each_pair(i, |pair| a += sum.add(pair, &vi, rho_i));
+            return a + sum.finish();
+        }
         self.for_each_pair(i, |pair| {
             a += morris_term(pair, &vi, rho_i, mu, regularisation)
         });
         a
+    }
+
+    /// Whether the boundary's wall shear is closed against the particles
+    /// ([`WallShear::ParticleClosed`](crate::boundary::WallShear::ParticleClosed) surface
+    /// contributors), so that viscous sums go through [`ClosedWallShear`].
+    #[inline]
+    pub fn closes_wall_shear(&self) -> bool {
+        self.boundary.kind == ContributorKind::Surface
+            && self.boundary.wall_shear == crate::boundary::WallShear::ParticleClosed
+            && !self.boundary.is_empty()
     }
 
     /// The artificial-viscosity acceleration `-sum_j m_j Pi_ij grad W_ij`.
@@ -462,20 +479,109 @@ pub fn morris_term<R: Real, const D: usize>(
     mu: R,
     regularisation: R,
 ) -> Vector<R, D> {
+    (v_i - pair.v_viscous) * morris_factor(pair, rho_i, mu, regularisation)
+}
+
+/// The scalar factor `s_ij` of [`morris_term`], which is `s_ij (v_i - v_j)`:
+/// `m_j 2 mu (r_ij . grad W_ij) / (rho_i rho_j (r_ij^2 + eta^2))` (negative), with the
+/// wall-normal distance in place of `r_ij` for a surface contributor (0 beyond its support).
+#[inline(always)]
+pub fn morris_factor<R: Real, const D: usize>(
+    pair: &Pair<R, D>,
+    rho_i: R,
+    mu: R,
+    regularisation: R,
+) -> R {
     let r_dot_grad = pair.r_ij.dot(&pair.grad_w);
     let distance_sq = match pair.kind {
         ContributorKind::Volume => pair.r * pair.r,
         ContributorKind::Surface => {
             let g2 = pair.grad_w.norm_squared();
             if g2 <= R::zero() {
-                return Vector::<R, D>::zeros();
+                return R::zero();
             }
             r_dot_grad * r_dot_grad / g2
         }
     };
-    let s = pair.mass * (mu + mu) * r_dot_grad
-        / (rho_i * pair.rho * (distance_sq + regularisation * pair.h * pair.h));
-    (v_i - pair.v_viscous) * s
+    pair.mass * (mu + mu) * r_dot_grad
+        / (rho_i * pair.rho * (distance_sq + regularisation * pair.h * pair.h))
+}
+
+/// The Morris viscous sum of one particle with the wall shear of
+/// [`WallShear::ParticleClosed`](crate::boundary::WallShear::ParticleClosed): particle
+/// partners enter as in [`morris_term`] and add `s_ij r_ij` to the moment `b_i`; surface
+/// points add to the wall-normal gradient estimate
+/// `G_i = sum_s w_s (v_i - v_s) delta_s / (delta_s^2 + eta^2) / sum_s w_s`
+/// (`w_s = S_s W_is`, `delta_s = -r_is . n_s`), and [`ClosedWallShear::finish`] adds the wall
+/// term `G_i (b_i . n_i)`, `n_i = grad gamma_i / |grad gamma_i|`.
+///
+/// Where the wall points' normals cancel (`|sum_s w_s n_s| < sum_s w_s / 1000`: a particle
+/// midway in a slot as thin as the support) there is no one wall-normal direction, and the
+/// wall term falls back to Ferrand et al.'s per-point shear.
+#[derive(Clone, Copy, Debug)]
+pub struct ClosedWallShear<R: Real, const D: usize> {
+    mu: R,
+    regularisation: R,
+    moment: Vector<R, D>,
+    gradient: Vector<R, D>,
+    weight: R,
+    normal: Vector<R, D>,
+    continuous: Vector<R, D>,
+}
+
+impl<R: Real, const D: usize> ClosedWallShear<R, D> {
+    /// An empty sum for dynamic viscosity `mu` and `eta^2 = regularisation h^2`.
+    pub fn new(mu: R, regularisation: R) -> Self {
+        ClosedWallShear {
+            mu,
+            regularisation,
+            moment: Vector::<R, D>::zeros(),
+            gradient: Vector::<R, D>::zeros(),
+            weight: R::zero(),
+            normal: Vector::<R, D>::zeros(),
+            continuous: Vector::<R, D>::zeros(),
+        }
+    }
+
+    /// Adds one pair; returns the acceleration it contributes now (a particle partner's
+    /// Morris term; zero for a surface point, whose share comes with
+    /// [`ClosedWallShear::finish`]).
+    #[inline(always)]
+    pub fn add(&mut self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R) -> Vector<R, D> {
+        let s = morris_factor(pair, rho_i, self.mu, self.regularisation);
+        let dv = v_i - pair.v_viscous;
+        match pair.kind {
+            ContributorKind::Volume => {
+                self.moment += pair.r_ij * s;
+                dv * s
+            }
+            ContributorKind::Surface => {
+                let g = pair.grad_w.norm();
+                if g > R::zero() {
+                    let w = g * pair.weight;
+                    let delta = -pair.r_ij.dot(&pair.grad_w) / g;
+                    let eta2 = self.regularisation * pair.h * pair.h;
+                    self.gradient += dv * (w * delta / (delta * delta + eta2));
+                    self.weight += w;
+                    self.normal += pair.grad_w * pair.weight;
+                    self.continuous += dv * s;
+                }
+                Vector::<R, D>::zeros()
+            }
+        }
+    }
+
+    /// The wall term, `G_i (b_i . n_i)` (zero without wall points in reach).
+    pub fn finish(&self) -> Vector<R, D> {
+        if self.weight <= R::zero() {
+            return Vector::<R, D>::zeros();
+        }
+        let n = self.normal.norm();
+        if n * R::of(1000.0) < self.weight {
+            return self.continuous;
+        }
+        self.gradient * (self.moment.dot(&self.normal) / (n * self.weight))
+    }
 }
 
 /// Which pairs the artificial viscosity acts on.

@@ -514,11 +514,27 @@ pub enum BoundarySection {
         /// for the particle lattice; `sph_core::SurfaceClosure`).
         #[serde(default)]
         closure: ClosureKind,
+        /// `"continuous"` (default, Ferrand et al.'s wall shear) or `"particle_closed"`
+        /// (the wall shear of the Morris viscous term closed against the fluid particles;
+        /// `sph_core::WallShear`).
+        #[serde(default)]
+        wall_shear: WallShearKind,
         /// `"bilateral"` (default: the paper's pair term) or `"unilateral"` (the walls
         /// push, never pull; `sph_core::WallContact`).
         #[serde(default)]
         contact: ContactKind,
     },
+}
+
+/// How the boundary integral's wall shear enters the Morris viscous term.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallShearKind {
+    /// Ferrand et al.'s, closed against the exact kernel integral (default).
+    #[default]
+    Continuous,
+    /// Closed against the fluid particles present.
+    ParticleClosed,
 }
 
 /// Whether walls may pull fluid under tension.

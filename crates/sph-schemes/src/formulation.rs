@@ -1,7 +1,7 @@
 //! The trait every formulation implements, and the choices they share.
 
 use serde::{Deserialize, Serialize};
-use sph_core::operators::{ArtificialViscosity, Interactions};
+use sph_core::operators::{ArtificialViscosity, ClosedWallShear, Interactions, Pair};
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
@@ -85,6 +85,53 @@ impl<R: Real> Viscosity<R> {
             Viscosity::Morris { mu, regularisation } => {
                 sph_core::operators::morris_term(pair, v_i, rho_i, *mu, *regularisation)
             }
+        }
+    }
+}
+
+/// One particle's viscous sum over its partners: [`Viscosity::pair_acceleration`] per
+/// pair, or, for the Morris term beside boundary-integral walls whose wall shear is
+/// [`WallShear::ParticleClosed`](sph_core::WallShear::ParticleClosed), the closed sum of
+/// [`ClosedWallShear`], whose wall term needs the whole neighbourhood.
+#[derive(Clone, Copy, Debug)]
+pub struct ViscousSum<R: Real, const D: usize> {
+    viscosity: Viscosity<R>,
+    acceleration: Vector<R, D>,
+    closed: Option<ClosedWallShear<R, D>>,
+}
+
+impl<R: Real, const D: usize> ViscousSum<R, D> {
+    /// An empty sum for `viscosity` over the partners `it` gives.
+    #[inline]
+    pub fn new<K: Kernel<R, D>>(viscosity: &Viscosity<R>, it: &Interactions<'_, R, D, K>) -> Self {
+        let closed = match *viscosity {
+            Viscosity::Morris { mu, regularisation } if it.closes_wall_shear() => {
+                Some(ClosedWallShear::new(mu, regularisation))
+            }
+            _ => None,
+        };
+        ViscousSum {
+            viscosity: *viscosity,
+            acceleration: Vector::<R, D>::zeros(),
+            closed,
+        }
+    }
+
+    /// Adds one pair of particle `i` (velocity `v_i`, density `rho_i`, sound speed `c_i`).
+    #[inline(always)]
+    pub fn add(&mut self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R, c_i: R) {
+        self.acceleration += match &mut self.closed {
+            Some(closed) => closed.add(pair, v_i, rho_i),
+            None => self.viscosity.pair_acceleration(pair, v_i, rho_i, c_i),
+        };
+    }
+
+    /// The viscous acceleration (before the renormalisation by `gamma_i`).
+    #[inline]
+    pub fn finish(&self) -> Vector<R, D> {
+        match &self.closed {
+            Some(closed) => self.acceleration + closed.finish(),
+            None => self.acceleration,
         }
     }
 }

@@ -74,7 +74,7 @@ use sph_core::operators::{Interactions, Partner};
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
-use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
+use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
 use crate::projection::{
     DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput, SolveReport, StepKind,
     WallPressure, advected_density, boundary_kernel, fill_predicted_density,
@@ -359,9 +359,9 @@ pub(crate) fn non_pressure_rates<R: Real, const D: usize, K: Kernel<R, D>>(
     let (vi, rho_i, ci) = (f.v[i], f.rho[i], f.c[i]);
     let mut a = Vector::<R, D>::zeros();
     if !matches!(viscosity, Viscosity::None) {
-        it.for_each_pair(i, |pair| {
-            a += viscosity.pair_acceleration(pair, &vi, rho_i, ci);
-        });
+        let mut sum = ViscousSum::new(viscosity, it);
+        it.for_each_pair(i, |pair| sum.add(pair, &vi, rho_i, ci));
+        a = sum.finish();
     }
     Rates {
         acceleration: a / it.gamma(i),

@@ -40,7 +40,7 @@ mod wcsph_monaghan1994;
 pub use delta_sph_antuono2010::DeltaSph;
 pub use error::{BlowUpCause, Error};
 pub use filters_colagrossi2003::{DensityFilter, FilterSchedule};
-pub use formulation::{DensityEvolution, Formulation, Rates, Viscosity};
+pub use formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
 pub use iisph_ihmsen2014::{Iisph, IisphSolver};
 pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
 pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};

@@ -16,7 +16,7 @@
 use sph_core::operators::{Interactions, continuity_term, symmetric_term};
 use sph_core::{Kernel, Real, Vector};
 
-use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
+use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
 
 /// Monaghan's (1994) WCSPH.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,14 +66,15 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
         let pi_over_rho2 = f.p[i] / (rho_i * rho_i);
         let mut drho = R::zero();
         let mut a = Vector::<R, D>::zeros();
+        let mut viscous = ViscousSum::new(&self.viscosity, it);
         it.for_each_pair(i, |pair| {
             drho += continuity_term(pair, &vi);
             a -= symmetric_term(pair, pi_over_rho2, pair.p);
-            a += self.viscosity.pair_acceleration(pair, &vi, rho_i, ci);
+            viscous.add(pair, &vi, rho_i, ci);
         });
         let gamma = it.gamma(i);
         Rates {
-            acceleration: a / gamma,
+            acceleration: (a + viscous.finish()) / gamma,
             density_rate: drho / gamma,
         }
     }
