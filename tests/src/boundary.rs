@@ -449,11 +449,17 @@ pub struct PoiseuilleConfig {
 }
 
 impl Default for PoiseuilleConfig {
+    /// 40 particles across, `h = dx` (the quintic spline's support `3 dx`; PySPH's
+    /// Poiseuille example for the walls of Adami et al. uses the same). The wall models'
+    /// errors grow with `h / dx`: the first fluid row of fixed ghosts, whose no-slip
+    /// velocity `-v~_w` is a Shepard average of the fluid beyond it, runs 0.126 %, 0.207 %
+    /// and 0.364 % of `u_max` fast at `h / dx = 1.0, 1.2, 1.5` (measured; a steady
+    /// linear solve of the same lattice operator gives the same figures to 0.001 %).
     fn default() -> Self {
         PoiseuilleConfig {
             across: 40,
             along: 12,
-            h_over_dx: 1.2,
+            h_over_dx: 1.0,
         }
     }
 }
@@ -497,6 +503,15 @@ impl PoiseuilleReport {
     /// The largest start-up error.
     pub fn worst_start_up(&self) -> f64 {
         self.start_up.iter().map(|&(_, e)| e).fold(0.0, f64::max)
+    }
+
+    /// The signed steady error at the row nearest the centreline, where an error in the
+    /// viscous operator's response (which scales the whole profile) shows in full.
+    pub fn centre(&self) -> f64 {
+        self.steady_rows
+            .iter()
+            .min_by(|a, b| (a.0 - 0.5).abs().total_cmp(&(b.0 - 0.5).abs()))
+            .map_or(f64::NAN, |&(_, e)| e)
     }
 }
 

@@ -5,7 +5,7 @@ use sph_boundaries::{
     BoundaryIntegral, DummyParticles, GhostPressure, MirroredGhosts, Polyline, WallBox, WallSlip,
 };
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{Error, Kernel, SurfaceClosure, Vector, WallContact};
+use sph_core::{Error, Kernel, SurfaceClosure, Vector, WallContact, WallShear};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{DeltaSph, Formulation, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{
@@ -213,18 +213,25 @@ fn boundary_integral_in_the_hydrostatic_tank() {
 
 #[test]
 fn no_slip_walls_drive_poiseuille_flow() {
-    // Morris, Fox & Zhu (1997): 40 particles across, WCSPH with their viscous term. With
-    // the paper's eta^2 = 0.01 h^2 the operator itself answers a lattice Laplacian 0.83 %
-    // low, so the steady flow runs 0.83 % fast whatever the wall: no wall model can meet
-    // the 0.2 % with it. The walls are therefore held to the goals with
-    // eta^2 = 1e-4 h^2 (bias 0.07 %, computed), and one run with the paper's value checks
-    // that the explanation is right: its steady error exceeds the other's by the difference
-    // of the two computed biases. Measured (2026-12-13, errors against the series
-    // interpolated quadratically): steady 0.207 % (fixed ghosts), 0.169 % (mirrored),
-    // 0.31 % (boundary integral, which runs slow); worst start-up 0.21 %, 0.18 %, 0.31 %;
-    // at 20 across, mirrored with the paper's eta 1.258 % and with 1e-4 0.493 % (shift
-    // 0.765 %, computed 0.764 %). Fixed ghosts and the boundary integral miss the
-    // 0.2 % steady goal; what is asserted for them is the measured value with 20 % margin.
+    // Morris, Fox & Zhu (1997): 40 particles across, WCSPH with their viscous term,
+    // quintic spline at h = dx. Two corrections of the paper's setup are needed to meet the
+    // issue's 0.2 % steady goal, and each is checked here against the alternative:
+    //
+    // 1. With the paper's eta^2 = 0.01 h^2 the operator itself answers a lattice Laplacian
+    //    0.6 % low (computed), so the steady flow runs that much fast whatever the wall.
+    //    The walls are held to the goals with eta^2 = 1e-4 h^2 (bias 0.07 %), and a pair of
+    //    runs at 20 across checks the explanation: the centreline errors differ by the
+    //    difference of the computed biases.
+    // 2. The boundary integral's wall shear as Ferrand et al. (2013) give it is closed
+    //    against the kernel integral, not the particle sums: the steady profile runs
+    //    0.43 % slow at 40 across, 0.73 % at 20 (a slip, first order in dx). Closed against
+    //    the particles (WallShear::ParticleClosed) it is 0.06 %, 0.03 %; the 20-across pair
+    //    checks that the closure is what removes it.
+    //
+    // Measured (2026-12-14, errors against the series interpolated quadratically, steady
+    // and worst start-up): fixed ghosts 0.126 % and 0.125 %, mirrored 0.079 % and 0.080 %,
+    // boundary integral (closed) 0.058 % and 0.059 %. At h = 1.2 dx fixed ghosts miss the
+    // goal: 0.207 % (PoiseuilleConfig's doc).
     let config = PoiseuilleConfig::default();
     let (paper, small) = (0.01, 1e-4);
     let bias = |regularisation| {
@@ -236,13 +243,15 @@ fn no_slip_walls_drive_poiseuille_flow() {
             regularisation,
         })
     };
+    let closed =
+        |c: &ChannelGeometry| Ok(channel_integral(c)?.with_wall_shear(WallShear::ParticleClosed));
     let reports = [
         run_poiseuille(morris(small), QuinticSpline, channel_dummies, &config).unwrap(),
         run_poiseuille(morris(small), QuinticSpline, channel_mirrored, &config).unwrap(),
-        run_poiseuille(morris(small), QuinticSpline, channel_integral, &config).unwrap(),
+        run_poiseuille(morris(small), QuinticSpline, closed, &config).unwrap(),
     ];
-    // The check of the explanation runs at 20 across (an eighth of the cost): the bias
-    // depends on h/dx alone, and both runs of the pair share the resolution.
+    // The checks of the explanations run at 20 across (an eighth of the cost): the
+    // operator bias depends on h/dx alone, and both runs of a pair share the resolution.
     let coarse = PoiseuilleConfig {
         across: 20,
         ..config
@@ -251,6 +260,8 @@ fn no_slip_walls_drive_poiseuille_flow() {
         run_poiseuille(morris(paper), QuinticSpline, channel_mirrored, &coarse).unwrap();
     let small_mirrored =
         run_poiseuille(morris(small), QuinticSpline, channel_mirrored, &coarse).unwrap();
+    let ferrand = run_poiseuille(morris(small), QuinticSpline, channel_integral, &coarse).unwrap();
+    let closed_coarse = run_poiseuille(morris(small), QuinticSpline, closed, &coarse).unwrap();
     println!(
         "Morris operator bias on u_max: {:.3} % (eta^2 = 0.01 h^2), {:.3} % (1e-4 h^2)",
         100.0 * bias(paper),
@@ -259,28 +270,36 @@ fn no_slip_walls_drive_poiseuille_flow() {
     for r in &reports {
         println!("{r}");
     }
-    println!("20 across, eta^2 = 0.01 h^2: {paper_mirrored}");
-    println!("20 across, eta^2 = 1e-4 h^2: {small_mirrored}");
+    println!("20 across, mirrored, eta^2 = 0.01 h^2: {paper_mirrored}");
+    println!("20 across, mirrored, eta^2 = 1e-4 h^2: {small_mirrored}");
+    println!("20 across, boundary integral, Ferrand's wall shear: {ferrand}");
+    println!("20 across, boundary integral, closed wall shear: {closed_coarse}");
     assert!(
-        (0.005..0.012).contains(&bias(paper)) && bias(small).abs() < 0.001,
+        (0.004..0.012).contains(&bias(paper)) && bias(small).abs() < 0.001,
         "Morris lattice bias {:.4} (0.01), {:.4} (1e-4)",
         bias(paper),
         bias(small)
     );
-    let shift = paper_mirrored.steady - small_mirrored.steady;
+    let shift = paper_mirrored.centre() - small_mirrored.centre();
     let expected = bias(paper) - bias(small);
     assert!(
         (shift - expected).abs() < 0.0005,
-        "the paper's eta moves the steady error by {:.3} %, the computed bias by {:.3} %",
+        "the paper's eta moves the centreline error by {:.3} %, the computed bias by {:.3} %",
         100.0 * shift,
         100.0 * expected
     );
-    for (r, steady) in reports.iter().zip([0.0025, 0.002, 0.0037]) {
+    assert!(
+        ferrand.centre() < -0.005 && closed_coarse.steady < ferrand.steady / 5.0,
+        "Ferrand's wall shear: steady {:.3} % (centreline {:+.3} %, expected below -0.5 %); closed: {:.3} % (expected below a fifth)",
+        100.0 * ferrand.steady,
+        100.0 * ferrand.centre(),
+        100.0 * closed_coarse.steady
+    );
+    for r in &reports {
         assert!(
-            r.steady < steady,
-            "steady error {:.3} % (bound {:.2} %): {r}",
-            100.0 * r.steady,
-            100.0 * steady
+            r.steady < 0.002,
+            "steady error {:.3} % (goal 0.2 %): {r}",
+            100.0 * r.steady
         );
         assert!(
             r.worst_start_up() < 0.005,
