@@ -88,6 +88,12 @@ pub struct HydrostaticReport {
     pub smoothed_l2: f64,
     /// `E_k / (M g H)` at the end.
     pub kinetic_floor: f64,
+    /// The share of that kinetic energy carried by particles within one kernel support of
+    /// a wall (floor or sides).
+    pub kinetic_wall_share: f64,
+    /// The fastest particle at the end: its position in units of `dx` and its speed in
+    /// units of `sqrt(g H)`.
+    pub fastest: (Vec<f64>, f64),
     /// The smallest distance of a fluid particle from a wall over every step of the run (a
     /// negative value is a penetration).
     pub min_wall_distance: f64,
@@ -125,6 +131,13 @@ impl std::fmt::Display for HydrostaticReport {
             100.0 * self.smoothed_l2,
             self.kinetic_floor,
             self.min_wall_distance
+        )?;
+        write!(
+            f,
+            "; E_k within a support of a wall {:.0} %, fastest particle {:.2e} sqrt(g H) at {:.1?} dx",
+            100.0 * self.kinetic_wall_share,
+            self.fastest.1,
+            self.fastest.0
         )?;
         if let Some(s) = &self.solves {
             write!(
@@ -350,6 +363,17 @@ where
         num / den
     })?;
     let mass: f64 = p.m().iter().sum();
+    let (mut near_wall, mut total, mut fastest) = (0.0, 0.0, (0usize, 0.0_f64));
+    for (i, (x, v)) in p.x().iter().zip(p.v()).enumerate() {
+        let e = 0.5 * p.m()[i] * v.norm_squared();
+        total += e;
+        if wall_distance(x) < support {
+            near_wall += e;
+        }
+        if v.norm() > fastest.1 {
+            fastest = (i, v.norm());
+        }
+    }
     Ok(HydrostaticReport {
         name,
         particles: n,
@@ -363,6 +387,11 @@ where
         smoothed_linf: smoothed.linf,
         smoothed_l2: smoothed.l2,
         kinetic_floor: sim.stats().kinetic_energy / (mass * g * depth),
+        kinetic_wall_share: if total > 0.0 { near_wall / total } else { 0.0 },
+        fastest: (
+            p.x()[fastest.0].iter().map(|c| c / dx).collect(),
+            fastest.1 / (g * depth).sqrt(),
+        ),
         min_wall_distance,
         solves: solves.map(|s| SolveSummary {
             mean_iterations: s.mean_iterations / steps.max(1) as f64,
@@ -453,8 +482,9 @@ impl Default for PoiseuilleConfig {
     /// Poiseuille example for the walls of Adami et al. uses the same). The wall models'
     /// errors grow with `h / dx`: the first fluid row of fixed ghosts, whose no-slip
     /// velocity `-v~_w` is a Shepard average of the fluid beyond it, runs 0.126 %, 0.207 %
-    /// and 0.364 % of `u_max` fast at `h / dx = 1.0, 1.2, 1.5` (measured; a steady
-    /// linear solve of the same lattice operator gives the same figures to 0.001 %).
+    /// and 0.364 % of `u_max` fast at `h / dx = 1.0, 1.2, 1.5` (measured 2026-12-14 with
+    /// the `poiseuille_profiles` example; a steady linear solve of the same lattice
+    /// operator, done outside the repository, gave the same figures to 0.001 %).
     fn default() -> Self {
         PoiseuilleConfig {
             across: 40,

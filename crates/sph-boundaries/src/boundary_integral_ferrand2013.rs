@@ -46,7 +46,11 @@
 //! viscous terms. With the Morris viscous term, a surface point's pair term becomes the
 //! wall shear stress `-2 nu (v_i - v_s) S_s W_is / delta_is` (see
 //! `sph_core::operators::morris_term`), which is what the Morris sum over a linear
-//! (no-slip) extension of the velocity into the wall would give.
+//! (no-slip) extension of the velocity into the wall would give. That closes the fluid's
+//! part only where the fluid sum is its integral; on a particle lattice the difference acts
+//! as a slip (Poiseuille flow, 40 across, `h = dx`: the steady profile 0.43 % slow).
+//! [`BoundaryIntegral::with_wall_shear`] with [`WallShear::ParticleClosed`] closes it against
+//! the particles present instead (0.06 %; `sph_core::operators::ClosedWallShear`).
 //!
 //! The exact wall terms do not close against a particle lattice (measured, see
 //! `MODELS.md`): beside a plane wall `sum_j V_j grad W_ij + sum_s S_s W_is n_s` is +4 %

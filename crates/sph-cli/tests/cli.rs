@@ -823,3 +823,50 @@ fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
         "the run stopped by Ctrl-C and restarted differs from one never stopped"
     );
 }
+
+/// `boundary.wall_shear` reaches the boundary integral: the bundled Poiseuille case (40
+/// across, `h = dx`), run to the series' first time (t = 0.0225 s) with Ferrand's wall
+/// shear and with the closed one, ends with different velocities, the closed one faster
+/// (the continuous shear's extra drag; in the sph-tests Poiseuille run at that time:
+/// 0.089 % against 0.013 % of `u_max`, 2026-12-14).
+#[test]
+fn the_wall_shear_key_reaches_the_boundary_integral() {
+    let dir = scratch("wall-shear");
+    let mut speeds = Vec::new();
+    for shear in ["continuous", "particle_closed"] {
+        let out = dir.join(shear);
+        let boundary =
+            format!("boundary={{ kind = \"boundary_integral\", wall_shear = \"{shear}\" }}");
+        let sets = [
+            "simulation.end_time=0.0225",
+            boundary.as_str(),
+            "formulation.viscosity={ kind = \"morris\", mu = 1.0e-3, regularisation = 1.0e-4 }",
+        ];
+        let o = run_case("poiseuille_2d.toml", &out, &sets, QUIET);
+        assert!(o.status.success(), "{shear}: {}", text(&o));
+        let state = Checkpoint::<f64, 2>::read(&out.join("checkpoint.sphc"))
+            .unwrap()
+            .state;
+        // The fastest row's mean speed, against the series at the centreline.
+        let centre: Vec<f64> = state
+            .particles
+            .x()
+            .iter()
+            .zip(state.particles.v())
+            .filter(|(x, _)| (x[1] - 5.0e-4).abs() < 5.0e-5)
+            .map(|(_, v)| v[0])
+            .collect();
+        speeds.push(centre.iter().sum::<f64>() / centre.len() as f64);
+    }
+    assert!(
+        speeds[0] != speeds[1],
+        "the key changed nothing: centre speed {:.6e} m/s both ways",
+        speeds[0]
+    );
+    assert!(
+        speeds[1] > speeds[0],
+        "the closed wall shear should remove the continuous one's drag: {:.6e} against {:.6e} m/s",
+        speeds[1],
+        speeds[0]
+    );
+}
