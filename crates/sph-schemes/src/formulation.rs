@@ -92,11 +92,13 @@ impl<R: Real> Viscosity<R> {
 /// One particle's viscous sum over its partners: [`Viscosity::pair_acceleration`] per
 /// pair, or, for the Morris term beside boundary-integral walls whose wall shear is
 /// [`WallShear::ParticleClosed`](sph_core::WallShear::ParticleClosed), the closed sum of
-/// [`ClosedWallShear`], whose wall term needs the whole neighbourhood.
+/// [`ClosedWallShear`], whose wall term needs the whole neighbourhood. The caller adds what
+/// [`ViscousSum::add`] returns into its own accumulator (in pair order, so that a formulation
+/// fusing its pressure and viscous terms keeps its summation order) and then
+/// [`ViscousSum::finish`] (zero unless the wall shear is closed).
 #[derive(Clone, Copy, Debug)]
 pub struct ViscousSum<R: Real, const D: usize> {
     viscosity: Viscosity<R>,
-    acceleration: Vector<R, D>,
     closed: Option<ClosedWallShear<R, D>>,
 }
 
@@ -112,26 +114,27 @@ impl<R: Real, const D: usize> ViscousSum<R, D> {
         };
         ViscousSum {
             viscosity: *viscosity,
-            acceleration: Vector::<R, D>::zeros(),
             closed,
         }
     }
 
-    /// Adds one pair of particle `i` (velocity `v_i`, density `rho_i`, sound speed `c_i`).
+    /// The viscous acceleration of one pair of particle `i` (velocity `v_i`, density
+    /// `rho_i`, sound speed `c_i`); a closed wall's surface points return zero here and
+    /// enter through [`ViscousSum::finish`].
     #[inline(always)]
-    pub fn add(&mut self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R, c_i: R) {
-        self.acceleration += match &mut self.closed {
+    pub fn add(&mut self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R, c_i: R) -> Vector<R, D> {
+        match &mut self.closed {
             Some(closed) => closed.add(pair, v_i, rho_i),
             None => self.viscosity.pair_acceleration(pair, v_i, rho_i, c_i),
-        };
+        }
     }
 
-    /// The viscous acceleration (before the renormalisation by `gamma_i`).
+    /// The closed wall term, `G_i (b_i . n_i)` (zero unless the wall shear is closed).
     #[inline]
     pub fn finish(&self) -> Vector<R, D> {
         match &self.closed {
-            Some(closed) => self.acceleration + closed.finish(),
-            None => self.acceleration,
+            Some(closed) => closed.finish(),
+            None => Vector::<R, D>::zeros(),
         }
     }
 }

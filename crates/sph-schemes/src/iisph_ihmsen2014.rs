@@ -360,8 +360,8 @@ pub(crate) fn non_pressure_rates<R: Real, const D: usize, K: Kernel<R, D>>(
     let mut a = Vector::<R, D>::zeros();
     if !matches!(viscosity, Viscosity::None) {
         let mut sum = ViscousSum::new(viscosity, it);
-        it.for_each_pair(i, |pair| sum.add(pair, &vi, rho_i, ci));
-        a = sum.finish();
+        it.for_each_pair(i, |pair| a += sum.add(pair, &vi, rho_i, ci));
+        a += sum.finish();
     }
     Rates {
         acceleration: a / it.gamma(i),

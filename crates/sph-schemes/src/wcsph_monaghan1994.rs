@@ -70,7 +70,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
         it.for_each_pair(i, |pair| {
             drho += continuity_term(pair, &vi);
             a -= symmetric_term(pair, pi_over_rho2, pair.p);
-            viscous.add(pair, &vi, rho_i, ci);
+            a += viscous.add(pair, &vi, rho_i, ci);
         });
         let gamma = it.gamma(i);
         Rates {
