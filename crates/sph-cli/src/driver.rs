@@ -27,6 +27,16 @@ pub struct Globals {
     pub front: f64,
 }
 
+/// What a probe reads at its point: the Shepard-interpolated pressure and velocity (one
+/// component per axis), NaN where no fluid is within a support.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProbeSample {
+    /// The pressure.
+    pub pressure: f64,
+    /// The velocity.
+    pub velocity: Vec<f64>,
+}
+
 /// The collapsing-column measures of a state, computed only for a series row (an O(N)
 /// selection, not needed every step).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,8 +122,9 @@ pub trait Driver {
     fn fluid_cloud(&self) -> PointCloud;
     /// The boundary contributors as a point cloud (none for integral neglect).
     fn boundary_cloud(&self) -> Option<PointCloud>;
-    /// Shepard-interpolated pressure at each probe point (NaN where no fluid is near).
-    fn probe_pressures(&self, points: &[Vec<f64>]) -> Vec<f64>;
+    /// Shepard-interpolated pressure and velocity at each probe point (NaN where no fluid
+    /// is near).
+    fn probe_samples(&self, points: &[Vec<f64>]) -> Vec<ProbeSample>;
     /// Writes a checkpoint.
     fn write_checkpoint(
         &self,
@@ -237,13 +248,13 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
             integers: Vec::new(),
         })
     }
-    fn probe_pressures(&self, points: &[Vec<f64>]) -> Vec<f64> {
+    fn probe_samples(&self, points: &[Vec<f64>]) -> Vec<ProbeSample> {
         let p = self.sim.particles();
         let kernel = K::default();
         points
             .iter()
             .map(|q| {
-                let (mut num, mut den) = (0.0, 0.0);
+                let (mut pressure, mut velocity, mut den) = (0.0, [0.0; D], 0.0);
                 for i in 0..p.len() {
                     let r: f64 = (0..D)
                         .map(|k| (p.x()[i][k].to_f64() - q[k]).powi(2))
@@ -253,11 +264,18 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
                         continue;
                     }
                     let w = kernel.w(R::of(r), p.h(i)).to_f64();
-                    let v = (p.m()[i] / p.rho()[i]).to_f64();
-                    num += v * w * p.p()[i].to_f64();
-                    den += v * w;
+                    let vw = (p.m()[i] / p.rho()[i]).to_f64() * w;
+                    pressure += vw * p.p()[i].to_f64();
+                    for (k, c) in velocity.iter_mut().enumerate() {
+                        *c += vw * p.v()[i][k].to_f64();
+                    }
+                    den += vw;
                 }
-                if den > 0.0 { num / den } else { f64::NAN }
+                let mean = |sum: f64| if den > 0.0 { sum / den } else { f64::NAN };
+                ProbeSample {
+                    pressure: mean(pressure),
+                    velocity: velocity.iter().map(|&c| mean(c)).collect(),
+                }
             })
             .collect()
     }

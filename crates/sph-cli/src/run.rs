@@ -8,10 +8,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use sph_io::{Case, FrameFormat, OutputState, PvdEntry, PvdSeries, Series};
+use sph_io::{Case, FrameFormat, OutputState, ProbeQuantity, PvdEntry, PvdSeries, Series};
 
 use crate::CliError;
-use crate::driver::{Driver, Globals, Surge};
+use crate::driver::{Driver, Globals, ProbeSample, Surge};
 use sph_schemes::SolveReport;
 
 /// How a run is carried out.
@@ -142,7 +142,16 @@ fn series_header(case: &Case) -> Vec<String> {
         h.push("pressure_iterations".into());
         h.push("average_density_error".into());
     }
-    h.extend(case.probes.iter().map(|p| format!("p_{}", p.name)));
+    for p in &case.probes {
+        for q in &p.record {
+            match q {
+                ProbeQuantity::Pressure => h.push(format!("p_{}", p.name)),
+                ProbeQuantity::Velocity => {
+                    h.extend(axes[..d].iter().map(|a| format!("v{a}_{}", p.name)));
+                }
+            }
+        }
+    }
     h
 }
 
@@ -151,7 +160,7 @@ fn series_row(
     g: &Globals,
     surge: Surge,
     solve: Option<SolveReport>,
-    probes: &[f64],
+    probes: &[ProbeSample],
 ) -> Vec<f64> {
     let d = case.simulation.dimension;
     let mut row = vec![
@@ -179,7 +188,14 @@ fn series_row(
         row.push(f64::from(s.iterations));
         row.push(s.errors.average);
     }
-    row.extend(probes);
+    for (p, sample) in case.probes.iter().zip(probes) {
+        for q in &p.record {
+            match q {
+                ProbeQuantity::Pressure => row.push(sample.pressure),
+                ProbeQuantity::Velocity => row.extend(&sample.velocity),
+            }
+        }
+    }
     row
 }
 
@@ -237,7 +253,7 @@ impl Output<'_> {
 
     fn row(&mut self, driver: &dyn Driver, g: &Globals) -> Result<(), CliError> {
         if let Some(series) = &mut self.series {
-            let probes = driver.probe_pressures(&self.probe_points);
+            let probes = driver.probe_samples(&self.probe_points);
             let row = series_row(self.case, g, driver.surge(), driver.last_solve(), &probes);
             series.push(g.stats.step, &row[..])?;
         }

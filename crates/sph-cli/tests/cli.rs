@@ -870,3 +870,64 @@ fn the_wall_shear_key_reaches_the_boundary_integral() {
         speeds[0]
     );
 }
+
+/// A probe that records the velocity: the bundled Poiseuille case's centre probe, asked for
+/// pressure and velocity, writes `p_centre`, `vx_centre`, `vy_centre` in that order, and at
+/// the series' first time (t = 0.0225 s) its `vx` is the start-up series solution of
+/// Morris et al. (1997) within 1 % of `u_max` (the paper's regularisation biases the
+/// operator by 0.6 % at steady state, less during start-up), with `vy` a thousand times
+/// smaller.
+#[test]
+fn a_velocity_probe_reads_the_poiseuille_start_up() {
+    let dir = scratch("velocity-probe");
+    let sets = [
+        "simulation.end_time=0.0225",
+        "output.series_every=1",
+        "probe=[{ name = \"centre\", position = [1.5e-4, 5.0e-4], record = [\"pressure\", \"velocity\"] }]",
+    ];
+    let o = run_case("poiseuille_2d.toml", &dir, &sets, QUIET);
+    assert!(o.status.success(), "{}", text(&o));
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    assert!(
+        header.ends_with(",p_centre,vx_centre,vy_centre"),
+        "probe columns: {header}"
+    );
+    let (t, vx, vy) = (
+        series_column(&dir, "time"),
+        series_column(&dir, "vx_centre"),
+        series_column(&dir, "vy_centre"),
+    );
+    assert!((t.last().unwrap() - 0.0225).abs() < 1e-12, "{t:?}");
+    let reference = workspace()
+        .ancestors()
+        .map(|a| a.join("shared/reference/poiseuille_morris1997_series.csv"))
+        .find(|p| p.is_file())
+        .expect("the reference folder");
+    let table = sph_io::ReferenceTable::read(&reference).unwrap();
+    let exact = table
+        .interpolate_quadratic("y_m", "u_t0.0225s", 5.0e-4)
+        .unwrap();
+    let u_max = 2.5e-5;
+    let (u, w) = (*vx.last().unwrap(), *vy.last().unwrap());
+    assert!(
+        (u - exact).abs() < 0.01 * u_max,
+        "centre speed {u:.6e} m/s against the series {exact:.6e} m/s: {:.3} % of u_max",
+        100.0 * (u - exact).abs() / u_max
+    );
+    assert!(w.abs() < 1e-3 * u_max, "cross-channel speed {w:.3e} m/s");
+}
+
+#[test]
+fn a_probe_recording_nothing_or_twice_is_refused() {
+    let dir = scratch("probe-record");
+    for record in ["[]", "[\"velocity\", \"velocity\"]"] {
+        let set = format!(
+            "probe=[{{ name = \"centre\", position = [1.5e-4, 5.0e-4], record = {record} }}]"
+        );
+        let o = run_case("poiseuille_2d.toml", &dir, &[set.as_str()], QUIET);
+        assert!(!o.status.success(), "record = {record} was accepted");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("probe[0].record"), "record = {record}: {err}");
+    }
+}

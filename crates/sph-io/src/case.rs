@@ -743,14 +743,33 @@ pub enum FrameFormat {
     Ply,
 }
 
-/// `[[probe]]`: the pressure at a point, Shepard-interpolated from the fluid.
+/// `[[probe]]`: quantities at a point, Shepard-interpolated from the fluid,
+/// `A(x) = sum_j V_j A_j W(x - x_j) / sum_j V_j W(x - x_j)`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Probe {
-    /// Column name in the series (`p_<name>`).
+    /// Column name in the series: `p_<name>` for the pressure, `vx_<name>`, `vy_<name>`
+    /// (and `vz_<name>`) for the velocity.
     pub name: String,
     /// The point.
     pub position: Vec<f64>,
+    /// What the probe records, in this order (default `["pressure"]`).
+    #[serde(default = "default_probe_record")]
+    pub record: Vec<ProbeQuantity>,
+}
+
+/// A quantity a probe records.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProbeQuantity {
+    /// The pressure, one column.
+    Pressure,
+    /// The velocity, one column per axis.
+    Velocity,
+}
+
+fn default_probe_record() -> Vec<ProbeQuantity> {
+    vec![ProbeQuantity::Pressure]
 }
 
 /// What a case will allocate, computed from its geometry without generating it.
@@ -1309,6 +1328,18 @@ impl Case {
                     &format!("probe[{k}].name"),
                     format!("{:?}", p.name),
                     "a non-empty name of letters, digits, '_' or '-'",
+                ));
+            }
+            let repeated = p
+                .record
+                .iter()
+                .enumerate()
+                .any(|(a, q)| p.record[..a].contains(q));
+            if p.record.is_empty() || repeated {
+                return Err(invalid(
+                    &format!("probe[{k}].record"),
+                    format!("{:?}", p.record),
+                    "a non-empty list of distinct quantities (\"pressure\", \"velocity\")",
                 ));
             }
         }

@@ -13,8 +13,8 @@ pub use case::{
     DomainSection, EosKind, EosSection, Estimate, FilterKind, FilterSection, FluidBlock,
     FluidSection, FormulationSection, FrameFormat, GhostPressureKind, IisphSolverSection,
     InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
-    NeighborSection, OutputSection, Precision, Probe, SimulationSection, SlipKind, TimeSection,
-    ViscositySection, Wall, WallShearKind, apply_overrides,
+    NeighborSection, OutputSection, Precision, Probe, ProbeQuantity, SimulationSection, SlipKind,
+    TimeSection, ViscositySection, Wall, WallShearKind, apply_overrides,
 };
 pub use error::{Error, InvalidValue, Location};
 mod checkpoint;
