@@ -6,6 +6,8 @@
 //! - [`Metric::HydrostaticProfile`]: a tank at rest (Adami, Hu & Adams 2012) against the
 //!   exact weakly compressible profile.
 //! - [`Metric::EllipticalDrop`]: the evolving elliptical drop of Monaghan (1994).
+//! - [`Metric::VelocityProfile`]: start-up Poiseuille flow (Morris, Fox & Zhu 1997) against
+//!   the series solution.
 
 use std::path::Path;
 
@@ -181,6 +183,24 @@ pub fn plot_specs(study: &Study) -> Result<Vec<PlotSpec>, CliError> {
                 ReferenceStyle::Markers,
             )]
         }
+        Metric::VelocityProfile {
+            table: name,
+            coordinate,
+            u_max,
+        } => {
+            let t = table(name)?;
+            let (y, u) = (t.column(coordinate)?, t.column("u_t_inf")?);
+            let points = t.rows.iter().map(|r| (r[u] / u_max, r[y])).collect();
+            vec![spec(
+                "profile",
+                "Velocity at the probes at the end of the run".into(),
+                "u / u_max",
+                coordinate,
+                points,
+                "series solution, steady",
+                ReferenceStyle::Markers,
+            )]
+        }
         Metric::EllipticalDrop { table: name } => {
             let t = table(name)?;
             vec![
@@ -292,7 +312,73 @@ pub fn score_run(study: &Study, case: &Case, series: &Path) -> Result<Scored, Cl
         Metric::EllipticalDrop { table } => {
             elliptical_drop(&series, &reference_table(study, table)?)
         }
+        Metric::VelocityProfile {
+            table,
+            coordinate,
+            u_max,
+        } => velocity_profile(
+            case,
+            &series,
+            &reference_table(study, table)?,
+            coordinate,
+            *u_max,
+        ),
     }
+}
+
+/// [`Metric::VelocityProfile`]: the probes' `vx` against the table's `u_t<T>s` columns at
+/// their times `T` and against `u_t_inf` at the end, in units of `u_max`.
+fn velocity_profile(
+    case: &Case,
+    series: &ReferenceTable,
+    table: &ReferenceTable,
+    coordinate: &str,
+    u_max: f64,
+) -> Result<Scored, CliError> {
+    let t = series.values("time")?;
+    let end = t.last().copied().unwrap_or(f64::NAN);
+    let times: Vec<(f64, &str)> = table
+        .columns
+        .iter()
+        .filter_map(|c| {
+            let at = c
+                .strip_prefix("u_t")?
+                .strip_suffix('s')?
+                .parse::<f64>()
+                .ok()?;
+            Some((at, c.as_str()))
+        })
+        .collect();
+    let (mut start_up, mut steady, mut points) = (0.0_f64, 0.0_f64, Vec::new());
+    for probe in &case.probes {
+        if !probe.record.contains(&sph_io::ProbeQuantity::Velocity) {
+            continue;
+        }
+        let y = probe.position.get(1).copied().unwrap_or(f64::NAN);
+        let u = series.values(&format!("vx_{}", probe.name))?;
+        for &(at, column) in times.iter().filter(|(at, _)| *at <= end * (1.0 + 1e-12)) {
+            let simulated = interpolate(&t, &u, at.min(end));
+            let exact = table.interpolate_quadratic(coordinate, column, y)?;
+            start_up = nan_max(start_up, (simulated - exact).abs() / u_max);
+        }
+        let last = u.last().copied().unwrap_or(f64::NAN);
+        let exact = table.interpolate_quadratic(coordinate, "u_t_inf", y)?;
+        steady = nan_max(steady, (last - exact).abs() / u_max);
+        points.push((last / u_max, y));
+    }
+    if points.is_empty() {
+        return Err(CliError::Setup(
+            "velocity_profile: no [[probe]] records the velocity".into(),
+        ));
+    }
+    points.sort_by(|a, b| a.1.total_cmp(&b.1));
+    Ok(Scored {
+        scores: vec![score("start_up_max", start_up), score("steady", steady)],
+        curves: vec![Curve {
+            key: "profile".into(),
+            points,
+        }],
+    })
 }
 
 /// The collapsing column of [`Metric::DamBreakFront`].

@@ -576,3 +576,59 @@ fn the_dam_break_reaches_lobovskys_sensors_late_at_h_over_dx_20() {
         );
     }
 }
+
+#[test]
+fn the_velocity_profile_metric_scores_the_series_itself_as_exact_and_an_offset_as_such() {
+    let dir = scratch("velocity-metric");
+    let case_path = "cases/poiseuille_2d.toml";
+    let metric = "[metric]\nkind = \"velocity_profile\"\n\
+                  table = \"poiseuille_morris1997_series.csv\"\ncoordinate = \"y_m\"\n\
+                  u_max = 2.5e-5\n";
+    let probes = "'probe=[{ name = \"a\", position = [1.5e-4, 1.0e-4], record = [\"velocity\"] }, \
+                  { name = \"b\", position = [1.5e-4, 5.0e-4], record = [\"pressure\", \"velocity\"] }]'";
+    let study = sph_io::Study::read(&one_run_study(&dir, case_path, probes, metric, "")).unwrap();
+    let case = sph_io::Case::read_with(
+        &workspace().join(case_path),
+        &[probes.trim_matches('\'').to_owned()],
+    )
+    .unwrap();
+    let table = score::reference_table(&study, "poiseuille_morris1997_series.csv").unwrap();
+    let u_max = 2.5e-5;
+    // The series solution sampled at its own times (0 before the first), then the same
+    // with probe b reading 0.3 % of u_max high from t = 0.1 s on.
+    let times = [0.0, 0.0225, 0.045, 0.1125, 0.225, 0.45, 1.0];
+    let column = |t: f64| {
+        if t == 0.0 {
+            None
+        } else {
+            Some(format!("u_t{t}s"))
+        }
+    };
+    for (offset, expected_start_up, expected_steady) in
+        [(0.0, 0.0, 5.338e-5), (0.003, 0.003, 0.003 - 5.338e-5)]
+    {
+        let mut csv = String::from("time,vx_a,vy_a,p_b,vx_b,vy_b\n");
+        for &t in &times {
+            let u = |y: f64| {
+                column(t).map_or(0.0, |c| table.interpolate_quadratic("y_m", &c, y).unwrap())
+            };
+            let shift = if t >= 0.1 { offset * u_max } else { 0.0 };
+            csv += &format!("{t},{},0,0,{},0\n", u(1.0e-4), u(5.0e-4) + shift);
+        }
+        let series = dir.join("series.csv");
+        std::fs::write(&series, csv).unwrap();
+        let scored = score::score_run(&study, &case, &series).unwrap();
+        let value = |name: &str| scored.scores.iter().find(|s| s.name == name).unwrap().value;
+        let (start_up, steady) = (value("start_up_max"), value("steady"));
+        assert!(
+            (start_up - expected_start_up).abs() < 1e-9,
+            "start-up {start_up}, expected {expected_start_up}"
+        );
+        // At t = 1 s the series is 5.338e-5 u_max short of steady at the centre.
+        assert!(
+            (steady - expected_steady).abs() < 1e-8,
+            "steady {steady}, expected {expected_steady}"
+        );
+        assert_eq!(scored.curves[0].points.len(), 2);
+    }
+}

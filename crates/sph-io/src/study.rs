@@ -204,6 +204,20 @@ pub enum Metric {
         #[serde(default)]
         density_column: Option<String>,
     },
+    /// A channel flow started from rest (Morris, Fox & Zhu 1997: start-up Poiseuille flow):
+    /// the velocity along `x` at each of the case's probes that record the velocity, at the
+    /// probe's `y`, against a table of `u(y, t)` with one column `u_t<T>s` per time `T` and
+    /// the steady profile `u_t_inf`, as a fraction of `u_max`. `start_up_max` is the largest
+    /// error over the probes and the table's times up to the run's end (the series linearly
+    /// interpolated in time), `steady` the largest at the run's end against `u_t_inf`.
+    VelocityProfile {
+        /// The table, a file of the reference folder.
+        table: String,
+        /// The table's column of the position across the channel, e.g. `"y_m"`.
+        coordinate: String,
+        /// The velocity scale the errors are divided by.
+        u_max: f64,
+    },
     /// The evolving elliptical drop (Monaghan 1994): the semi-axes of the drop against the
     /// ODE solution. The simulated semi-axis along `x` is `a(t) = s_x(t) / s_x(0)`, `s_x` the
     /// root-mean-square distance of the particles from their centroid along `x` (the
@@ -334,6 +348,11 @@ impl Study {
                 }
             }
             Metric::EllipticalDrop { .. } => {}
+            Metric::VelocityProfile { u_max, .. } => {
+                if u_max.is_nan() || u_max <= 0.0 {
+                    return Err(invalid("metric: u_max must be positive"));
+                }
+            }
         }
         if let Some(goal) = study.goals.iter().find(|g| g.at_most.is_nan()) {
             return Err(invalid(&format!(
@@ -375,7 +394,9 @@ impl Study {
             Metric::WallPressure { sensors, .. } => {
                 sensors.iter().map(|s| s.table.as_str()).collect()
             }
-            Metric::EllipticalDrop { table } => vec![table.as_str()],
+            Metric::EllipticalDrop { table } | Metric::VelocityProfile { table, .. } => {
+                vec![table.as_str()]
+            }
         }
     }
 
