@@ -899,11 +899,20 @@ fn a_velocity_probe_reads_the_poiseuille_start_up() {
         series_column(&dir, "vy_centre"),
     );
     assert!((t.last().unwrap() - 0.0225).abs() < 1e-12, "{t:?}");
-    let reference = workspace()
-        .ancestors()
-        .map(|a| a.join("shared/reference/poiseuille_morris1997_series.csv"))
+    // Where the studies look for it: SPH_REFERENCE_DIR, a `shared/reference` above the
+    // workspace, else this machine's.
+    let name = "poiseuille_morris1997_series.csv";
+    let reference = std::env::var_os("SPH_REFERENCE_DIR")
+        .map(|d| PathBuf::from(d).join(name))
+        .into_iter()
+        .chain(
+            workspace()
+                .ancestors()
+                .map(|a| a.join("shared/reference").join(name)),
+        )
+        .chain([PathBuf::from("/work/shared/reference").join(name)])
         .find(|p| p.is_file())
-        .expect("the reference folder");
+        .expect("the reference folder: set SPH_REFERENCE_DIR");
     let table = sph_io::ReferenceTable::read(&reference).unwrap();
     let exact = table
         .interpolate_quadratic("y_m", "u_t0.0225s", 5.0e-4)
