@@ -3,13 +3,13 @@
 //! (2012) at H/dx = 45, quintic spline, h = 1.2 dx.
 //!
 //! `cargo run --release -p sph-tests --features examples --example boundary_table [-- --write PATH]` prints
-//! the table (and writes the page to PATH); about 5 minutes on two cores.
+//! the table (and writes the page to PATH); about 6 minutes on two cores.
 
 use sph_boundaries::{
     BoundaryIntegral, DummyParticles, GhostPressure, MirroredGhosts, WallBox, WallSlip,
 };
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{BoundaryModel, Error, SurfaceClosure};
+use sph_core::{BoundaryModel, Error, SurfaceClosure, TangentialRenormalisation};
 use sph_kernels::QuinticSpline;
 use sph_schemes::{DeltaSph, Formulation, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{HydrostaticReport, HydrostaticTankConfig, TankGeometry, run_hydrostatic_tank};
@@ -35,6 +35,10 @@ fn integral(tank: &TankGeometry<2>) -> Result<BoundaryIntegral<f64, 2>, Error> {
 
 fn lattice_integral(tank: &TankGeometry<2>) -> Result<BoundaryIntegral<f64, 2>, Error> {
     Ok(integral(tank)?.with_closure(SurfaceClosure::LatticeCorrected))
+}
+
+fn tangential_integral(tank: &TankGeometry<2>) -> Result<BoundaryIntegral<f64, 2>, Error> {
+    Ok(lattice_integral(tank)?.with_tangential(TangentialRenormalisation::ParticleMoment))
 }
 
 fn row<F: Formulation<f64, 2>, B: BoundaryModel<f64, 2>>(
@@ -67,12 +71,16 @@ fn main() -> Result<(), String> {
     let av = || Wcsph::new(Viscosity::Artificial(ArtificialViscosity::new(0.02, 0.0)));
     let delta = || DeltaSph::new(0.02).map_err(|e| e.to_string());
     let mut rows = Vec::new();
-    let models: [(&str, usize); 5] = [
+    let models: [(&str, usize); 6] = [
         ("fixed ghosts (Adami et al. 2012)", 0),
         ("mirrored ghosts, hydrostatic pressure", 1),
         ("mirrored ghosts, copied pressure", 2),
         ("boundary integral (Ferrand et al. 2013)", 3),
         ("boundary integral, lattice-corrected closure", 4),
+        (
+            "boundary integral, lattice-corrected closure, tangential moment",
+            5,
+        ),
     ];
     for (label, model) in models {
         for scheme in 0..3 {
@@ -104,6 +112,9 @@ fn main() -> Result<(), String> {
                 (4, 0) => row(label, av(), lattice_integral, &config),
                 (4, 1) => row(label, delta()?, lattice_integral, &config),
                 (4, _) => row(label, RiemannSph::new(), lattice_integral, &config),
+                (5, 0) => row(label, av(), tangential_integral, &config),
+                (5, 1) => row(label, delta()?, tangential_integral, &config),
+                (5, _) => row(label, RiemannSph::new(), tangential_integral, &config),
                 (_, 0) => row(label, av(), integral, &config),
                 (_, 1) => row(label, delta()?, integral, &config),
                 (_, _) => row(label, RiemannSph::new(), integral, &config),

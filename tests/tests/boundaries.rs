@@ -5,7 +5,9 @@ use sph_boundaries::{
     BoundaryIntegral, DummyParticles, GhostPressure, MirroredGhosts, Polyline, WallBox, WallSlip,
 };
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{Error, Kernel, SurfaceClosure, Vector, WallContact, WallShear};
+use sph_core::{
+    Error, Kernel, SurfaceClosure, TangentialRenormalisation, Vector, WallContact, WallShear,
+};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{DeltaSph, Formulation, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{
@@ -199,7 +201,24 @@ fn boundary_integral_in_the_hydrostatic_tank() {
             "closer than dx/4 to a wall: {r}"
         );
     }
-    for (r, interior, wall) in [(&corrected[0], 0.01, 0.015), (&corrected[1], 0.002, 0.02)] {
+    // The kinetic-energy floor, and what removes it. With the lattice-corrected closure
+    // E_k/(M g H) grows in time (3.1e-6 at t = 1.5, 5.4e-6 at 2, 1.5e-5 at 4, delta-SPH):
+    // the column beside each side wall settles 0.43 dx from it, where its particles'
+    // vertical moment differs from gamma_i, and sinks. Renormalising the gradient along
+    // the walls by that moment (TangentialRenormalisation::ParticleMoment) carries it:
+    // measured 1.27e-6 at t = 2 and 1.9e-6 at t = 4. Asserted: at least three times less.
+    let tangential = |tank: &TankGeometry<2>| {
+        Ok(lattice(tank)?.with_tangential(TangentialRenormalisation::ParticleMoment))
+    };
+    let moment =
+        sph_tests::run_hydrostatic_tank(delta_sph::<2>(), QuinticSpline, tangential, &config)
+            .unwrap();
+    println!("{moment}");
+    for (r, interior, wall) in [
+        (&corrected[0], 0.01, 0.015),
+        (&corrected[1], 0.002, 0.02),
+        (&moment, 0.002, 0.02),
+    ] {
         assert!(
             r.mean_linf < interior && r.mean_wall_linf < wall,
             "interior {:.3} % (bound {:.1} %), wall band {:.3} % (bound {:.1} %): {r}",
@@ -209,6 +228,37 @@ fn boundary_integral_in_the_hydrostatic_tank() {
             100.0 * wall
         );
     }
+    assert!(
+        moment.min_wall_distance > 0.25 * dx
+            && moment.kinetic_floor < corrected[1].kinetic_floor / 3.0,
+        "E_k/(M g H) {:.2e} with the tangential moment against {:.2e} without (expected a third or less): {moment}",
+        moment.kinetic_floor,
+        corrected[1].kinetic_floor
+    );
+}
+
+#[test]
+fn boundary_integral_meets_the_hydrostatic_goals_at_h_over_dx_45() {
+    // The resolution and goals (interior 0.5 %, wall band 1 %, E_k/(M g H) 1e-6 by
+    // t = 2, nobody within dx/4 of a wall), delta-SPH, with the wall terms closed for the
+    // lattice and the gradient renormalised along the walls by the particles' moment.
+    // Measured 2026-12-14: interior 0.041 %, wall band 0.989 %, E_k/(M g H) 3.8e-7,
+    // closest approach 0.45 dx. Without the tangential renormalisation E_k/(M g H) is
+    // 2.2e-6 (MODELS.md).
+    let walls = |tank: &TankGeometry<2>| {
+        Ok(integral::<2>(tank)?
+            .with_closure(SurfaceClosure::LatticeCorrected)
+            .with_tangential(TangentialRenormalisation::ParticleMoment))
+    };
+    let report = check_boundary_hydrostatic(
+        delta_sph::<2>(),
+        QuinticSpline,
+        walls,
+        &HydrostaticTankConfig::default(),
+        &HydrostaticBounds::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    println!("{report}");
 }
 
 #[test]
@@ -232,7 +282,12 @@ fn no_slip_walls_drive_poiseuille_flow() {
     // and worst start-up): fixed ghosts 0.126 % and 0.125 %, mirrored 0.079 % and 0.080 %,
     // boundary integral (closed) 0.058 % and 0.059 %. At h = 1.2 dx fixed ghosts miss the
     // goal: 0.207 % (PoiseuilleConfig's doc).
-    let config = PoiseuilleConfig::default();
+    // The flow is uniform along x, so the row averages do not depend on the periodic
+    // length once it exceeds twice the support (3 dx at h = dx): 8 dx.
+    let config = PoiseuilleConfig {
+        along: 8,
+        ..PoiseuilleConfig::default()
+    };
     let (paper, small) = (0.01, 1e-4);
     let bias = |regularisation| {
         1.0 / morris_lattice_response(QuinticSpline, config.h_over_dx, regularisation) - 1.0

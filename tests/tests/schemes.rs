@@ -268,6 +268,7 @@ impl BoundaryModel<f64, 2> for FrozenParticles {
             wall_shear: sph_core::WallShear::Continuous,
             // Frozen fluid particles, not a wall: they pull as fluid does.
             contact: sph_core::WallContact::Bilateral,
+            tangential: sph_core::TangentialRenormalisation::Geometric,
         }
     }
 }

@@ -63,11 +63,23 @@
 //! `lap gamma_i = sum_s S_s W'(r_is) delta_is / r_is`, and the matching pair term in the
 //! operators, leaving 0.2 % of the density error. The default is Ferrand et al.'s exact
 //! closure. Ferrand et al.'s vertex particles (mass on the wall) are not implemented.
+//!
+//! Along a wall the kernel is not truncated, and the particles' own moment, not `gamma_i`,
+//! is what a tangential gradient sum measures; the two differ by a lattice error that
+//! depends on a particle's distance from the wall. In the still tank the column beside a
+//! side wall settles where the horizontal forces balance (0.43 dx from the wall), its
+//! weight is then not carried, and it sinks: a circulation whose kinetic energy grows in
+//! time (lattice-corrected closure, delta-SPH, H/dx = 45: E_k/(M g H) = 2.2e-6 at t = 2).
+//! [`BoundaryIntegral::with_tangential`] with [`TangentialRenormalisation::ParticleMoment`]
+//! divides the tangential part of the momentum sums by that moment (the normal part stays
+//! Ferrand et al.'s): 3.8e-7 at t = 2 (`Interactions::renormalise` in `sph_core`). The
+//! weakly compressible formulations use it; the projection schemes (PCISPH, IISPH) keep
+//! `1 / gamma_i` in every direction, since their pressure matrices are built with it.
 
 use rayon::prelude::*;
 use sph_core::boundary::{
-    BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure, WallContact,
-    WallShear,
+    BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure,
+    TangentialRenormalisation, WallContact, WallShear,
 };
 use sph_core::{Error, Kernel, Particles, Real, Vector, unit_ball_volume};
 
@@ -96,6 +108,7 @@ pub struct BoundaryIntegral<R: Real, const D: usize> {
     closure: SurfaceClosure,
     wall_shear: WallShear,
     contact: WallContact,
+    tangential: TangentialRenormalisation,
 }
 
 impl<R: Real, const D: usize> BoundaryIntegral<R, D> {
@@ -160,6 +173,7 @@ impl<R: Real, const D: usize> BoundaryIntegral<R, D> {
             closure: SurfaceClosure::Exact,
             wall_shear: WallShear::Continuous,
             contact: WallContact::default(),
+            tangential: TangentialRenormalisation::Geometric,
         })
     }
 
@@ -189,6 +203,15 @@ impl<R: Real, const D: usize> BoundaryIntegral<R, D> {
     /// [`WallShear::ParticleClosed`] (closed against the fluid particles present).
     pub fn with_wall_shear(mut self, wall_shear: WallShear) -> Self {
         self.wall_shear = wall_shear;
+        self
+    }
+
+    /// The same walls with the gradient sums renormalised along the walls by
+    /// `tangential`: [`TangentialRenormalisation::Geometric`] (by `gamma_i`, Ferrand et
+    /// al.'s, the default) or [`TangentialRenormalisation::ParticleMoment`] (by the fluid
+    /// particles' own moment).
+    pub fn with_tangential(mut self, tangential: TangentialRenormalisation) -> Self {
+        self.tangential = tangential;
         self
     }
 
@@ -365,6 +388,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
             closure: self.closure,
             wall_shear: self.wall_shear,
             contact: self.contact,
+            tangential: self.tangential,
         }
     }
 

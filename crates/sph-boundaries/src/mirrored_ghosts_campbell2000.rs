@@ -284,6 +284,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for MirroredGhosts<R, D> {
             closure: SurfaceClosure::Exact,
             wall_shear: sph_core::WallShear::Continuous,
             contact: self.contact,
+            tangential: sph_core::TangentialRenormalisation::Geometric,
         }
     }
 }

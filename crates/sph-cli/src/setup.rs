@@ -8,11 +8,12 @@ use sph_boundaries::{
 use sph_core::boundary::{BoundaryContext, Contributors};
 use sph_core::{
     Axis, BoundaryModel, Domain, EquationOfState, IntegralNeglect, Kernel, Particles, Permutation,
-    Real, SmoothingLength, SurfaceClosure, Vector, WallContact, WallShear,
+    Real, SmoothingLength, SurfaceClosure, TangentialRenormalisation, Vector, WallContact,
+    WallShear,
 };
 use sph_io::{
     BlockShape, BoundarySection, Case, ClosureKind, ContactKind, EosKind, GhostPressureKind,
-    InitialPressure, IntegratorKind, NeighborKind, SlipKind, Wall, WallShearKind,
+    InitialPressure, IntegratorKind, NeighborKind, SlipKind, TangentialKind, Wall, WallShearKind,
 };
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
 use sph_schemes::{AdaptiveTimeStep, BodyForce, DensityFilter, Integrator, TimeStep};
@@ -499,6 +500,7 @@ where
             element,
             closure,
             wall_shear,
+            tangential,
             contact,
         } => {
             let mut walls = case.walls.iter();
@@ -519,6 +521,10 @@ where
                     .with_wall_shear(match wall_shear {
                         WallShearKind::Continuous => WallShear::Continuous,
                         WallShearKind::ParticleClosed => WallShear::ParticleClosed,
+                    })
+                    .with_tangential(match tangential {
+                        TangentialKind::Geometric => TangentialRenormalisation::Geometric,
+                        TangentialKind::ParticleMoment => TangentialRenormalisation::ParticleMoment,
                     })
                     .with_contact(wall_contact(contact)),
             )

@@ -182,12 +182,18 @@ fn mesh_walls_hold_a_3d_tank() {
                      [[fluid.block]]\nlower = [0.0, 0.0, 0.0]\nupper = [1.0, 1.0, 0.5]\n\
                      pressure = \"hydrostatic\"\n[body_force]\ngravity = [0.0, 0.0, -9.81]\n\
                      [output]\nevery = 0.05\n[[wall]]\nkind = \"mesh\"\nfile = \"cube.obj\"\n";
+    let mut velocities = Vec::new();
     for (model, section) in [
         ("mirrored_ghosts", "kind = \"mirrored_ghosts\""),
         ("boundary_integral", "kind = \"boundary_integral\""),
         (
             "lattice_corrected",
             "kind = \"boundary_integral\"\nclosure = \"lattice_corrected\"",
+        ),
+        (
+            "tangential_moment",
+            "kind = \"boundary_integral\"\nclosure = \"lattice_corrected\"\n\
+             tangential = \"particle_moment\"",
         ),
     ] {
         let file = dir.join(format!("{model}.toml"));
@@ -217,6 +223,7 @@ fn mesh_walls_hold_a_3d_tank() {
         assert!(worst > 0.0, "{model}: a particle {worst} outside the mesh");
         let summary = String::from_utf8_lossy(&o.stdout);
         assert!(summary.contains("(500 fluid"), "{model}: {summary}");
+        velocities.push(state.particles.v().to_vec());
         if model != "mirrored_ghosts" {
             continue;
         }
@@ -248,6 +255,12 @@ fn mesh_walls_hold_a_3d_tank() {
             "{model}: boundary points, mesh vs box"
         );
     }
+    // The tangential key reaches the boundary integral: the two lattice-corrected runs
+    // differ only by it.
+    assert_ne!(
+        velocities[2], velocities[3],
+        "tangential = \"particle_moment\" changed nothing"
+    );
 }
 
 /// One malformed input: what to run, and the words its error must contain.

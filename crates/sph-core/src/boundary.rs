@@ -90,6 +90,40 @@ pub enum WallShear {
     ParticleClosed,
 }
 
+/// How a surface-bounded particle's gradient sums are renormalised in the directions along
+/// the wall (surface kind only).
+///
+/// Ferrand et al. (2013) divide every gradient sum by `gamma_i`. In the wall-normal
+/// direction that is what the wall term closes against; along a plane wall the kernel
+/// is not truncated, and a linear field `A = c . x` with `c` tangential gives the fluid sum
+/// `sum_j V_j (A_j - A_i) grad W_ij = B_i^T c`, `B_i = sum_j V_j (x_j - x_i) (x) grad W_ij`
+/// the particles' own moment. In the continuum `t . B_i t = gamma_i`; on a lattice the two
+/// differ by an Euler-Maclaurin error that depends on the particle's distance from the
+/// wall. Beside a vertical wall of a still tank the first column of particles settles
+/// where the horizontal forces balance (0.43 dx from the wall, boundary integral, delta-SPH,
+/// lattice-corrected closure), and there `t . B_i t != gamma_i`: the column's weight is not
+/// carried, it sinks, and the fluid circulates along the wall (a kinetic energy that grows
+/// in time, 3.1e-6 to 1.5e-5 M g H from t = 1.5 to 4 at H/dx = 22).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TangentialRenormalisation {
+    /// Every direction divided by `gamma_i` (Ferrand et al. 2013).
+    #[default]
+    Geometric,
+    /// The tangential part divided by the particles' moment: the sum `g_i` becomes
+    /// `n_i (n_i . g_i) / gamma_i + (g_i - n_i (n_i . g_i)) / s_i`, with `n_i` the unit
+    /// vector of `grad gamma_i` and `s_i` the mean tangential moment
+    /// `b_i = (tr B_i - n_i . B_i n_i) / (D - 1)`, where `B_i` also holds the walls' part
+    /// `sum_s S_s (x_s - x_i) (x) W_is n_s` (at a corner the walls close the tangential
+    /// moment too, and `B_i = gamma_i I` in the continuum). It is blended in,
+    /// `s_i = w_i b_i + (1 - w_i) gamma_i` with `w_i = min(1, 4 (1 - gamma_i))`, so that
+    /// the operator is continuous where a wall enters the support, and held within
+    /// [`TANGENTIAL_BAND`](crate::operators::TANGENTIAL_BAND) of `gamma_i`. The normal part
+    /// is Ferrand et al.'s; along a plane wall a linear field's gradient is exact (the
+    /// moment renormalisation of Randles & Libersky 1996 and Bonet & Lok 1999, restricted
+    /// to the tangential directions).
+    ParticleMoment,
+}
+
 /// Whether a wall pair may carry tension, that is pull a fluid particle towards the wall.
 ///
 /// With the pressures of the model as published (fixed ghosts extrapolate `p_w` from the
@@ -163,6 +197,8 @@ pub struct Contributors<'a, R: Real, const D: usize> {
     pub wall_shear: WallShear,
     /// Whether the pairs may carry tension.
     pub contact: WallContact,
+    /// How gradient sums are renormalised along the walls (surface kind only).
+    pub tangential: TangentialRenormalisation,
 }
 
 impl<R: Real, const D: usize> Contributors<'_, R, D> {
@@ -180,6 +216,7 @@ impl<R: Real, const D: usize> Contributors<'_, R, D> {
             closure: SurfaceClosure::Exact,
             wall_shear: WallShear::Continuous,
             contact: WallContact::Bilateral,
+            tangential: TangentialRenormalisation::Geometric,
         }
     }
 

@@ -41,7 +41,10 @@ mod particles;
 mod permutation;
 mod real;
 
-pub use boundary::{BoundaryModel, IntegralNeglect, SurfaceClosure, WallContact, WallShear};
+pub use boundary::{
+    BoundaryModel, IntegralNeglect, SurfaceClosure, TangentialRenormalisation, WallContact,
+    WallShear,
+};
 pub use dim::{assert_supported_dim, determinant, try_inverse, unit_ball_volume};
 pub use domain::{Axis, Domain};
 pub use eos::{EquationOfState, sound_speed_for_max_velocity};

@@ -36,6 +36,12 @@ use crate::{
     try_inverse,
 };
 
+/// How far [`TangentialRenormalisation::ParticleMoment`](crate::boundary::TangentialRenormalisation::ParticleMoment)
+/// may move the tangential normaliser from `gamma_i`, as a fraction of it. The lattice
+/// errors it corrects are a few per cent; a larger difference means a free surface or a
+/// disordered support, where moment corrections amplify the pressure force.
+pub const TANGENTIAL_BAND: f64 = 0.05;
+
 /// The fluid fields the operators read, one entry per particle.
 #[derive(Clone, Copy, Debug)]
 pub struct FluidFields<'a, R: Real, const D: usize> {
@@ -178,6 +184,57 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
     #[inline(always)]
     pub fn gamma(&self, i: usize) -> R {
         self.gamma.map_or(R::one(), |g| g[i])
+    }
+
+    /// A gradient sum `g` of particle `i` divided by the boundary renormalisation:
+    /// `g / gamma_i`, or, beside walls with
+    /// [`TangentialRenormalisation::ParticleMoment`](crate::boundary::TangentialRenormalisation::ParticleMoment),
+    /// the normal part (along `grad gamma_i`) divided by `gamma_i` as Ferrand et al.
+    /// (2013) do and the tangential part by the particles' mean tangential moment. The
+    /// weakly compressible formulations divide their momentum sums by this.
+    pub fn renormalise(&self, i: usize, g: Vector<R, D>) -> Vector<R, D> {
+        let gamma = self.gamma(i);
+        if self.boundary.kind != ContributorKind::Surface
+            || self.boundary.tangential
+                != crate::boundary::TangentialRenormalisation::ParticleMoment
+        {
+            return g / gamma;
+        }
+        // w_i = min(1, 4 (1 - gamma_i)): 0 where no wall is within the support.
+        let blend = (R::of(4.0) * (R::one() - gamma)).min(R::one());
+        if blend <= R::zero() {
+            return g / gamma;
+        }
+        // B_i with the walls' part, sum_s S_s (x_s - x_i) (x) W_is n_s: at a corner the
+        // walls close the tangential moment too, and with it B_i = gamma_i I in the
+        // continuum. sum_s S_s W_is n_s points along -grad gamma_i (only its direction is
+        // used).
+        let mut moment = Matrix::<R, D>::zeros();
+        let mut wall = Vector::<R, D>::zeros();
+        self.for_each_pair(i, |pair| {
+            let vg = pair.volume_gradient();
+            moment -= pair.r_ij * vg.transpose();
+            if let Partner::Boundary(_) = pair.partner {
+                wall += vg;
+            }
+        });
+        let length = wall.norm();
+        if length <= R::zero() {
+            return g / gamma;
+        }
+        let n = wall / length;
+        // The mean tangential moment t . B_i t over the tangent plane, trace(P B P) / (D - 1).
+        let mut tangential = R::zero();
+        for k in 0..D {
+            tangential += moment[(k, k)];
+        }
+        tangential = (tangential - n.dot(&(moment * n))) / R::of((D - 1) as f64);
+        let band = R::of(TANGENTIAL_BAND);
+        let s = (tangential * blend + gamma * (R::one() - blend))
+            .max(gamma * (R::one() - band))
+            .min(gamma * (R::one() + band));
+        let normal = n * n.dot(&g);
+        normal / gamma + (g - normal) / s
     }
 
     /// Calls `visit` for every partner of fluid particle `i` except `i` itself: its fluid

@@ -519,6 +519,11 @@ pub enum BoundarySection {
         /// `sph_core::WallShear`).
         #[serde(default)]
         wall_shear: WallShearKind,
+        /// `"geometric"` (default, every direction divided by `gamma_i`) or
+        /// `"particle_moment"` (along the walls by the particles' own moment;
+        /// `sph_core::TangentialRenormalisation`).
+        #[serde(default)]
+        tangential: TangentialKind,
         /// `"bilateral"` (default: the paper's pair term) or `"unilateral"` (the walls
         /// push, never pull; `sph_core::WallContact`).
         #[serde(default)]
@@ -535,6 +540,17 @@ pub enum WallShearKind {
     Continuous,
     /// Closed against the fluid particles present.
     ParticleClosed,
+}
+
+/// How the boundary integral renormalises gradient sums along the walls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TangentialKind {
+    /// By `gamma_i`, as in the normal direction (default).
+    #[default]
+    Geometric,
+    /// By the fluid particles' moment.
+    ParticleMoment,
 }
 
 /// Whether walls may pull fluid under tension.

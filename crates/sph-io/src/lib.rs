@@ -14,7 +14,7 @@ pub use case::{
     FluidSection, FormulationSection, FrameFormat, GhostPressureKind, IisphSolverSection,
     InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
     NeighborSection, OutputSection, Precision, Probe, ProbeQuantity, SimulationSection, SlipKind,
-    TimeSection, ViscositySection, Wall, WallShearKind, apply_overrides,
+    TangentialKind, TimeSection, ViscositySection, Wall, WallShearKind, apply_overrides,
 };
 pub use error::{Error, InvalidValue, Location};
 mod checkpoint;

@@ -132,12 +132,14 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
                 viscous += vg * (pair.h * v_ji_viscous.dot(&-pair.r_ij) / r2);
             }
         });
-        let gamma = it.gamma(i);
         let rho0 = it.eos.rho0();
-        let acceleration = (-pressure / rho_i + viscous * (self.alpha * c0 * rho0 / rho_i)) / gamma;
+        let acceleration = it.renormalise(
+            i,
+            -pressure / rho_i + viscous * (self.alpha * c0 * rho0 / rho_i),
+        );
         Rates {
             acceleration,
-            density_rate: (-rho_i * div + self.delta * c0 * diffusion) / gamma,
+            density_rate: (-rho_i * div + self.delta * c0 * diffusion) / it.gamma(i),
         }
     }
 }

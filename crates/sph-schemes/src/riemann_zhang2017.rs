@@ -97,11 +97,10 @@ impl<R: Real, const D: usize> Formulation<R, D> for RiemannSph<R> {
             drho += (vi - v_star).dot(&pair.volume_gradient());
             a -= pair.mass_gradient() * (p_star / pair.rho);
         });
-        let gamma = it.gamma(i);
         let two = R::of(2.0);
         Rates {
-            acceleration: a * (two / (rho_i * gamma)),
-            density_rate: drho * (two * rho_i / gamma),
+            acceleration: it.renormalise(i, a * (two / rho_i)),
+            density_rate: drho * (two * rho_i / it.gamma(i)),
         }
     }
 }

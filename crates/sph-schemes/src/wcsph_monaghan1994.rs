@@ -72,10 +72,9 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
             a -= symmetric_term(pair, pi_over_rho2, pair.p);
             a += viscous.add(pair, &vi, rho_i, ci);
         });
-        let gamma = it.gamma(i);
         Rates {
-            acceleration: (a + viscous.finish()) / gamma,
-            density_rate: drho / gamma,
+            acceleration: it.renormalise(i, a + viscous.finish()),
+            density_rate: drho / it.gamma(i),
         }
     }
 }
