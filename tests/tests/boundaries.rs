@@ -238,6 +238,45 @@ fn boundary_integral_in_the_hydrostatic_tank() {
 }
 
 #[test]
+fn boundary_integral_holds_the_tank_with_wendland_c2() {
+    // The cross product's second kernel (h = 1.8 dx, the quintic's support), H/dx = 22,
+    // the lattice-corrected closure with the tangential moment. Measured 2026-12-14,
+    // period-averaged interior / wall band / E_k/(M g H) / closest approach: WCSPH 0.33 % /
+    // 0.51 % / 1.8e-6 / 0.45 dx, delta-SPH 0.24 % / 1.46 % / 1.2e-6 / 0.43 dx, Riemann-SPH
+    // 0.66 % / 5.5 % / 1.6e-5 / 0.31 dx. WCSPH and delta-SPH are held to the bounds the
+    // particle walls meet at this resolution (interior 0.5 %, wall band 1.5 %, E_k 2e-6);
+    // Riemann-SPH, whose wall band misses them with every closure, only to staying inside.
+    let config = wendland(&HydrostaticTankConfig {
+        rows: 22,
+        ..HydrostaticTankConfig::default()
+    });
+    let bounds = HydrostaticBounds {
+        wall_linf: 0.015,
+        kinetic_floor: 2e-6,
+        ..HydrostaticBounds::default()
+    };
+    let walls = |tank: &TankGeometry<2>| {
+        Ok(integral::<2>(tank)?
+            .with_closure(SurfaceClosure::LatticeCorrected)
+            .with_tangential(TangentialRenormalisation::ParticleMoment))
+    };
+    for r in [
+        check_boundary_hydrostatic(wcsph(), WendlandC2, walls, &config, &bounds),
+        check_boundary_hydrostatic(delta_sph::<2>(), WendlandC2, walls, &config, &bounds),
+    ] {
+        println!("{}", r.unwrap_or_else(|e| panic!("{e}")));
+    }
+    let riemann =
+        sph_tests::run_hydrostatic_tank(RiemannSph::new(), WendlandC2, walls, &config).unwrap();
+    println!("{riemann}");
+    let dx = 0.9 / config.rows as f64;
+    assert!(
+        riemann.min_wall_distance > 0.25 * dx,
+        "closer than dx/4 to a wall: {riemann}"
+    );
+}
+
+#[test]
 fn boundary_integral_meets_the_hydrostatic_goals_at_h_over_dx_45() {
     // The resolution and goals (interior 0.5 %, wall band 1 %, E_k/(M g H) 1e-6 by
     // t = 2, nobody within dx/4 of a wall), delta-SPH, with the wall terms closed for the
