@@ -48,6 +48,32 @@ fn wendland(config: &HydrostaticTankConfig) -> HydrostaticTankConfig {
     }
 }
 
+/// The suite's coarse tank, H/dx = 22.
+fn coarse_tank() -> HydrostaticTankConfig {
+    HydrostaticTankConfig {
+        rows: 22,
+        ..HydrostaticTankConfig::default()
+    }
+}
+
+/// The bounds the particle walls meet at H/dx = 22: the issue's, with the wall band at
+/// 1.5 % and E_k/(M g H) at 2e-6.
+fn coarse_bounds() -> HydrostaticBounds {
+    HydrostaticBounds {
+        wall_linf: 0.015,
+        kinetic_floor: 2e-6,
+        ..HydrostaticBounds::default()
+    }
+}
+
+/// The boundary integral closed for the particles: the lattice-corrected wall terms and
+/// the tangential moment renormalisation.
+fn closed_integral(tank: &TankGeometry<2>) -> Result<BoundaryIntegral<f64, 2>, Error> {
+    Ok(integral::<2>(tank)?
+        .with_closure(SurfaceClosure::LatticeCorrected)
+        .with_tangential(TangentialRenormalisation::ParticleMoment))
+}
+
 /// Every formulation with one boundary model and kernel; panics with the report of the
 /// first combination that misses `bounds`.
 fn every_formulation<K, B, M, const D: usize>(
@@ -80,30 +106,14 @@ where
 #[test]
 fn fixed_ghosts_hold_a_hydrostatic_tank() {
     // H/dx = 22 to keep the suite fast, both kernels.
-    let config = HydrostaticTankConfig {
-        rows: 22,
-        ..HydrostaticTankConfig::default()
-    };
-    let bounds = HydrostaticBounds {
-        wall_linf: 0.015,
-        kinetic_floor: 2e-6,
-        ..HydrostaticBounds::default()
-    };
+    let (config, bounds) = (coarse_tank(), coarse_bounds());
     every_formulation::<_, _, _, 2>(QuinticSpline, dummies, &config, &bounds);
     every_formulation::<_, _, _, 2>(WendlandC2, dummies, &wendland(&config), &bounds);
 }
 
 #[test]
 fn mirrored_ghosts_hold_a_hydrostatic_tank() {
-    let config = HydrostaticTankConfig {
-        rows: 22,
-        ..HydrostaticTankConfig::default()
-    };
-    let bounds = HydrostaticBounds {
-        wall_linf: 0.015,
-        kinetic_floor: 2e-6,
-        ..HydrostaticBounds::default()
-    };
+    let (config, bounds) = (coarse_tank(), coarse_bounds());
     {
         let pressure = GhostPressure::Hydrostatic;
         every_formulation::<_, _, _, 2>(QuinticSpline, mirrored(pressure), &config, &bounds);
@@ -167,11 +177,8 @@ fn boundary_integral_in_the_hydrostatic_tank() {
     // 1.2 %, 0.46 dx; Riemann-SPH 0.60 %, 5.1 %, 0.30 dx. Asserted: nobody within dx/4 of
     // a wall; WCSPH within 1 % / 1.5 %, delta-SPH within 0.2 % / 2 %. (At H/dx = 45,
     // MODELS.md: delta-SPH 0.067 % / 0.96 %, inside the 0.5 % / 1 %; E_k/(M g H)
-    // 2.2e-6 still misses its 1e-6.)
-    let config = HydrostaticTankConfig {
-        rows: 22,
-        ..HydrostaticTankConfig::default()
-    };
+    // 2.2e-6 misses its 1e-6; the tangential moment, below, removes that.)
+    let config = coarse_tank();
     let reports = [
         sph_tests::run_hydrostatic_tank(wcsph(), QuinticSpline, integral::<2>, &config).unwrap(),
         sph_tests::run_hydrostatic_tank(delta_sph::<2>(), QuinticSpline, integral::<2>, &config)
@@ -207,11 +214,8 @@ fn boundary_integral_in_the_hydrostatic_tank() {
     // vertical moment differs from gamma_i, and sinks. Renormalising the gradient along
     // the walls by that moment (TangentialRenormalisation::ParticleMoment) carries it:
     // measured 1.27e-6 at t = 2 and 1.9e-6 at t = 4. Asserted: at least three times less.
-    let tangential = |tank: &TankGeometry<2>| {
-        Ok(lattice(tank)?.with_tangential(TangentialRenormalisation::ParticleMoment))
-    };
     let moment =
-        sph_tests::run_hydrostatic_tank(delta_sph::<2>(), QuinticSpline, tangential, &config)
+        sph_tests::run_hydrostatic_tank(delta_sph::<2>(), QuinticSpline, closed_integral, &config)
             .unwrap();
     println!("{moment}");
     for (r, interior, wall) in [
@@ -246,28 +250,22 @@ fn boundary_integral_holds_the_tank_with_wendland_c2() {
     // 0.66 % / 5.5 % / 1.6e-5 / 0.31 dx. WCSPH and delta-SPH are held to the bounds the
     // particle walls meet at this resolution (interior 0.5 %, wall band 1.5 %, E_k 2e-6);
     // Riemann-SPH, whose wall band misses them with every closure, only to staying inside.
-    let config = wendland(&HydrostaticTankConfig {
-        rows: 22,
-        ..HydrostaticTankConfig::default()
-    });
-    let bounds = HydrostaticBounds {
-        wall_linf: 0.015,
-        kinetic_floor: 2e-6,
-        ..HydrostaticBounds::default()
-    };
-    let walls = |tank: &TankGeometry<2>| {
-        Ok(integral::<2>(tank)?
-            .with_closure(SurfaceClosure::LatticeCorrected)
-            .with_tangential(TangentialRenormalisation::ParticleMoment))
-    };
+    let (config, bounds) = (wendland(&coarse_tank()), coarse_bounds());
     for r in [
-        check_boundary_hydrostatic(wcsph(), WendlandC2, walls, &config, &bounds),
-        check_boundary_hydrostatic(delta_sph::<2>(), WendlandC2, walls, &config, &bounds),
+        check_boundary_hydrostatic(wcsph(), WendlandC2, closed_integral, &config, &bounds),
+        check_boundary_hydrostatic(
+            delta_sph::<2>(),
+            WendlandC2,
+            closed_integral,
+            &config,
+            &bounds,
+        ),
     ] {
         println!("{}", r.unwrap_or_else(|e| panic!("{e}")));
     }
     let riemann =
-        sph_tests::run_hydrostatic_tank(RiemannSph::new(), WendlandC2, walls, &config).unwrap();
+        sph_tests::run_hydrostatic_tank(RiemannSph::new(), WendlandC2, closed_integral, &config)
+            .unwrap();
     println!("{riemann}");
     let dx = 0.9 / config.rows as f64;
     assert!(
@@ -284,15 +282,10 @@ fn boundary_integral_meets_the_hydrostatic_goals_at_h_over_dx_45() {
     // Measured 2026-12-14: interior 0.041 %, wall band 0.989 %, E_k/(M g H) 3.8e-7,
     // closest approach 0.45 dx. Without the tangential renormalisation E_k/(M g H) is
     // 2.2e-6 (MODELS.md).
-    let walls = |tank: &TankGeometry<2>| {
-        Ok(integral::<2>(tank)?
-            .with_closure(SurfaceClosure::LatticeCorrected)
-            .with_tangential(TangentialRenormalisation::ParticleMoment))
-    };
     let report = check_boundary_hydrostatic(
         delta_sph::<2>(),
         QuinticSpline,
-        walls,
+        closed_integral,
         &HydrostaticTankConfig::default(),
         &HydrostaticBounds::default(),
     )

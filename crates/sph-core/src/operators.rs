@@ -200,9 +200,10 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
         {
             return g / gamma;
         }
-        // w_i = min(1, 4 (1 - gamma_i)): 0 where no wall is within the support.
+        // w_i = min(1, 4 (1 - gamma_i)): 0 where no wall is within the support. A line
+        // (D = 1) has no direction along a wall.
         let blend = (R::of(4.0) * (R::one() - gamma)).min(R::one());
-        if blend <= R::zero() {
+        if blend <= R::zero() || D < 2 {
             return g / gamma;
         }
         // B_i with the walls' part, sum_s S_s (x_s - x_i) (x) W_is n_s: at a corner the
