@@ -210,20 +210,14 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
         // walls close the tangential moment too, and with it B_i = gamma_i I in the
         // continuum. sum_s S_s W_is n_s points along -grad gamma_i (only its direction is
         // used).
-        let mut moment = Matrix::<R, D>::zeros();
         let mut wall = Vector::<R, D>::zeros();
-        self.for_each_pair(i, |pair| {
-            let vg = pair.volume_gradient();
-            moment -= pair.r_ij * vg.transpose();
-            if let Partner::Boundary(_) = pair.partner {
-                wall += vg;
-            }
-        });
+        self.for_each_boundary_pair(i, |pair| wall += pair.volume_gradient());
         let length = wall.norm();
         if length <= R::zero() {
             return g / gamma;
         }
         let n = wall / length;
+        let moment = self.moment_matrix(i);
         // The mean tangential moment t . B_i t over the tangent plane, trace(P B P) / (D - 1).
         let mut tangential = R::zero();
         for k in 0..D {
@@ -385,7 +379,8 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
     }
 
     /// The moment matrix `B_i = sum_j V_j (x_j - x_i) (x) grad W_ij` (the identity for a
-    /// full, regular support).
+    /// full, regular support), over every partner: surface contributors add the walls'
+    /// part `sum_s S_s (x_s - x_i) (x) W_is n_s`.
     pub fn moment_matrix(&self, i: usize) -> Matrix<R, D> {
         let mut b = Matrix::<R, D>::zeros();
         self.for_each_pair(i, |pair| {
