@@ -70,14 +70,23 @@ pub struct HydrostaticReport {
     pub l2: f64,
     /// The end state's L-infinity error in the band within one support of the bottom.
     pub wall_linf: f64,
-    /// The interior L-infinity error of the pressure averaged over the last period
-    /// `T = 4 H / c0` of the column's fundamental acoustic mode: the end state still carries
-    /// that mode's residual ringing, the average does not.
+    /// The interior L-infinity error of the time-averaged pressure. The end state still
+    /// carries the ringing of the column's fundamental acoustic mode (period about
+    /// `4 H / c0`), which the ramp leaves at about 1.6 % of `rho0 g H` at mid-depth and which
+    /// hardly decays. A weakly compressible run is averaged between the first and the last
+    /// peak of that ringing after the ramp (in the mean pressure of the fluid), so over
+    /// whole periods of the mode as it runs; a window of the nominal period is about 0.6 %
+    /// too long at `H / dx = 45` and leaves up to 5e-5 `rho0 g H` of the ringing in the
+    /// mean. A projection scheme, or a run that saw fewer than two peaks, is averaged over
+    /// the last nominal period.
     pub mean_linf: f64,
     /// The interior root-mean-square error of the averaged pressure.
     pub mean_l2: f64,
     /// The wall band's L-infinity error of the averaged pressure.
     pub mean_wall_linf: f64,
+    /// The averaged pressure's interior error as a line in depth: surface offset and
+    /// gradient excess.
+    pub mean_fit: ErrorLine,
     /// The interior L-infinity error of the averaged pressure smoothed over the kernel
     /// support, `sum_j p_j W_ij / sum_j W_ij` over the fluid: the part of the pressure
     /// field the particles feel. A checkerboard on the lattice, which an incompressible
@@ -97,6 +106,8 @@ pub struct HydrostaticReport {
     /// The smallest distance of a fluid particle from a wall over every step of the run (a
     /// negative value is a penetration).
     pub min_wall_distance: f64,
+    /// The time window the averaged pressure is taken over, `(start, end)`.
+    pub averaging_window: (f64, f64),
     /// For a projection scheme, the largest average density error of its pressure solves
     /// over the run and the number of solves that missed their tolerance.
     pub solves: Option<SolveSummary>,
@@ -117,7 +128,7 @@ impl std::fmt::Display for HydrostaticReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{}: {} particles, {} steps: pressure on the centre line against the Tait profile, end state: interior L-inf {:.3} %, L2 {:.3} %, wall band L-inf {:.3} %; averaged over the last acoustic period: interior L-inf {:.3} %, L2 {:.3} %, wall band {:.3} %, smoothed over the kernel interior L-inf {:.3} %, L2 {:.3} % (of rho0 g H); E_k/(M g H) = {:.2e}; closest approach to a wall {:.4}",
+            "{}: {} particles, {} steps: pressure on the centre line against the Tait profile, end state: interior L-inf {:.3} %, L2 {:.3} %, wall band L-inf {:.3} %; averaged over whole periods of the ringing: interior L-inf {:.3} %, L2 {:.3} % (as a line in depth: {:+.2e} at the surface, gradient excess {:+.2e}), wall band {:.3} %, smoothed over the kernel interior L-inf {:.3} %, L2 {:.3} % (of rho0 g H); E_k/(M g H) = {:.2e}; closest approach to a wall {:.4}; averaged over t in [{:.4}, {:.4}]",
             self.name,
             self.particles,
             self.steps,
@@ -126,11 +137,15 @@ impl std::fmt::Display for HydrostaticReport {
             100.0 * self.wall_linf,
             100.0 * self.mean_linf,
             100.0 * self.mean_l2,
+            self.mean_fit.offset,
+            self.mean_fit.gradient_excess,
             100.0 * self.mean_wall_linf,
             100.0 * self.smoothed_linf,
             100.0 * self.smoothed_l2,
             self.kinetic_floor,
-            self.min_wall_distance
+            self.min_wall_distance,
+            self.averaging_window.0,
+            self.averaging_window.1
         )?;
         write!(
             f,
@@ -191,12 +206,53 @@ pub fn particles_at<const D: usize>(
     .map_err(|e| e.to_string())
 }
 
-/// The errors of one pressure field on the centre line: (interior L-inf, interior L2, wall
-/// band L-inf).
+/// The errors of one pressure field on the centre line: interior L-inf and L2, wall band
+/// L-inf, and the interior's signed error fitted by a line in depth.
 struct ProfileErrors {
     linf: f64,
     l2: f64,
     wall_linf: f64,
+    fit: ErrorLine,
+}
+
+/// The interior's signed pressure error `(p - p_exact) / (rho0 g H)` fitted by least squares
+/// as `offset + gradient_excess (H' - y) / H`, with `H'` the settled surface.
+///
+/// The two parts have different causes. A gradient excess is a relative error of the
+/// pressure gradient that balances gravity: on a regular lattice the SPH gradient of a
+/// linear field is `M` times the exact one, with `M` the lattice moment of the kernel
+/// ([`lattice_gradient_moment`]), so a column in equilibrium carries `1 / M - 1`, whatever
+/// `dx` is, at a fixed `h / dx` (Quinlan, Basa & Lastiwka 2006: the discretisation error of
+/// SPH depends on `dx / h`). An offset is a surface that settled off `H'`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ErrorLine {
+    /// The fitted error at the surface, in units of `rho0 g H`.
+    pub offset: f64,
+    /// The fitted error's growth per depth `H`: the pressure gradient's relative excess.
+    pub gradient_excess: f64,
+}
+
+impl ErrorLine {
+    /// The least-squares line through `(depth fraction, error)` samples; zero for fewer
+    /// than two distinct depths.
+    fn fit(samples: &[(f64, f64)]) -> Self {
+        let n = samples.len() as f64;
+        let (sx, sy) = samples
+            .iter()
+            .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
+        let (mx, my) = (sx / n, sy / n);
+        let (sxx, sxy) = samples.iter().fold((0.0, 0.0), |(a, b), &(x, y)| {
+            (a + (x - mx) * (x - mx), b + (x - mx) * (y - my))
+        });
+        if samples.len() < 2 || sxx <= 0.0 {
+            return ErrorLine::default();
+        }
+        let gradient_excess = sxy / sxx;
+        ErrorLine {
+            offset: my - gradient_excess * mx,
+            gradient_excess,
+        }
+    }
 }
 
 /// Runs the hydrostatic tank with `formulation`, `kernel` and the boundary model made by
@@ -255,13 +311,11 @@ where
     let incompressible = formulation.step_kind() == StepKind::Projection;
     let mut gravity = Vector::<f64, D>::zeros();
     gravity[vertical] = -g;
+    let t_damp = 1.0;
     let mut sim = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
         .boundary(walls)
-        .body_force(BodyForce::Ramped {
-            g: gravity,
-            t_damp: 1.0,
-        })
+        .body_force(BodyForce::Ramped { g: gravity, t_damp })
         .build()
         .map_err(|e| e.to_string())?;
     let wall_distance = |x: &Vector<f64, D>| -> f64 {
@@ -273,6 +327,7 @@ where
     let window_start = config.end_time - period;
     let mut mean_p = vec![0.0; n];
     let mut window = 0.0;
+    let mut locked = PeakLockedMean::new(n, t_damp, period / 2.0);
     let mut min_wall_distance = f64::MAX;
     let mut steps = 0;
     let mut solves: Option<SolveSummary> = None;
@@ -305,7 +360,20 @@ where
             }
             window += dt;
         }
+        if !incompressible {
+            locked.record(sim.time(), dt, p.p(), sim.original_indices());
+        }
     }
+    // The mean over whole periods of the ringing where two of its peaks were seen, else
+    // over the last nominal period.
+    let averaging_window = match locked.mean() {
+        Some((mean, start, end)) => {
+            mean_p = mean;
+            window = 1.0;
+            (start, end)
+        }
+        None => (config.end_time - window, config.end_time),
+    };
     let table = reference_table("hydrostatic_profiles.csv")?;
     let (surface, column) = if incompressible {
         (depth, "p_incompressible")
@@ -315,6 +383,7 @@ where
     let p = sim.particles();
     let errors = |pressure: &dyn Fn(usize) -> f64| -> Result<ProfileErrors, String> {
         let (mut linf, mut sum2, mut count, mut wall_linf) = (0.0_f64, 0.0, 0usize, 0.0_f64);
+        let mut interior = Vec::new();
         for i in 0..n {
             let xi = p.x()[i];
             if (0..vertical).any(|k| (xi[k] - 0.5 * upper[k]).abs() >= dx) {
@@ -332,19 +401,22 @@ where
             let exact = table
                 .interpolate("y_over_H", column, at)
                 .map_err(|e| e.to_string())?;
-            let e = (pressure(i) / (rho0 * g * depth) - exact).abs();
+            let signed = pressure(i) / (rho0 * g * depth) - exact;
+            let e = signed.abs();
             if near_wall {
                 wall_linf = wall_linf.max(e);
             } else if !near_surface {
                 linf = linf.max(e);
                 sum2 += e * e;
                 count += 1;
+                interior.push(((surface - y) / depth, signed));
             }
         }
         Ok(ProfileErrors {
             linf,
             l2: (sum2 / count.max(1) as f64).sqrt(),
             wall_linf,
+            fit: ErrorLine::fit(&interior),
         })
     };
     let end = errors(&|i| p.p()[i])?;
@@ -384,6 +456,7 @@ where
         mean_linf: mean.linf,
         mean_l2: mean.l2,
         mean_wall_linf: mean.wall_linf,
+        mean_fit: mean.fit,
         smoothed_linf: smoothed.linf,
         smoothed_l2: smoothed.l2,
         kinetic_floor: sim.stats().kinetic_energy / (mass * g * depth),
@@ -393,6 +466,7 @@ where
             fastest.1 / (g * depth).sqrt(),
         ),
         min_wall_distance,
+        averaging_window,
         solves: solves.map(|s| SolveSummary {
             mean_iterations: s.mean_iterations / steps.max(1) as f64,
             ..s
@@ -400,14 +474,83 @@ where
     })
 }
 
+/// The time average of each particle's pressure between the first and the last peak of a
+/// global signal (the fluid's mean pressure) after a start time: over whole periods of the
+/// dominant oscillation, whatever its period, so a single mode averages out exactly but
+/// for the step size.
+struct PeakLockedMean {
+    /// `integral p_i dt` from `start`, by original particle.
+    cumulative: Vec<f64>,
+    start: f64,
+    /// Peaks closer than this to the previous one are jitter, not a new period.
+    separation: f64,
+    /// The last two samples of the signal, `(time, value)`.
+    previous: [Option<(f64, f64)>; 2],
+    first: Option<(f64, Vec<f64>)>,
+    last: Option<(f64, Vec<f64>)>,
+}
+
+impl PeakLockedMean {
+    fn new(n: usize, start: f64, separation: f64) -> Self {
+        PeakLockedMean {
+            cumulative: vec![0.0; n],
+            start,
+            separation,
+            previous: [None, None],
+            first: None,
+            last: None,
+        }
+    }
+
+    /// Takes the state at the end of a step of length `dt` ending at `time`.
+    fn record(&mut self, time: f64, dt: f64, pressure: &[f64], originals: &[u32]) {
+        if time <= self.start {
+            return;
+        }
+        let signal = pressure.iter().sum::<f64>() / pressure.len() as f64;
+        // The middle sample is a peak: snapshot the integral at its time, before this
+        // step's share is added.
+        if let [Some((t1, s1)), Some((_, s0))] = self.previous
+            && s1 > s0
+            && s1 >= signal
+        {
+            let after = self.last.as_ref().or(self.first.as_ref());
+            if after.is_none_or(|(t, _)| t1 - t >= self.separation) {
+                let snapshot = (t1, self.cumulative.clone());
+                if self.first.is_none() {
+                    self.first = Some(snapshot);
+                } else {
+                    self.last = Some(snapshot);
+                }
+            }
+        }
+        self.previous = [Some((time, signal)), self.previous[0]];
+        for (i, &original) in originals.iter().enumerate() {
+            self.cumulative[original as usize] += pressure[i] * dt;
+        }
+    }
+
+    /// Each particle's mean pressure between the first and the last peak, with the
+    /// window's start and end, once two peaks were seen.
+    fn mean(&self) -> Option<(Vec<f64>, f64, f64)> {
+        let ((t0, c0), (t1, c1)) = (self.first.as_ref()?, self.last.as_ref()?);
+        let mean = c0
+            .iter()
+            .zip(c1)
+            .map(|(a, b)| (b - a) / (t1 - t0))
+            .collect();
+        Some((mean, *t0, *t1))
+    }
+}
+
 /// The bounds a boundary model is held to in [`check_boundary_hydrostatic`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HydrostaticBounds {
-    /// Interior L-infinity error of the period-averaged pressure, in units of `rho0 g H`.
+    /// Interior L-infinity error of the time-averaged pressure, in units of `rho0 g H`.
     pub linf: f64,
-    /// Interior root-mean-square error of the period-averaged pressure.
+    /// Interior root-mean-square error of the time-averaged pressure.
     pub l2: f64,
-    /// Wall-band L-infinity error of the period-averaged pressure.
+    /// Wall-band L-infinity error of the time-averaged pressure.
     pub wall_linf: f64,
     /// The end state's `E_k / (M g H)`.
     pub kinetic_floor: f64,
@@ -683,6 +826,27 @@ pub fn morris_lattice_response<K: Kernel<f64, 2>>(
             let grad = kernel.grad(&r_ij, r, h);
             let u_j = 0.5 * (b as f64).powi(2);
             sum += 2.0 * r_ij.dot(&grad) / (r * r + eta2) * (0.0 - u_j);
+        }
+    }
+    sum
+}
+
+/// The kernel's gradient moment on a regular lattice of unit spacing in 2D, `M =
+/// -sum_j V_j (x_i - x_j)_y (grad W_ij)_y`: the SPH gradient of a linear field is `M` times
+/// the exact one there (1 in the continuum). It depends on `h / dx` alone, so the relative
+/// error `1 - M` of a lattice does not shrink as `dx` does at a fixed `h / dx` (for the
+/// quintic spline `M = 0.99938` at `h = 1.2 dx`, `0.999993` at `2 dx`).
+pub fn lattice_gradient_moment<K: Kernel<f64, 2>>(kernel: K, h_over_dx: f64) -> f64 {
+    let h = h_over_dx;
+    let reach = kernel.support_radius(h).ceil() as i64 + 1;
+    let mut sum = 0.0;
+    for a in -reach..=reach {
+        for b in -reach..=reach {
+            let r_ij = Vector::<f64, 2>::new(-(a as f64), -(b as f64));
+            let r = r_ij.norm();
+            if r > 0.0 {
+                sum -= r_ij[1] * kernel.grad(&r_ij, r, h)[1];
+            }
         }
     }
     sum

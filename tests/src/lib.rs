@@ -56,11 +56,11 @@ mod scheme;
 pub mod validation;
 
 pub use boundary::{
-    ChannelGeometry, CollapsingColumnConfig, CollapsingColumnReport, HydrostaticBounds,
+    ChannelGeometry, CollapsingColumnConfig, CollapsingColumnReport, ErrorLine, HydrostaticBounds,
     HydrostaticReport, HydrostaticTankConfig, PoiseuilleConfig, PoiseuilleReport, SlopedTankConfig,
     SlopedTankGeometry, SlopedTankReport, SolveSummary, TankGeometry, WallCrossing,
-    check_boundary_hydrostatic, lattice_points, morris_lattice_response, particles_at,
-    run_collapsing_column, run_hydrostatic_tank, run_poiseuille, run_sloped_tank,
+    check_boundary_hydrostatic, lattice_gradient_moment, lattice_points, morris_lattice_response,
+    particles_at, run_collapsing_column, run_hydrostatic_tank, run_poiseuille, run_sloped_tank,
 };
 pub use kernel::{KernelCheckConfig, KernelReport, check_kernel};
 pub use neighbors::{NeighborCheckConfig, NeighborReport, check_neighbor_search};

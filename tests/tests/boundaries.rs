@@ -13,8 +13,9 @@ use sph_schemes::{DeltaSph, Formulation, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{
     ChannelGeometry, CollapsingColumnConfig, CollapsingColumnReport, HydrostaticBounds,
     HydrostaticReport, HydrostaticTankConfig, PoiseuilleConfig, SlopedTankConfig,
-    SlopedTankGeometry, TankGeometry, check_boundary_hydrostatic, morris_lattice_response,
-    run_collapsing_column, run_poiseuille, run_sloped_tank,
+    SlopedTankGeometry, TankGeometry, check_boundary_hydrostatic, lattice_gradient_moment,
+    morris_lattice_response, run_collapsing_column, run_hydrostatic_tank, run_poiseuille,
+    run_sloped_tank,
 };
 
 fn dummies<const D: usize>(tank: &TankGeometry<D>) -> Result<DummyParticles<f64, D>, Error> {
@@ -578,11 +579,12 @@ fn still_water_settles_beside_a_sloped_wall() {
 }
 
 /// Fixed ghosts and mirrored ghosts (hydrostatic pressure) with delta-SPH and the quintic
-/// spline, held to `bounds`; prints both reports.
+/// spline, held to `bounds`; prints both reports and returns them in that order.
 fn particle_walls_with_delta_sph<const D: usize>(
     config: &HydrostaticTankConfig,
     bounds: &HydrostaticBounds,
-) where
+) -> [HydrostaticReport; 2]
+where
     DeltaSph<f64, D>: Formulation<f64, D>,
 {
     let fixed = check_boundary_hydrostatic(
@@ -599,21 +601,61 @@ fn particle_walls_with_delta_sph<const D: usize>(
         config,
         bounds,
     );
-    for r in [fixed, mirrored] {
-        println!("{}", r.unwrap_or_else(|e| panic!("{e}")));
-    }
+    [fixed, mirrored].map(|r| {
+        let r = r.unwrap_or_else(|e| panic!("{e}"));
+        println!("{r}");
+        r
+    })
 }
 
 #[test]
 fn boundary_models_meet_the_hydrostatic_goals_at_h_over_dx_45() {
     // The resolution, once per particle model, with delta-SPH. The bounds (interior
-    // 0.5 %, wall band 1 %, E_k/(M g H) 1e-6) are on the pressure averaged over the last
-    // acoustic period; the end-state errors, which carry the column's residual ringing
+    // 0.5 %, wall band 1 %, E_k/(M g H) 1e-6) are on the pressure averaged over whole
+    // periods of the column's ringing; the end-state errors, which carry that ringing
     // (about 1 % at this resolution, growing with resolution as the schemes' dissipation
     // falls), are printed beside them.
     let config = HydrostaticTankConfig::default();
     let bounds = HydrostaticBounds::default();
-    particle_walls_with_delta_sph::<2>(&config, &bounds);
+    let [fixed, _] = particle_walls_with_delta_sph::<2>(&config, &bounds);
+
+    // What is left of the interior error is a pressure gradient too steep by about
+    // 1 / M - 1, with M the quintic spline's gradient moment on the lattice at h = 1.2 dx
+    // (0.99938): the same at H/dx = 22 and 45 (measured 4.8e-4 and 4.9e-4), so zeroth order
+    // in dx at a fixed h / dx. The column's compression (up to 1 % at the floor) shortens
+    // the vertical spacing and moves the moment towards 1, hence the band below 1 / M - 1.
+    // At h = 2 dx the moment is 0.999993 and the gradient excess goes with it.
+    let lattice = 1.0 / lattice_gradient_moment(QuinticSpline, config.h_over_dx) - 1.0;
+    let coarse = |h_over_dx| {
+        let tank = HydrostaticTankConfig {
+            h_over_dx,
+            ..coarse_tank()
+        };
+        let r = run_hydrostatic_tank(delta_sph::<2>(), QuinticSpline, dummies::<2>, &tank)
+            .unwrap_or_else(|e| panic!("{e}"));
+        println!("{r}");
+        r.mean_fit.gradient_excess
+    };
+    let (at_22, at_45, wide) = (
+        coarse(config.h_over_dx),
+        fixed.mean_fit.gradient_excess,
+        coarse(2.0),
+    );
+    println!(
+        "gradient excess of the averaged pressure, fixed ghosts + delta-SPH: {at_22:.3e} at H/dx = 22, {at_45:.3e} at 45 (h = 1.2 dx; 1 / M - 1 = {lattice:.3e}); {wide:.3e} at H/dx = 22 with h = 2 dx"
+    );
+    assert!(
+        (0.5 * lattice..1.2 * lattice).contains(&at_22),
+        "the gradient excess at H/dx = 22 ({at_22:.3e}) is not the lattice's 1 / M - 1 = {lattice:.3e}"
+    );
+    assert!(
+        (0.8..1.25).contains(&(at_45 / at_22)),
+        "the gradient excess changed with dx at a fixed h / dx: {at_22:.3e} at H/dx = 22, {at_45:.3e} at 45"
+    );
+    assert!(
+        wide.abs() < 0.2 * at_22,
+        "at h = 2 dx the gradient excess ({wide:.3e}) did not fall with the lattice moment (h = 1.2 dx: {at_22:.3e})"
+    );
 }
 
 /// The 3D counterpart: triangles with the Van Oosterom-Strackee solid angle, at a face, an
