@@ -170,7 +170,10 @@ fn main() -> Result<(), String> {
              gradient of a linear field is M times the exact one, M the kernel's lattice \
              moment (`sph_tests::lattice_gradient_moment`), so at a fixed h / dx a column in \
              equilibrium keeps a gradient excess of about 1 / M - 1 at every dx: the error \
-             that does not converge. At h = 2 dx, M is within 1e-5 of 1.\n{out}",
+             that does not converge. At h = 2 dx, M is within 1e-5 of 1. The tank's lid is 0.1 \
+             above the water: at H/dx = 22 with h = 2 dx a kernel support from the surface \
+             reaches the lid's ghost particles, so that row is not a clean point of the \
+             sequence.\n{out}",
             study.formulations.join(" "),
             study
                 .h_over_dx

@@ -77,8 +77,8 @@ pub struct HydrostaticReport {
     /// peak of that ringing after the ramp (in the mean pressure of the fluid), so over
     /// whole periods of the mode as it runs; a window of the nominal period is about 0.6 %
     /// too long at `H / dx = 45` and leaves up to 5e-5 `rho0 g H` of the ringing in the
-    /// mean. A projection scheme, or a run that saw fewer than two peaks, is averaged over
-    /// the last nominal period.
+    /// mean. A projection scheme, or a run that saw fewer than two peaks a period apart
+    /// (within 10 %), is averaged over the last nominal period.
     pub mean_linf: f64,
     /// The interior root-mean-square error of the averaged pressure.
     pub mean_l2: f64,
@@ -128,7 +128,7 @@ impl std::fmt::Display for HydrostaticReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{}: {} particles, {} steps: pressure on the centre line against the Tait profile, end state: interior L-inf {:.3} %, L2 {:.3} %, wall band L-inf {:.3} %; averaged over whole periods of the ringing: interior L-inf {:.3} %, L2 {:.3} % (as a line in depth: {:+.2e} at the surface, gradient excess {:+.2e}), wall band {:.3} %, smoothed over the kernel interior L-inf {:.3} %, L2 {:.3} % (of rho0 g H); E_k/(M g H) = {:.2e}; closest approach to a wall {:.4}; averaged over t in [{:.4}, {:.4}]",
+            "{}: {} particles, {} steps: pressure on the centre line against the Tait profile, end state: interior L-inf {:.3} %, L2 {:.3} %, wall band L-inf {:.3} %; time-averaged: interior L-inf {:.3} %, L2 {:.3} % (as a line in depth: {:+.2e} at the surface, gradient excess {:+.2e}), wall band {:.3} %, smoothed over the kernel interior L-inf {:.3} %, L2 {:.3} % (of rho0 g H); E_k/(M g H) = {:.2e}; closest approach to a wall {:.4}; averaged over t in [{:.4}, {:.4}]",
             self.name,
             self.particles,
             self.steps,
@@ -327,7 +327,7 @@ where
     let window_start = config.end_time - period;
     let mut mean_p = vec![0.0; n];
     let mut window = 0.0;
-    let mut locked = PeakLockedMean::new(n, t_damp, period / 2.0);
+    let mut locked = PeakLockedMean::new(n, t_damp, period);
     let mut min_wall_distance = f64::MAX;
     let mut steps = 0;
     let mut solves: Option<SolveSummary> = None;
@@ -476,27 +476,40 @@ where
 
 /// The time average of each particle's pressure between the first and the last peak of a
 /// global signal (the fluid's mean pressure) after a start time: over whole periods of the
-/// dominant oscillation, whatever its period, so a single mode averages out exactly but
-/// for the step size.
+/// dominant oscillation as it runs, so a single mode averages out exactly but for the step
+/// size.
+///
+/// The peaks count only if they are the ringing's: every interval between them within
+/// [`PERIOD_TOLERANCE`] of the nominal period. Where the mode is damped out (a coarse 3D
+/// tank: the local maxima of a slow drift came 18 % off the period), there is nothing to
+/// lock to.
 struct PeakLockedMean {
     /// `integral p_i dt` from `start`, by original particle.
     cumulative: Vec<f64>,
     start: f64,
-    /// Peaks closer than this to the previous one are jitter, not a new period.
-    separation: f64,
+    /// The nominal period; peaks closer than half of it to the previous one are jitter.
+    period: f64,
     /// The last two samples of the signal, `(time, value)`.
     previous: [Option<(f64, f64)>; 2],
-    first: Option<(f64, Vec<f64>)>,
-    last: Option<(f64, Vec<f64>)>,
+    /// The times of the peaks seen.
+    peaks: Vec<f64>,
+    first: Option<Vec<f64>>,
+    last: Option<Vec<f64>>,
 }
 
+/// How far an interval between two peaks may be from the nominal period `4 H / c0`: the
+/// mode's own period differs from it by the discrete dispersion, 0.6 % at H/dx = 45 with
+/// `h = 1.2 dx` and 7 % at H/dx = 22 with `h = 2 dx` (measured).
+const PERIOD_TOLERANCE: f64 = 0.1;
+
 impl PeakLockedMean {
-    fn new(n: usize, start: f64, separation: f64) -> Self {
+    fn new(n: usize, start: f64, period: f64) -> Self {
         PeakLockedMean {
             cumulative: vec![0.0; n],
             start,
-            separation,
+            period,
             previous: [None, None],
+            peaks: Vec::new(),
             first: None,
             last: None,
         }
@@ -514,14 +527,18 @@ impl PeakLockedMean {
             && s1 > s0
             && s1 >= signal
         {
-            let after = self.last.as_ref().or(self.first.as_ref());
-            if after.is_none_or(|(t, _)| t1 - t >= self.separation) {
-                let snapshot = (t1, self.cumulative.clone());
+            if self
+                .peaks
+                .last()
+                .is_none_or(|t| t1 - t >= 0.5 * self.period)
+            {
+                let snapshot = Some(self.cumulative.clone());
                 if self.first.is_none() {
-                    self.first = Some(snapshot);
+                    self.first = snapshot;
                 } else {
-                    self.last = Some(snapshot);
+                    self.last = snapshot;
                 }
+                self.peaks.push(t1);
             }
         }
         self.previous = [Some((time, signal)), self.previous[0]];
@@ -531,15 +548,23 @@ impl PeakLockedMean {
     }
 
     /// Each particle's mean pressure between the first and the last peak, with the
-    /// window's start and end, once two peaks were seen.
+    /// window's start and end, once two peaks of the ringing were seen.
     fn mean(&self) -> Option<(Vec<f64>, f64, f64)> {
-        let ((t0, c0), (t1, c1)) = (self.first.as_ref()?, self.last.as_ref()?);
+        let (c0, c1) = (self.first.as_ref()?, self.last.as_ref()?);
+        let regular = self
+            .peaks
+            .windows(2)
+            .all(|w| ((w[1] - w[0]) / self.period - 1.0).abs() <= PERIOD_TOLERANCE);
+        if !regular {
+            return None;
+        }
+        let (t0, t1) = (self.peaks[0], *self.peaks.last()?);
         let mean = c0
             .iter()
             .zip(c1)
             .map(|(a, b)| (b - a) / (t1 - t0))
             .collect();
-        Some((mean, *t0, *t1))
+        Some((mean, t0, t1))
     }
 }
 

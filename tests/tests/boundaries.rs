@@ -619,13 +619,14 @@ fn boundary_models_meet_the_hydrostatic_goals_at_h_over_dx_45() {
     let bounds = HydrostaticBounds::default();
     let [fixed, _] = particle_walls_with_delta_sph::<2>(&config, &bounds);
 
-    // What is left of the interior error is a pressure gradient too steep by about
-    // 1 / M - 1, with M the quintic spline's gradient moment on the lattice at h = 1.2 dx
-    // (0.99938): the same at H/dx = 22 and 45 (measured 4.8e-4 and 4.9e-4), so zeroth order
-    // in dx at a fixed h / dx. The column's compression (up to 1 % at the floor) shortens
-    // the vertical spacing and moves the moment towards 1, hence the band below 1 / M - 1.
-    // At h = 2 dx the moment is 0.999993 and the gradient excess goes with it.
-    let lattice = 1.0 / lattice_gradient_moment(QuinticSpline, config.h_over_dx) - 1.0;
+    // What is left of the interior error is a pressure gradient off by about 1 / M - 1,
+    // with M the quintic spline's gradient moment on the lattice: 0.99938 at h = 1.2 dx, so
+    // the gradient is too steep, the same at H/dx = 22 and 45 (zeroth order in dx at a
+    // fixed h / dx); 1.00061 at h = 1.3 dx, so there it is too shallow by as much. The
+    // column's compression (up to 1 % at the floor) shortens the vertical spacing, which
+    // moves the moment by up to 17 % of 1 - M (computed on the compressed lattice), hence
+    // the bands.
+    let lattice = |h_over_dx| 1.0 / lattice_gradient_moment(QuinticSpline, h_over_dx) - 1.0;
     let coarse = |h_over_dx| {
         let tank = HydrostaticTankConfig {
             h_over_dx,
@@ -636,25 +637,20 @@ fn boundary_models_meet_the_hydrostatic_goals_at_h_over_dx_45() {
         println!("{r}");
         r.mean_fit.gradient_excess
     };
-    let (at_22, at_45, wide) = (
-        coarse(config.h_over_dx),
-        fixed.mean_fit.gradient_excess,
-        coarse(2.0),
-    );
+    let (at_22, at_45) = (coarse(config.h_over_dx), fixed.mean_fit.gradient_excess);
+    let (wider, expected, expected_wider) = (coarse(1.3), lattice(config.h_over_dx), lattice(1.3));
     println!(
-        "gradient excess of the averaged pressure, fixed ghosts + delta-SPH: {at_22:.3e} at H/dx = 22, {at_45:.3e} at 45 (h = 1.2 dx; 1 / M - 1 = {lattice:.3e}); {wide:.3e} at H/dx = 22 with h = 2 dx"
+        "gradient excess of the averaged pressure, fixed ghosts + delta-SPH: h = 1.2 dx {at_22:.3e} at H/dx = 22, {at_45:.3e} at 45 (1 / M - 1 = {expected:.3e}); h = 1.3 dx {wider:.3e} at 22 (1 / M - 1 = {expected_wider:.3e})"
     );
-    assert!(
-        (0.5 * lattice..1.2 * lattice).contains(&at_22),
-        "the gradient excess at H/dx = 22 ({at_22:.3e}) is not the lattice's 1 / M - 1 = {lattice:.3e}"
-    );
+    for (h_over_dx, measured, expected) in [(1.2, at_22, expected), (1.3, wider, expected_wider)] {
+        assert!(
+            (0.6..1.3).contains(&(measured / expected)),
+            "at h = {h_over_dx} dx, H/dx = 22, the gradient excess {measured:.3e} is not the lattice's 1 / M - 1 = {expected:.3e}"
+        );
+    }
     assert!(
         (0.8..1.25).contains(&(at_45 / at_22)),
         "the gradient excess changed with dx at a fixed h / dx: {at_22:.3e} at H/dx = 22, {at_45:.3e} at 45"
-    );
-    assert!(
-        wide.abs() < 0.2 * at_22,
-        "at h = 2 dx the gradient excess ({wide:.3e}) did not fall with the lattice moment (h = 1.2 dx: {at_22:.3e})"
     );
 }
 
