@@ -521,25 +521,23 @@ impl PeakLockedMean {
             return;
         }
         let signal = pressure.iter().sum::<f64>() / pressure.len() as f64;
-        // The middle sample is a peak: snapshot the integral at its time, before this
-        // step's share is added.
+        // The middle sample is a peak (a new one, not jitter half a period from the last):
+        // snapshot the integral at its time, before this step's share is added.
         if let [Some((t1, s1)), Some((_, s0))] = self.previous
             && s1 > s0
             && s1 >= signal
-        {
-            if self
+            && self
                 .peaks
                 .last()
                 .is_none_or(|t| t1 - t >= 0.5 * self.period)
-            {
-                let snapshot = Some(self.cumulative.clone());
-                if self.first.is_none() {
-                    self.first = snapshot;
-                } else {
-                    self.last = snapshot;
-                }
-                self.peaks.push(t1);
+        {
+            let snapshot = Some(self.cumulative.clone());
+            if self.first.is_none() {
+                self.first = snapshot;
+            } else {
+                self.last = snapshot;
             }
+            self.peaks.push(t1);
         }
         self.previous = [Some((time, signal)), self.previous[0]];
         for (i, &original) in originals.iter().enumerate() {
