@@ -95,6 +95,15 @@ fn run(name: &str, config: &HydrostaticTankConfig) -> Result<HydrostaticReport, 
     }
 }
 
+/// The values as a comma-separated list, as `--h-over-dx` and `--rows` take them.
+fn joined<T: ToString>(values: &[T]) -> String {
+    values
+        .iter()
+        .map(T::to_string)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
 fn order(coarse: f64, fine: f64, ratio: f64) -> f64 {
     (coarse / fine).ln() / ratio.ln()
 }
@@ -175,18 +184,8 @@ fn main() -> Result<(), String> {
              reaches the lid's ghost particles, so that row is not a clean point of the \
              sequence.\n{out}",
             study.formulations.join(" "),
-            study
-                .h_over_dx
-                .iter()
-                .map(|h| h.to_string())
-                .collect::<Vec<_>>()
-                .join(","),
-            study
-                .rows
-                .iter()
-                .map(|r| r.to_string())
-                .collect::<Vec<_>>()
-                .join(","),
+            joined(&study.h_over_dx),
+            joined(&study.rows),
         );
         std::fs::write(&path, page).map_err(|e| format!("cannot write {path}: {e}"))?;
     }

@@ -325,7 +325,7 @@ where
     };
     let period = 4.0 * depth / c0;
     let window_start = config.end_time - period;
-    let mut mean_p = vec![0.0; n];
+    let mut last_period = vec![0.0; n];
     let mut window = 0.0;
     let mut locked = PeakLockedMean::new(n, t_damp, period);
     let mut min_wall_distance = f64::MAX;
@@ -356,7 +356,7 @@ where
         if sim.time() > window_start {
             // Rectangle rule in time, by original particle (the driver reorders them).
             for (i, &original) in sim.original_indices().iter().enumerate() {
-                mean_p[original as usize] += p.p()[i] * dt;
+                last_period[original as usize] += p.p()[i] * dt;
             }
             window += dt;
         }
@@ -366,13 +366,15 @@ where
     }
     // The mean over whole periods of the ringing where two of its peaks were seen, else
     // over the last nominal period.
-    let averaging_window = match locked.mean() {
-        Some((mean, start, end)) => {
-            mean_p = mean;
-            window = 1.0;
-            (start, end)
-        }
-        None => (config.end_time - window, config.end_time),
+    let (averaged, averaging_window) = match locked.mean() {
+        Some((mean, start, end)) => (mean, (start, end)),
+        None => (
+            last_period
+                .iter()
+                .map(|integral| integral / window)
+                .collect(),
+            (config.end_time - window, config.end_time),
+        ),
     };
     let table = reference_table("hydrostatic_profiles.csv")?;
     let (surface, column) = if incompressible {
@@ -421,14 +423,14 @@ where
     };
     let end = errors(&|i| p.p()[i])?;
     let originals = sim.original_indices();
-    let mean = errors(&|i| mean_p[originals[i] as usize] / window)?;
+    let mean = errors(&|i| averaged[originals[i] as usize])?;
     let smoothed = errors(&|i| {
         let (mut num, mut den) = (0.0, 0.0);
         for j in 0..n {
             let r = (p.x()[i] - p.x()[j]).norm();
             if r < support {
                 let w = kernel.w(r, h);
-                num += w * mean_p[originals[j] as usize] / window;
+                num += w * averaged[originals[j] as usize];
                 den += w;
             }
         }
