@@ -721,9 +721,10 @@ fn particle_walls_hold_a_hydrostatic_tank_in_3d() {
 #[test]
 fn boundary_models_give_bit_identical_results_for_1_and_2_threads() {
     // A short, coarse tank (t = 0.6, mid-ramp, everything moving): every figure of the
-    // report, computed from the whole state, must agree to the bit.
+    // report, computed from the whole state, must agree to the bit. Large enough that the
+    // pair passes split into tasks (below two tasks' worth a pass runs on one thread).
     let config = HydrostaticTankConfig {
-        rows: 12,
+        rows: 16,
         end_time: 0.6,
         ..HydrostaticTankConfig::default()
     };
@@ -748,6 +749,11 @@ fn boundary_models_give_bit_identical_results_for_1_and_2_threads() {
     };
     let (one, two) = (run(1), run(2));
     for (a, b) in one.iter().zip(&two) {
+        assert!(
+            a.particles >= 2 * sph_core::parallel::PARTICLES_PER_TASK,
+            "{} particles: too few to split a pass",
+            a.particles
+        );
         assert_eq!(a, b, "1 thread: {a}\n2 threads: {b}");
     }
 }

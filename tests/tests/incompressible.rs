@@ -209,6 +209,8 @@ fn incompressible_schemes_give_bit_identical_results_for_1_and_2_threads() {
     };
     let (one, two) = (run(1), run(2));
     for (a, b) in one.iter().zip(&two) {
+        // Below two tasks' worth a pass runs on one thread and the check would be empty.
+        assert!(a.x.len() >= 2 * sph_core::parallel::PARTICLES_PER_TASK);
         assert_eq!(a.steps, b.steps);
         let bits = |r: &DamBreak| -> Vec<u64> {
             r.x.iter()

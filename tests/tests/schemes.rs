@@ -425,6 +425,8 @@ fn run_threads<F: Formulation<f64, 2> + Clone>(
             b = b.density_filter(DensityFilter::Mls, 10);
         }
         let mut sim = b.build().unwrap();
+        // Below two tasks' worth a pass runs on one thread and the check would be empty.
+        assert!(sim.particles().len() >= 2 * sph_core::parallel::PARTICLES_PER_TASK);
         for _ in 0..60 {
             sim.step().unwrap();
         }

@@ -81,6 +81,7 @@ use sph_core::boundary::{
     BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure,
     TangentialRenormalisation, WallContact, WallShear,
 };
+use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Error, Kernel, Particles, Real, Vector, unit_ball_volume};
 
 use crate::extrapolation::wall_state;
@@ -307,6 +308,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
             .par_iter_mut()
             .zip(self.rho.par_iter_mut())
             .enumerate()
+            .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(s, (p, rho))| match wall_state(c, s, &x[s], &still) {
                 Some(state) => {
                     *p = state.p;
@@ -323,54 +325,58 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for BoundaryIntegral<R, D> {
         let this = &*self;
         let omega = R::of(D as f64 * unit_ball_volume::<D>());
         let corrected = self.closure == SurfaceClosure::LatticeCorrected;
-        gamma.par_iter_mut().enumerate().for_each(|(i, g)| {
-            let xi = fluid.x()[i];
-            let h = fluid.h(i);
-            let mut missing = R::zero();
-            let mut winding = R::zero();
-            let mut laplacian = R::zero();
-            let mut last = None;
-            // Rows list points in ascending order, so an element's points are adjacent.
-            for &s in c.contributors_near_fluid.neighbors(i) {
-                let e = this.element_of[s as usize];
-                if last == Some(e) {
-                    continue;
-                }
-                last = Some(e);
-                let e = e as usize;
-                let range = this.first_point[e] as usize..this.first_point[e + 1] as usize;
-                let mut smooth = R::zero();
-                let mut side = R::zero();
-                for s in range {
-                    let r_si = c.domain.separation(&this.x[s], &xi);
-                    let r = r_si.norm();
-                    let delta = r_si.dot(&this.normal[s]);
-                    side = delta;
-                    if r > R::zero() {
-                        if corrected {
-                            laplacian += this.weight[s] * c.kernel.dw_dr(r, h) * delta / r;
-                        }
-                        smooth += this.weight[s] * delta * this.kernel_mass::<K>(r / h)
-                            / r.powi(D as i32);
+        gamma
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(PARTICLES_PER_TASK)
+            .for_each(|(i, g)| {
+                let xi = fluid.x()[i];
+                let h = fluid.h(i);
+                let mut missing = R::zero();
+                let mut winding = R::zero();
+                let mut laplacian = R::zero();
+                let mut last = None;
+                // Rows list points in ascending order, so an element's points are adjacent.
+                for &s in c.contributors_near_fluid.neighbors(i) {
+                    let e = this.element_of[s as usize];
+                    if last == Some(e) {
+                        continue;
                     }
+                    last = Some(e);
+                    let e = e as usize;
+                    let range = this.first_point[e] as usize..this.first_point[e + 1] as usize;
+                    let mut smooth = R::zero();
+                    let mut side = R::zero();
+                    for s in range {
+                        let r_si = c.domain.separation(&this.x[s], &xi);
+                        let r = r_si.norm();
+                        let delta = r_si.dot(&this.normal[s]);
+                        side = delta;
+                        if r > R::zero() {
+                            if corrected {
+                                laplacian += this.weight[s] * c.kernel.dw_dr(r, h) * delta / r;
+                            }
+                            smooth += this.weight[s] * delta * this.kernel_mass::<K>(r / h)
+                                / r.powi(D as i32);
+                        }
+                    }
+                    let angle = subtended_angle(&this.elements[e], &xi, c.domain);
+                    let signed = if side < R::zero() { -angle } else { angle };
+                    missing += signed - smooth;
+                    winding += signed;
                 }
-                let angle = subtended_angle(&this.elements[e], &xi, c.domain);
-                let signed = if side < R::zero() { -angle } else { angle };
-                missing += signed - smooth;
-                winding += signed;
-            }
-            // The field's point source at x_i lies inside the fluid only if x_i does.
-            let source = if winding < R::zero() {
-                R::zero()
-            } else {
-                R::one()
-            };
-            *g = source - missing / omega;
-            if corrected {
-                let dx2 = SurfaceClosure::spacing_squared::<R, D>(fluid.m()[i], rho0);
-                *g -= dx2 / R::of(24.0) * laplacian;
-            }
-        });
+                // The field's point source at x_i lies inside the fluid only if x_i does.
+                let source = if winding < R::zero() {
+                    R::zero()
+                } else {
+                    R::one()
+                };
+                *g = source - missing / omega;
+                if corrected {
+                    let dx2 = SurfaceClosure::spacing_squared::<R, D>(fluid.m()[i], rho0);
+                    *g -= dx2 / R::of(24.0) * laplacian;
+                }
+            });
         self.gamma = gamma;
         Ok(())
     }

@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use sph_core::boundary::{
     BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure, WallContact,
 };
+use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{Error, Field, Kernel, Particles, Real, Vector};
 
 use crate::extrapolation::wall_state;
@@ -130,6 +131,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
         self.x
             .par_iter_mut()
             .zip(self.x0.par_iter().zip(self.wall_velocity.par_iter()))
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(x, (x0, u))| {
                 let moved = x0 + u * time;
                 *x = match &domain {
@@ -153,6 +155,7 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
             .par_iter_mut()
             .zip(self.rho.par_iter_mut().zip(self.v_viscous.par_iter_mut()))
             .enumerate()
+            .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(w, (p, (rho, v)))| match wall_state(c, w, &x[w], &still) {
                 Some(state) => {
                     *p = state.p;

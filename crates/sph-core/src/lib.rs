@@ -37,6 +37,7 @@ mod error;
 mod kernel;
 mod neighbor_list;
 pub mod operators;
+pub mod parallel;
 mod particles;
 mod permutation;
 mod real;

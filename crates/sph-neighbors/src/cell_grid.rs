@@ -1,4 +1,5 @@
 use rayon::prelude::*;
+use sph_core::parallel::ELEMENTS_PER_TASK;
 use sph_core::{Axis, Domain, Error, Permutation, Real, Vector};
 
 use crate::{NeighborSearch, check_build, morton_key, permutation_by_key};
@@ -111,6 +112,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         let keys: Vec<u64> = self
             .cell_of
             .par_iter()
+            .with_min_len(ELEMENTS_PER_TASK)
             .map(|&c| morton_key(self.coords_of(c as usize)))
             .collect();
         Ok(permutation_by_key(&keys))
@@ -461,6 +463,7 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
         cell_of
             .par_iter_mut()
             .zip(points.par_iter())
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(cell, x)| {
                 let mut linear = 0usize;
                 for k in (0..D).rev() {

@@ -23,6 +23,7 @@
 
 use rayon::prelude::*;
 use sph_core::operators::Interactions;
+use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
@@ -92,6 +93,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
         self.density_gradient
             .par_iter_mut()
             .enumerate()
+            .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(i, g)| {
                 let rho_i = it.fluid.rho[i];
                 let correction = it.correction_matrix(i);

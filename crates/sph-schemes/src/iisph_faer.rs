@@ -15,6 +15,7 @@ use faer::sparse::{SparseRowMat, SymbolicSparseRowMat};
 use faer::{Accum, Col, Mat, MatMut, MatRef, Par};
 use rayon::prelude::*;
 use sph_core::operators::{Interactions, Partner};
+use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Kernel, Real};
 
 use crate::iisph_ihmsen2014::IisphBuffers;
@@ -172,6 +173,7 @@ fn assemble_gradient<R: Real, const D: usize, K: Kernel<R, D>>(
     // One block of rows per particle, built in parallel, joined in particle order.
     let blocks: Vec<RowBlock<D>> = (0..n)
         .into_par_iter()
+        .with_min_len(PARTICLES_PER_TASK)
         .map(|i| {
             let inv_rho2_i = 1.0 / (rho[i].to_f64() * rho[i].to_f64());
             let mut cols = Vec::new();

@@ -71,6 +71,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::operators::{Interactions, Partner};
+use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
@@ -301,15 +302,21 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
         b.v_adv
             .par_iter_mut()
             .enumerate()
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(i, va)| *va = v[i] + a_np[i] * dt);
         {
             let (rho, v_adv, wall) = (&b.rho, &b.v_adv, &b.wall);
-            b.rho_adv.par_iter_mut().enumerate().for_each(|(i, r)| {
-                *r = advected_density(it, i, rho[i], v_adv, rho0, dt);
-            });
+            b.rho_adv
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(PARTICLES_PER_TASK)
+                .for_each(|(i, r)| {
+                    *r = advected_density(it, i, rho[i], v_adv, rho0, dt);
+                });
             b.a_ii
                 .par_iter_mut()
                 .enumerate()
+                .with_min_len(PARTICLES_PER_TASK)
                 .for_each(|(i, a)| *a = diagonal(it, i, rho, wall, rho0, dt));
         }
         // The paper's warm start.
@@ -334,6 +341,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
         out.acceleration
             .par_iter_mut()
             .enumerate()
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(i, a)| *a = a_np[i] + b.a_p[i]);
         Ok(report)
     }
@@ -440,13 +448,16 @@ fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
             return report;
         }
         let (a_ii, rho_pred) = (&b.a_ii, &b.rho_pred);
-        b.p.par_iter_mut().enumerate().for_each(|(i, p)| {
-            *p = if isolated(a_ii[i], scale) {
-                R::zero()
-            } else {
-                (*p + omega * (rho0 - rho_pred[i]) / a_ii[i]).max(R::zero())
-            };
-        });
+        b.p.par_iter_mut()
+            .enumerate()
+            .with_min_len(ELEMENTS_PER_TASK)
+            .for_each(|(i, p)| {
+                *p = if isolated(a_ii[i], scale) {
+                    R::zero()
+                } else {
+                    (*p + omega * (rho0 - rho_pred[i]) / a_ii[i]).max(R::zero())
+                };
+            });
     }
 }
 

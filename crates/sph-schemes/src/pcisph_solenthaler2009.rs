@@ -26,6 +26,7 @@
 use rayon::prelude::*;
 use sph_core::boundary::ContributorKind;
 use sph_core::operators::Interactions;
+use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{Kernel, Real, SmoothingLength, Vector};
 
 use crate::Error;
@@ -217,6 +218,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
             self.wall_gradient
                 .par_iter_mut()
                 .enumerate()
+                .with_min_len(PARTICLES_PER_TASK)
                 .for_each(|(i, g)| {
                     it.for_each_boundary_pair(i, |pair| *g += pair.grad_w * pair.weight);
                 });
@@ -233,15 +235,23 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
                 fill_pressure_acceleration(it, &self.p, &self.rest, &mut self.wall, &mut self.a_p);
             }
             let a_p = &self.a_p;
-            self.x_star.par_iter_mut().enumerate().for_each(|(i, xs)| {
-                let v_star = v[i] + (a_np[i] + a_p[i]) * dt;
-                let moved = x[i] + v_star * dt;
-                *xs = if wrap { it.domain.wrap(&moved) } else { moved };
-            });
+            self.x_star
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(ELEMENTS_PER_TASK)
+                .for_each(|(i, xs)| {
+                    let v_star = v[i] + (a_np[i] + a_p[i]) * dt;
+                    let moved = x[i] + v_star * dt;
+                    *xs = if wrap { it.domain.wrap(&moved) } else { moved };
+                });
             let (x_star, wall_gradient) = (&self.x_star, &self.wall_gradient);
-            self.rho_star.par_iter_mut().enumerate().for_each(|(i, r)| {
-                *r = predicted_density(it, i, x_star, wall_gradient, rho0, dt);
-            });
+            self.rho_star
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(PARTICLES_PER_TASK)
+                .for_each(|(i, r)| {
+                    *r = predicted_density(it, i, x_star, wall_gradient, rho0, dt);
+                });
             report.iterations += 1;
             report.errors = DensityErrors::measure(&self.rho_star, &self.p, rho0);
             report.converged = self.tolerance.met(&report.errors);
@@ -254,6 +264,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
             self.p
                 .par_iter_mut()
                 .enumerate()
+                .with_min_len(ELEMENTS_PER_TASK)
                 .for_each(|(i, p)| *p = (*p + delta * (rho_star[i] - rho0)).max(R::zero()));
         }
         out.pressure.copy_from_slice(&self.p);
@@ -262,6 +273,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
         out.acceleration
             .par_iter_mut()
             .enumerate()
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(i, a)| *a = a_np[i] + a_p[i]);
         Ok(report)
     }

@@ -72,6 +72,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::boundary::ContributorKind;
 use sph_core::operators::{Interactions, Pair, Partner};
+use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
@@ -440,6 +441,7 @@ pub(crate) fn fill_rest_wall_density<R: Real, const D: usize, K: Kernel<R, D>>(
     let rho0 = it.eos.rho0();
     rho.par_iter_mut()
         .enumerate()
+        .with_min_len(PARTICLES_PER_TASK)
         .for_each(|(i, r)| *r = rest_wall_density(it, i, rho0));
 }
 
@@ -457,6 +459,7 @@ pub(crate) fn fill_pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D
     let wall = wall.pressures();
     a.par_iter_mut()
         .enumerate()
+        .with_min_len(PARTICLES_PER_TASK)
         .for_each(|(i, ai)| *ai = pressure_acceleration(it, i, p, rho, wall, rho0));
 }
 
@@ -472,6 +475,7 @@ pub(crate) fn fill_predicted_density<R: Real, const D: usize, K: Kernel<R, D>>(
     predicted
         .par_iter_mut()
         .enumerate()
+        .with_min_len(PARTICLES_PER_TASK)
         .for_each(|(i, r)| *r = rho_adv[i] + density_change(it, i, a, rho0, dt));
 }
 

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
 use sph_core::operators::{FluidFields, Interactions};
+use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
     Axis, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList, Particles, Permutation,
     Permute, Real, Vector,
@@ -717,6 +718,7 @@ where
                 b.scratch
                     .par_iter_mut()
                     .enumerate()
+                    .with_min_len(PARTICLES_PER_TASK)
                     .for_each(|(i, rho)| *rho = it.summation_density(i));
             }
             self.particles.rho_mut().copy_from_slice(&b.scratch);
@@ -754,6 +756,7 @@ where
             .par_iter_mut()
             .zip(b.inputs.volume.par_iter_mut())
             .enumerate()
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(i, (c, v))| {
                 *c = eos.sound_speed(rho[i]);
                 *v = m[i] / rho[i];
@@ -764,6 +767,7 @@ where
         let f = self.particles.fields_mut();
         f.p.par_iter_mut()
             .zip(f.rho.par_iter())
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(p, &rho)| *p = eos.pressure(rho));
     }
 
@@ -785,6 +789,7 @@ where
             .par_iter_mut()
             .zip(b.density_rate.par_iter_mut())
             .enumerate()
+            .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(i, (a, drho))| {
                 let r = formulation.rates(&it, i);
                 *a = r.acceleration + g;
@@ -917,9 +922,12 @@ where
                 self.velocity_from_saved(half);
                 if continuity {
                     let (rho, b) = (self.particles.rho_mut(), &self.buffers);
-                    rho.par_iter_mut().enumerate().for_each(|(i, r)| {
-                        *r = b.rho0[i] + half * (b.density_rate0[i] + b.density_rate[i]);
-                    });
+                    rho.par_iter_mut()
+                        .enumerate()
+                        .with_min_len(ELEMENTS_PER_TASK)
+                        .for_each(|(i, r)| {
+                            *r = b.rho0[i] + half * (b.density_rate0[i] + b.density_rate[i]);
+                        });
                 }
             }
             Integrator::PositionVerlet => {
@@ -964,6 +972,7 @@ where
                 f.x.par_iter_mut()
                     .zip(f.v.par_iter())
                     .enumerate()
+                    .with_min_len(ELEMENTS_PER_TASK)
                     .for_each(|(i, (x, v))| {
                         let new_x = b.x0[i] + v * dt;
                         *x = if wrap { domain.wrap(&new_x) } else { new_x };
@@ -1066,6 +1075,7 @@ where
         f.rho.copy_from_slice(&b.scratch);
         f.v.par_iter_mut()
             .zip(b.total_acceleration.par_iter())
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(v, a)| *v += a * dt);
         self.drift(dt);
         self.rates_valid = false;
@@ -1077,6 +1087,7 @@ where
         let (v, b) = (self.particles.v_mut(), &self.buffers);
         v.par_iter_mut()
             .zip(b.acceleration.par_iter())
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(v, a)| *v += a * dt);
     }
 
@@ -1085,6 +1096,7 @@ where
         let (v, b) = (self.particles.v_mut(), &self.buffers);
         v.par_iter_mut()
             .zip(b.v0.par_iter().zip(b.acceleration.par_iter()))
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(v, (v0, a))| *v = v0 + a * dt);
     }
 
@@ -1104,6 +1116,7 @@ where
         let (rho, b) = (self.particles.rho_mut(), &self.buffers);
         rho.par_iter_mut()
             .zip(b.density_rate.par_iter())
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(r, &d)| *r += d * dt);
     }
 
@@ -1112,6 +1125,7 @@ where
         let (rho, b) = (self.particles.rho_mut(), &self.buffers);
         rho.par_iter_mut()
             .zip(b.rho0.par_iter().zip(b.density_rate.par_iter()))
+            .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(r, (&r0, &d))| *r = r0 + dt * d);
     }
 
@@ -1125,6 +1139,7 @@ where
         let images: u64 =
             f.x.par_iter_mut()
                 .zip(f.v.par_iter_mut())
+                .with_min_len(PARTICLES_PER_TASK)
                 .map(|(x, v)| {
                     let new_x = *x + *v * dt;
                     *x = if wrap { domain.wrap(&new_x) } else { new_x };
@@ -1141,6 +1156,7 @@ where
         let images: u64 =
             f.x.par_iter_mut()
                 .zip(f.v.par_iter_mut())
+                .with_min_len(PARTICLES_PER_TASK)
                 .map(|(x, v)| confine_particle(boundary, x, v))
                 .sum();
         self.wall_images += images;
@@ -1160,6 +1176,7 @@ where
             b.scratch
                 .par_iter_mut()
                 .enumerate()
+                .with_min_len(PARTICLES_PER_TASK)
                 .for_each(|(i, rho)| *rho = filter.filtered_density(&it, i));
         }
         self.particles
