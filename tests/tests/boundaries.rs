@@ -957,6 +957,59 @@ fn a_triangle_mesh_cube_matches_the_wall_box() {
 /// periodic channel, the bottom ones stay, Morris viscosity; the steady profile is linear,
 /// `u = U y / L`, which the Morris operator reproduces without the bias it has on curved
 /// profiles.
+/// A sliding lid (the driven cavity's) stays where it is while it drags the fluid: after
+/// 0.5 lid-units of time on a 20 x 20 cavity at Re = 100 the top row runs along the lid and
+/// the bottom row is nearly still, and the wall particles have not moved.
+#[test]
+fn a_sliding_lid_drags_the_fluid_and_stays_in_place() {
+    use sph_core::BoundaryModel;
+    use sph_schemes::SimulationBuilder;
+    let (n, rho0, mu) = (20usize, 1.0, 0.01);
+    let dx = 1.0 / n as f64;
+    let h = dx;
+    let particles =
+        sph_tests::particles_at(sph_tests::lattice_points([n, n], dx), dx, rho0, h).unwrap();
+    let walls = WallBox::new(Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(1.0, 1.0))
+        .unwrap()
+        .layers(dx, 3.0 * h)
+        .unwrap();
+    let velocity: Vec<_> = walls
+        .iter()
+        .map(|x| Vector::<f64, 2>::new(if x[1] > 1.0 { 1.0 } else { 0.0 }, 0.0))
+        .collect();
+    let lid = DummyParticles::sliding(walls.clone(), dx * dx, velocity).unwrap();
+    let eos = sph_core::EquationOfState::cole(rho0, 10.0).unwrap();
+    let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::morris(mu)), eos)
+        .kernel(QuinticSpline)
+        .boundary(lid)
+        .build()
+        .unwrap();
+    sim.run_until(0.5, |_| {}).unwrap();
+    assert_eq!(
+        sim.boundary().positions(),
+        walls.as_slice(),
+        "a sliding wall's particles moved"
+    );
+    let row_mean = |row: usize| {
+        let p = sim.particles();
+        let (sum, count) = p
+            .x()
+            .iter()
+            .zip(p.v())
+            .filter(|(x, _)| ((x[1] / dx).floor() as usize) == row)
+            .fold((0.0, 0), |(s, c), (_, v)| (s + v[0], c + 1));
+        sum / count as f64
+    };
+    let (top, bottom) = (row_mean(n - 1), row_mean(0));
+    println!("mean u: top row {top:.4}, bottom row {bottom:.4}");
+    // The top row sits dx/2 below a lid at speed 1; by t = 0.5 the viscous layer
+    // (sqrt(nu t) = 0.07, 1.4 dx) carries it at about half the lid's speed.
+    assert!(
+        (0.2..0.9).contains(&top) && bottom.abs() < 0.05,
+        "top row {top:.4} (expected 0.2 to 0.9), bottom row {bottom:.4} (expected about 0)"
+    );
+}
+
 #[test]
 fn a_moving_wall_drives_couette_flow() {
     use sph_core::{Axis, Domain};

@@ -1,7 +1,8 @@
 //! Fixed ghost (dummy) particles (Adami, Hu & Adams 2012, "A generalized wall boundary
 //! condition for smoothed particle hydrodynamics", J. Comput. Phys. 231, 7057-7075).
 //!
-//! Wall particles `w` sit on a lattice outside the fluid and move only as the wall does.
+//! Wall particles `w` sit on a lattice outside the fluid and move only as the wall does
+//! (or stay put on a wall sliding in its own plane, [`DummyParticles::sliding`]).
 //! Before every rate evaluation their state is extrapolated from the fluid particles `f`
 //! within the kernel support (eqs. 22-28 of the paper):
 //!
@@ -29,11 +30,13 @@ use sph_core::{Error, Field, Kernel, Particles, Real, Vector};
 
 use crate::extrapolation::wall_state;
 
-/// Adami, Hu & Adams (2012) fixed ghost particles, on static or uniformly moving walls.
+/// Adami, Hu & Adams (2012) fixed ghost particles, on static, translating or sliding
+/// walls.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DummyParticles<R: Real, const D: usize> {
     /// Wraps moving positions back into a periodic domain.
     domain: Option<sph_core::Domain<R, D>>,
+    motion: WallMotion,
     x0: Vec<Vector<R, D>>,
     wall_velocity: Vec<Vector<R, D>>,
     x: Vec<Vector<R, D>>,
@@ -44,6 +47,16 @@ pub struct DummyParticles<R: Real, const D: usize> {
     contact: WallContact,
 }
 
+/// How the wall particles' velocities move them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WallMotion {
+    /// `x(t) = x(0) + u t`.
+    Translating,
+    /// The particles stay where they are: a wall sliding in its own plane, whose
+    /// velocity only enters the no-slip condition and the continuity sum.
+    Sliding,
+}
+
 impl<R: Real, const D: usize> DummyParticles<R, D> {
     /// Static wall particles at `positions`, each of volume `volume`.
     pub fn fixed(positions: Vec<Vector<R, D>>, volume: R) -> Result<Self, Error> {
@@ -51,8 +64,23 @@ impl<R: Real, const D: usize> DummyParticles<R, D> {
         Self::moving(positions, volume, vec![Vector::<R, D>::zeros(); n])
     }
 
-    /// Wall particles translating with constant velocities (`x(t) = x(0) + u t`): a lid, a
-    /// piston.
+    /// Wall particles that stay in place but carry the velocities `velocity`: a wall
+    /// sliding in its own plane, like the lid of a driven cavity, which does not end where
+    /// the fluid does. The velocity enters as Adami et al. (2012) prescribe the wall
+    /// velocity: in the no-slip ghost velocity `2 v_wall - v~_w` (eqs. 22-23, module
+    /// docs) and in the continuity sum.
+    pub fn sliding(
+        positions: Vec<Vector<R, D>>,
+        volume: R,
+        velocity: Vec<Vector<R, D>>,
+    ) -> Result<Self, Error> {
+        let mut walls = Self::moving(positions, volume, velocity)?;
+        walls.motion = WallMotion::Sliding;
+        Ok(walls)
+    }
+
+    /// Wall particles translating with constant velocities (`x(t) = x(0) + u t`): a
+    /// piston, or a lid along a periodic channel (see [`DummyParticles::wrapped_in`]).
     pub fn moving(
         positions: Vec<Vector<R, D>>,
         volume: R,
@@ -86,6 +114,7 @@ impl<R: Real, const D: usize> DummyParticles<R, D> {
         let n = positions.len();
         Ok(DummyParticles {
             domain: None,
+            motion: WallMotion::Translating,
             x: positions.clone(),
             x0: positions,
             v_viscous: velocity.clone(),
@@ -127,6 +156,9 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
     const NAME: &'static str = "fixed ghosts (Adami 2012)";
 
     fn place(&mut self, _fluid: &Particles<R, D>, time: R) -> Result<(), Error> {
+        if self.motion == WallMotion::Sliding {
+            return Ok(());
+        }
         let domain = self.domain;
         self.x
             .par_iter_mut()

@@ -12,8 +12,9 @@ use sph_core::{
     WallShear,
 };
 use sph_io::{
-    BlockShape, BoundarySection, Case, ClosureKind, ContactKind, EosKind, GhostPressureKind,
-    InitialPressure, IntegratorKind, NeighborKind, SlipKind, TangentialKind, Wall, WallShearKind,
+    BlockShape, BoundarySection, Case, ClosureKind, ContactKind, EosKind, FaceSide,
+    GhostPressureKind, InitialPressure, IntegratorKind, NeighborKind, SlipKind, TangentialKind,
+    Wall, WallShearKind,
 };
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
 use sph_schemes::{AdaptiveTimeStep, BodyForce, DensityFilter, Integrator, TimeStep};
@@ -367,9 +368,9 @@ impl<R: Real> WallGeometry<R, 2> for Dim {
     fn layers(case: &Case, wall: &Wall, thickness: f64) -> Result<Vec<Vector<R, 2>>, CliError> {
         let dx = R::of(case.fluid.dx);
         match wall {
-            Wall::Box { lower, upper, open } => {
-                Ok(wall_box::<R, 2>(lower, upper, open)?.layers(dx, R::of(thickness))?)
-            }
+            Wall::Box {
+                lower, upper, open, ..
+            } => Ok(wall_box::<R, 2>(lower, upper, open)?.layers(dx, R::of(thickness))?),
             Wall::Polyline { points } => {
                 let line = Polyline::new(points.iter().map(|p| vector::<R, 2>(p)).collect())?;
                 let origin = vector::<R, 2>(&lattice_origin(case));
@@ -380,7 +381,9 @@ impl<R: Real> WallGeometry<R, 2> for Dim {
     }
     fn planes(_case: &Case, wall: &Wall) -> Result<Vec<Plane<R, 2>>, CliError> {
         match wall {
-            Wall::Box { lower, upper, open } => Ok(wall_box::<R, 2>(lower, upper, open)?.planes()),
+            Wall::Box {
+                lower, upper, open, ..
+            } => Ok(wall_box::<R, 2>(lower, upper, open)?.planes()),
             Wall::Polyline { points } => {
                 let line = Polyline::new(points.iter().map(|p| vector::<R, 2>(p)).collect())?;
                 Ok(line.segment_planes())
@@ -395,9 +398,9 @@ impl<R: Real> WallGeometry<R, 2> for Dim {
     ) -> Result<SurfaceQuadrature<R, 2>, CliError> {
         let e = R::of(element * case.fluid.dx);
         match wall {
-            Wall::Box { lower, upper, open } => {
-                Ok(wall_box::<R, 2>(lower, upper, open)?.surface_quadrature(e, 3)?)
-            }
+            Wall::Box {
+                lower, upper, open, ..
+            } => Ok(wall_box::<R, 2>(lower, upper, open)?.surface_quadrature(e, 3)?),
             Wall::Polyline { points } => {
                 let line = Polyline::new(points.iter().map(|p| vector::<R, 2>(p)).collect())?;
                 Ok(line.surface_quadrature(e, 3)?)
@@ -417,7 +420,9 @@ fn mesh<R: Real>(case: &Case, file: &std::path::Path) -> Result<TriangleMesh<R>,
 impl<R: Real> WallGeometry<R, 3> for Dim {
     fn layers(case: &Case, wall: &Wall, thickness: f64) -> Result<Vec<Vector<R, 3>>, CliError> {
         match wall {
-            Wall::Box { lower, upper, open } => Ok(wall_box::<R, 3>(lower, upper, open)?
+            Wall::Box {
+                lower, upper, open, ..
+            } => Ok(wall_box::<R, 3>(lower, upper, open)?
                 .layers(R::of(case.fluid.dx), R::of(thickness))?),
             Wall::Mesh { .. } => Err(CliError::Setup(
                 "fixed ghosts (dummy_particles) need box walls in 3D: a triangle mesh has no \
@@ -429,7 +434,9 @@ impl<R: Real> WallGeometry<R, 3> for Dim {
     }
     fn planes(case: &Case, wall: &Wall) -> Result<Vec<Plane<R, 3>>, CliError> {
         match wall {
-            Wall::Box { lower, upper, open } => Ok(wall_box::<R, 3>(lower, upper, open)?.planes()),
+            Wall::Box {
+                lower, upper, open, ..
+            } => Ok(wall_box::<R, 3>(lower, upper, open)?.planes()),
             Wall::Mesh { file } => Ok(mesh::<R>(case, file)?.planes()),
             Wall::Polyline { .. } => Err(dimension_error(wall, 3)),
         }
@@ -441,13 +448,37 @@ impl<R: Real> WallGeometry<R, 3> for Dim {
     ) -> Result<SurfaceQuadrature<R, 3>, CliError> {
         let e = R::of(element * case.fluid.dx);
         match wall {
-            Wall::Box { lower, upper, open } => {
-                Ok(wall_box::<R, 3>(lower, upper, open)?.surface_quadrature(e, 3)?)
-            }
+            Wall::Box {
+                lower, upper, open, ..
+            } => Ok(wall_box::<R, 3>(lower, upper, open)?.surface_quadrature(e, 3)?),
             Wall::Mesh { file } => Ok(mesh::<R>(case, file)?.surface_quadrature(e)?),
             Wall::Polyline { .. } => Err(dimension_error(wall, 3)),
         }
     }
+}
+
+/// The velocity of the wall particle at `x` of `wall`: that of the first sliding face it
+/// lies beyond (a corner beyond a sliding face and a still one slides), else zero.
+fn sliding_velocity<R: Real, const D: usize>(wall: &Wall, x: &Vector<R, D>) -> Vector<R, D> {
+    let Wall::Box {
+        lower,
+        upper,
+        sliding,
+        ..
+    } = wall
+    else {
+        return Vector::<R, D>::zeros();
+    };
+    sliding
+        .iter()
+        .find(|f| {
+            let c = x[f.axis].to_f64();
+            match f.side {
+                FaceSide::Lower => c < lower[f.axis],
+                FaceSide::Upper => c > upper[f.axis],
+            }
+        })
+        .map_or_else(Vector::<R, D>::zeros, |f| vector::<R, D>(&f.velocity))
 }
 
 /// The boundary model of the case with its walls.
@@ -461,18 +492,19 @@ where
     Ok(match case.boundary {
         BoundarySection::None => AnyBoundary::None(IntegralNeglect),
         BoundarySection::DummyParticles { thickness, contact } => {
-            let mut positions = Vec::new();
+            let (mut positions, mut velocities) = (Vec::new(), Vec::new());
             for w in &case.walls {
-                positions.extend(<Dim as WallGeometry<R, D>>::layers(
-                    case,
-                    w,
-                    thickness * support,
-                )?);
+                let layers = <Dim as WallGeometry<R, D>>::layers(case, w, thickness * support)?;
+                velocities.extend(layers.iter().map(|x| sliding_velocity::<R, D>(w, x)));
+                positions.extend(layers);
             }
             let volume = R::of(case.fluid.dx.powi(D as i32));
-            AnyBoundary::Dummy(
-                DummyParticles::fixed(positions, volume)?.with_contact(wall_contact(contact)),
-            )
+            let walls = if velocities.iter().all(|v| v.iter().all(|c| *c == R::zero())) {
+                DummyParticles::fixed(positions, volume)?
+            } else {
+                DummyParticles::sliding(positions, volume, velocities)?
+            };
+            AnyBoundary::Dummy(walls.with_contact(wall_contact(contact)))
         }
         BoundarySection::MirroredGhosts {
             slip,

@@ -614,6 +614,12 @@ pub enum Wall {
         /// Axes left without walls (periodic channels; default none).
         #[serde(default)]
         open: Vec<usize>,
+        /// Faces that slide in their own plane, `[{ axis = 1, side = "upper", velocity =
+        /// [1.0, 0.0] }]`: the lid of a driven cavity (default none). The wall stays in
+        /// place; its particles carry the velocity as the no-slip target (fixed ghosts
+        /// only).
+        #[serde(default)]
+        sliding: Vec<SlidingFace>,
     },
     /// A 2D polyline with the fluid on its left walking from vertex to vertex.
     Polyline {
@@ -626,6 +632,28 @@ pub enum Wall {
         /// The file, relative to the case file.
         file: PathBuf,
     },
+}
+
+/// One sliding face of a box wall.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlidingFace {
+    /// The axis the face is normal to.
+    pub axis: usize,
+    /// Which of the two faces on that axis.
+    pub side: FaceSide,
+    /// The face's velocity; its component along `axis` must be zero.
+    pub velocity: Vec<f64>,
+}
+
+/// The lower or upper face of a box on one axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaceSide {
+    /// The face at the box's `lower` corner.
+    Lower,
+    /// The face at the box's `upper` corner.
+    Upper,
 }
 
 /// `[domain]`.
@@ -1254,7 +1282,40 @@ impl Case {
         for (k, w) in self.walls.iter().enumerate() {
             let key = |name: &str| format!("wall[{k}].{name}");
             match w {
-                Wall::Box { lower, upper, open } => {
+                Wall::Box {
+                    lower,
+                    upper,
+                    open,
+                    sliding,
+                } => {
+                    for (f, face) in sliding.iter().enumerate() {
+                        let name = key(&format!("sliding[{f}]"));
+                        if face.axis >= d || open.contains(&face.axis) {
+                            return Err(invalid(
+                                &format!("{name}.axis"),
+                                face.axis.to_string(),
+                                &format!("a closed axis below {d}"),
+                            ));
+                        }
+                        point(&format!("{name}.velocity"), &face.velocity)?;
+                        if face.velocity[face.axis] != 0.0 {
+                            return Err(invalid(
+                                &format!("{name}.velocity"),
+                                format!("{:?}", face.velocity),
+                                "zero along the face's axis (a face slides in its plane)",
+                            ));
+                        }
+                    }
+                    if !sliding.is_empty()
+                        && !matches!(self.boundary, BoundarySection::DummyParticles { .. })
+                    {
+                        return Err(invalid(
+                            &key("sliding"),
+                            format!("{} sliding face(s)", sliding.len()),
+                            "boundary.kind = \"dummy_particles\" (the only model with moving \
+                             walls)",
+                        ));
+                    }
                     point(&key("lower"), lower)?;
                     point(&key("upper"), upper)?;
                     if lower.iter().zip(upper).any(|(l, u)| l >= u) {
@@ -1448,7 +1509,9 @@ impl Wall {
     /// Wall area (length in 2D), for the estimate; meshes count as unknown (zero).
     fn area_estimate(&self, d: usize) -> f64 {
         match self {
-            Wall::Box { lower, upper, open } => {
+            Wall::Box {
+                lower, upper, open, ..
+            } => {
                 let ext: Vec<f64> = lower.iter().zip(upper).map(|(l, u)| u - l).collect();
                 (0..d.min(ext.len()))
                     .filter(|a| !open.contains(a))

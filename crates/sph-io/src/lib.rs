@@ -10,11 +10,12 @@ mod error;
 
 pub use case::{
     BlockShape, BodyForceSection, BoundarySection, Case, ClosureKind, ContactKind, DensityKind,
-    DomainSection, EosKind, EosSection, Estimate, FilterKind, FilterSection, FluidBlock,
+    DomainSection, EosKind, EosSection, Estimate, FaceSide, FilterKind, FilterSection, FluidBlock,
     FluidSection, FormulationSection, FrameFormat, GhostPressureKind, IisphSolverSection,
     InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
-    NeighborSection, OutputSection, Precision, Probe, ProbeQuantity, SimulationSection, SlipKind,
-    TangentialKind, TimeSection, ViscositySection, Wall, WallShearKind, apply_overrides,
+    NeighborSection, OutputSection, Precision, Probe, ProbeQuantity, SimulationSection,
+    SlidingFace, SlipKind, TangentialKind, TimeSection, ViscositySection, Wall, WallShearKind,
+    apply_overrides,
 };
 pub use error::{Error, InvalidValue, Location};
 mod checkpoint;

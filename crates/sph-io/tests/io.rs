@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use proptest::prelude::*;
 use sph_core::{Particles, SmoothingLength, Vector};
 use sph_io::{
-    BoundarySection, Case, Checkpoint, ContactKind, Error, FormulationSection, KernelKind,
-    OutputState, Series, ViscositySection,
+    BoundarySection, Case, Checkpoint, ContactKind, Error, FaceSide, FormulationSection,
+    KernelKind, OutputState, Series, SlidingFace, ViscositySection, Wall,
 };
 use sph_schemes::{CachedRates, SimulationState};
 
@@ -187,6 +187,53 @@ fn wall_contact_defaults_to_bilateral_and_names_a_bad_value() {
     );
     let e = walls("contact = \"sticky\"").unwrap_err();
     assert!(e.to_string().contains("sticky"), "{e}");
+}
+
+#[test]
+fn a_sliding_face_must_slide_in_its_plane_on_fixed_ghosts() {
+    let walls = |model: &str, face: &str| {
+        let text = format!(
+            "{MINIMAL}[boundary]\nkind = \"{model}\"\n\
+             [[wall]]\nkind = \"box\"\nlower = [-0.1, -0.1]\nupper = [1.1, 1.1]\n\
+             sliding = [{face}]\n"
+        );
+        Case::parse(&text, "walls")
+    };
+    let lid = "{ axis = 1, side = \"upper\", velocity = [1.0, 0.0] }";
+    let c = walls("dummy_particles", lid).unwrap();
+    match &c.walls[0] {
+        Wall::Box { sliding, .. } => assert_eq!(
+            sliding,
+            &vec![SlidingFace {
+                axis: 1,
+                side: FaceSide::Upper,
+                velocity: vec![1.0, 0.0]
+            }]
+        ),
+        other => panic!("{other:?}"),
+    }
+    for (model, face, names) in [
+        (
+            "dummy_particles",
+            "{ axis = 1, side = \"upper\", velocity = [1.0, 0.5] }",
+            "sliding[0].velocity",
+        ),
+        (
+            "dummy_particles",
+            "{ axis = 2, side = \"upper\", velocity = [1.0, 0.0] }",
+            "sliding[0].axis",
+        ),
+        (
+            "dummy_particles",
+            "{ axis = 1, side = \"upper\", velocity = [1.0] }",
+            "sliding[0].velocity",
+        ),
+        ("mirrored_ghosts", lid, "wall[0].sliding"),
+        ("boundary_integral", lid, "wall[0].sliding"),
+    ] {
+        let e = walls(model, face).expect_err(face).to_string();
+        assert!(e.contains(names), "{model}, {face}: {e}");
+    }
 }
 
 #[test]
