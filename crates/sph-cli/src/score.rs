@@ -8,6 +8,7 @@
 //! - [`Metric::EllipticalDrop`]: the evolving elliptical drop of Monaghan (1994).
 //! - [`Metric::VelocityProfile`]: start-up Poiseuille flow (Morris, Fox & Zhu 1997) against
 //!   the series solution.
+//! - [`Metric::CavityCentrelines`]: the lid-driven cavity against Ghia, Ghia & Shin (1982).
 
 use std::path::Path;
 
@@ -201,6 +202,37 @@ pub fn plot_specs(study: &Study) -> Result<Vec<PlotSpec>, CliError> {
                 ReferenceStyle::Markers,
             )]
         }
+        Metric::CavityCentrelines {
+            u_table, v_table, ..
+        } => {
+            let (u, v) = (table(u_table)?, table(v_table)?);
+            let (y, u_col, x, v_col) = (
+                u.column("y")?,
+                u.column("u")?,
+                v.column("x")?,
+                v.column("v")?,
+            );
+            vec![
+                spec(
+                    "u_centreline",
+                    "u on the vertical centreline at the end of the run".into(),
+                    "u / U",
+                    "y / L",
+                    pairs(&u, u_col, y),
+                    "Ghia, Ghia & Shin (1982)",
+                    ReferenceStyle::Markers,
+                ),
+                spec(
+                    "v_centreline",
+                    "v on the horizontal centreline at the end of the run".into(),
+                    "x / L",
+                    "v / U",
+                    pairs(&v, x, v_col),
+                    "Ghia, Ghia & Shin (1982)",
+                    ReferenceStyle::Markers,
+                ),
+            ]
+        }
         Metric::EllipticalDrop { table: name } => {
             let t = table(name)?;
             vec![
@@ -312,6 +344,21 @@ pub fn score_run(study: &Study, case: &Case, series: &Path) -> Result<Scored, Cl
         Metric::EllipticalDrop { table } => {
             elliptical_drop(&series, &reference_table(study, table)?)
         }
+        Metric::CavityCentrelines {
+            u_table,
+            v_table,
+            lid_speed,
+            side,
+        } => cavity_centrelines(
+            case,
+            &series,
+            [
+                &reference_table(study, u_table)?,
+                &reference_table(study, v_table)?,
+            ],
+            *lid_speed,
+            *side,
+        ),
         Metric::VelocityProfile {
             table,
             coordinate,
@@ -378,6 +425,87 @@ fn velocity_profile(
             key: "profile".into(),
             points,
         }],
+    })
+}
+
+/// [`Metric::CavityCentrelines`]: the probes on the centrelines against Ghia et al.'s
+/// `u(y)` at `x = L / 2` and `v(x)` at `y = L / 2`, at the end of the run.
+fn cavity_centrelines(
+    case: &Case,
+    series: &ReferenceTable,
+    [u_table, v_table]: [&ReferenceTable; 2],
+    lid_speed: f64,
+    side: f64,
+) -> Result<Scored, CliError> {
+    let t = series.values("time")?;
+    let end = t.last().copied().unwrap_or(f64::NAN);
+    // Positions match a table's row to well below any particle spacing.
+    let on = |a: f64, b: f64| (a - b).abs() <= 1e-6 * side;
+    let mut drift = 0.0_f64;
+    let mut lines = Vec::new();
+    // (the table, its position column, its velocity column, the probe's coordinate along
+    // the line, the velocity component, the other coordinate's centre).
+    for (table, along, velocity, axis, component) in
+        [(u_table, "y", "u", 1, "vx"), (v_table, "x", "v", 0, "vy")]
+    {
+        let (c, w) = (table.column(along)?, table.column(velocity)?);
+        let (mut errors, mut points) = (Vec::new(), Vec::new());
+        for probe in &case.probes {
+            let [px, py] = match probe.position.as_slice() {
+                &[px, py] => [px, py],
+                _ => continue,
+            };
+            let (at, across) = if axis == 1 { (py, px) } else { (px, py) };
+            if !on(across, 0.5 * side) || !probe.record.contains(&sph_io::ProbeQuantity::Velocity) {
+                continue;
+            }
+            let Some(row) = table.rows.iter().find(|r| on(r[c] * side, at)) else {
+                continue;
+            };
+            let values = series.values(&format!("{component}_{}", probe.name))?;
+            let record: Vec<(f64, f64)> = t.iter().copied().zip(values).collect();
+            // Means over the last two tenths: a weakly compressible run's readings carry
+            // acoustic noise of a few per cent of U at any one instant.
+            let last = window_mean(&record, [0.9 * end, end]) / lid_speed;
+            let earlier = window_mean(&record, [0.8 * end, 0.9 * end]) / lid_speed;
+            drift = nan_max(drift, (last - earlier).abs());
+            errors.push(last - row[w]);
+            points.push(if axis == 1 {
+                (last, at / side)
+            } else {
+                (at / side, last)
+            });
+        }
+        if errors.is_empty() {
+            return Err(CliError::Setup(format!(
+                "cavity_centrelines: no velocity [[probe]] on the centreline at a row of the {velocity} table"
+            )));
+        }
+        points.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.total_cmp(&b.0)));
+        lines.push((errors, points));
+    }
+    let max = |e: &[f64]| e.iter().fold(0.0_f64, |m, x| nan_max(m, x.abs()));
+    let rms = |e: &[f64]| (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
+    let [(u_errors, u_points), (v_errors, v_points)]: [_; 2] =
+        lines.try_into().expect("two centrelines");
+    Ok(Scored {
+        scores: vec![
+            score("u_max", max(&u_errors)),
+            score("u_rms", rms(&u_errors)),
+            score("v_max", max(&v_errors)),
+            score("v_rms", rms(&v_errors)),
+            score("drift", drift),
+        ],
+        curves: vec![
+            Curve {
+                key: "u_centreline".into(),
+                points: u_points,
+            },
+            Curve {
+                key: "v_centreline".into(),
+                points: v_points,
+            },
+        ],
     })
 }
 

@@ -469,6 +469,136 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
     }
 }
 
+/// The cavity study's run at the resolution the suite can afford: 20 x 20 particles,
+/// Wendland C2 at h = 2 dx, to t = 20 (about 11 s in release). Measured 2026-12-14:
+/// u_max 0.236, u_rms 0.098, v_max 0.055, v_rms 0.027, drift 0.0043; at 50 x 50 the study
+/// gives 0.045, 0.015, 0.011, 0.006. Most of the coarse error is at the lid's boundary
+/// layer, which 20 rows (a support of 0.2 L) cannot resolve. The bounds are those figures
+/// with a quarter of margin: the run is deterministic, so they catch a change of the
+/// scheme, the sliding lid or the metric, not noise.
+#[test]
+fn the_lid_driven_cavity_follows_ghia_at_20_x_20() {
+    let dir = scratch("cavity-20");
+    let bundled =
+        sph_io::Study::read(&workspace().join("studies/validation/lid_driven_cavity.toml"))
+            .unwrap();
+    let set: Vec<String> = bundled
+        .set
+        .iter()
+        .map(String::as_str)
+        .chain([
+            "fluid.dx=0.05",
+            "kernel.kind=wendland_c2",
+            "kernel.h_over_dx=2.0",
+        ])
+        .map(|o| format!("'{o}'"))
+        .collect();
+    let metric = "[metric]\nkind = \"cavity_centrelines\"\nu_table = \"ghia_re100_u.csv\"\n\
+                  v_table = \"ghia_re100_v.csv\"\nlid_speed = 1.0\n";
+    let study = one_run_study(
+        &dir,
+        "cases/lid_driven_cavity.toml",
+        &set.join(", "),
+        metric,
+        "",
+    );
+    let summary = summary_of(&study, &dir.join("out"));
+    let mut lines = summary.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let value = |name: &str| -> f64 {
+        let k = header.iter().position(|h| *h == name).unwrap();
+        row[k].parse().unwrap_or(f64::NAN)
+    };
+    for (name, bound) in [
+        ("u_max", 0.3),
+        ("u_rms", 0.12),
+        ("v_max", 0.07),
+        ("v_rms", 0.035),
+        ("drift", 0.006),
+    ] {
+        assert!(
+            value(name) <= bound,
+            "{name} {:.4} above {bound} at 20 x 20: {summary}",
+            value(name)
+        );
+    }
+}
+
+#[test]
+fn the_cavity_metric_reads_ghias_tables_through_the_acoustic_noise() {
+    let study_path = workspace().join("studies/validation/lid_driven_cavity.toml");
+    let study = sph_io::Study::read(&study_path).unwrap();
+    let case = sph_io::Case::read_with(&study.case_path(), &study.set).unwrap();
+    let dir = scratch("cavity-metric");
+    let (u, v) = (
+        score::reference_table(&study, "ghia_re100_u.csv").unwrap(),
+        score::reference_table(&study, "ghia_re100_v.csv").unwrap(),
+    );
+    let exact = |probe: &sph_io::Probe| -> (f64, f64) {
+        let [x, y] = [probe.position[0], probe.position[1]];
+        let on_u = (x - 0.5).abs() < 1e-12;
+        let on_v = (y - 0.5).abs() < 1e-12;
+        // Ghia's tables run from the lid down: look the probe's row up.
+        let row = |t: &sph_io::ReferenceTable, at: f64| {
+            t.rows.iter().find(|r| (r[1] - at).abs() < 1e-12).unwrap()[2]
+        };
+        (
+            if on_u { row(&u, y) } else { 0.0 },
+            if on_v { row(&v, x) } else { 0.0 },
+        )
+    };
+    // Every probe reads Ghia's value plus `offset + rate t` plus a 3 % ringing of period
+    // 0.25 (whole periods in each averaging window, at its peak at the end: the last reading is
+    // 0.03 off), sampled 20 times a period to t = 20.
+    for (offset, rate, max, drift) in [
+        (0.0, 0.0, 0.0, 0.0),
+        (0.02, 0.0, 0.02, 0.0),
+        (0.0, 1e-3, 0.019, 0.002),
+    ] {
+        let mut header = String::from("time");
+        for p in &case.probes {
+            header += &format!(",vx_{0},vy_{0}", p.name);
+        }
+        let mut csv = header + "\n";
+        for k in 0..=1600 {
+            let t = k as f64 * 0.0125;
+            let error = offset + rate * t + 0.03 * (2.0 * std::f64::consts::PI * t / 0.25).cos();
+            csv += &t.to_string();
+            for p in &case.probes {
+                let (vx, vy) = exact(p);
+                csv += &format!(",{},{}", vx + error, vy + error);
+            }
+            csv += "\n";
+        }
+        let series = dir.join("series.csv");
+        std::fs::write(&series, csv).unwrap();
+        let scored = score::score_run(&study, &case, &series).unwrap();
+        let value = |name: &str| scored.scores.iter().find(|s| s.name == name).unwrap().value;
+        for name in ["u_max", "u_rms", "v_max", "v_rms"] {
+            assert!(
+                (value(name) - max).abs() < 1e-9,
+                "{name} {}, expected {max}",
+                value(name)
+            );
+        }
+        assert!(
+            (value("drift") - drift).abs() < 1e-9,
+            "drift {}, expected {drift}",
+            value("drift")
+        );
+        let points = |key: &str| {
+            scored
+                .curves
+                .iter()
+                .find(|c| c.key == key)
+                .map_or(0, |c| c.points.len())
+        };
+        // 15 of Ghia's rows inside the cavity on x = 0.5, 15 on y = 0.5 (the centre on both).
+        assert_eq!((points("u_centreline"), points("v_centreline")), (15, 15));
+    }
+}
+
 #[test]
 fn the_hydrostatic_metric_averages_out_the_acoustic_ringing_and_sees_an_offset() {
     let dir = scratch("hydrostatic-metric");

@@ -227,6 +227,30 @@ pub enum Metric {
         /// The ODE table (columns `t`, `a`, `1 / a`), a file of the reference folder.
         table: String,
     },
+    /// The lid-driven cavity (Ghia, Ghia & Shin 1982): the velocity on the two centrelines
+    /// of a square cavity `[0, side]^2`, averaged over the last tenth of the run, against
+    /// the steady tables, in units of the lid speed. A probe at `x = side / 2` whose `y / side` is a row of
+    /// `u_table` (columns `y`, `u`) is scored by its `vx`; one at `y = side / 2` whose
+    /// `x / side` is a row of `v_table` (columns `x`, `v`) by its `vy` (the centre is on
+    /// both). `u_max` and `u_rms` are the largest and root-mean-square `|u - u_Ghia|`,
+    /// `v_max` and `v_rms` likewise; `drift`, the largest difference of a scored
+    /// velocity's means over the last and the last but one tenth, says how steady the end
+    /// is.
+    CavityCentrelines {
+        /// The vertical centreline's table, a file of the reference folder.
+        u_table: String,
+        /// The horizontal centreline's table, a file of the reference folder.
+        v_table: String,
+        /// The lid speed `U`.
+        lid_speed: f64,
+        /// The cavity's side `L` (default 1).
+        #[serde(default = "default_side")]
+        side: f64,
+    },
+}
+
+fn default_side() -> f64 {
+    1.0
 }
 
 fn default_threshold() -> f64 {
@@ -348,6 +372,13 @@ impl Study {
                 }
             }
             Metric::EllipticalDrop { .. } => {}
+            Metric::CavityCentrelines {
+                lid_speed, side, ..
+            } => {
+                if lid_speed.is_nan() || side.is_nan() || lid_speed <= 0.0 || side <= 0.0 {
+                    return Err(invalid("metric: lid_speed and side must be positive"));
+                }
+            }
             Metric::VelocityProfile { u_max, .. } => {
                 if u_max.is_nan() || u_max <= 0.0 {
                     return Err(invalid("metric: u_max must be positive"));
@@ -397,6 +428,9 @@ impl Study {
             Metric::EllipticalDrop { table } | Metric::VelocityProfile { table, .. } => {
                 vec![table.as_str()]
             }
+            Metric::CavityCentrelines {
+                u_table, v_table, ..
+            } => vec![u_table.as_str(), v_table.as_str()],
         }
     }
 
