@@ -443,8 +443,8 @@ fn cavity_centrelines(
     let on = |a: f64, b: f64| (a - b).abs() <= 1e-6 * side;
     let mut drift = 0.0_f64;
     let mut lines = Vec::new();
-    // (the table, its position column, its velocity column, the probe's coordinate along
-    // the line, the velocity component, the other coordinate's centre).
+    // (the table, its position column, its velocity column, the axis the line runs
+    // along, the series' velocity component).
     for (table, along, velocity, axis, component) in
         [(u_table, "y", "u", 1, "vx"), (v_table, "x", "v", 0, "vy")]
     {

@@ -277,6 +277,20 @@ fn summary_of(study: &Path, out: &Path) -> String {
     std::fs::read_to_string(out.join("summary.csv")).unwrap()
 }
 
+/// Column `name` of the first run's row of a `summary.csv`.
+fn first_row_value(csv: &str, name: &str) -> f64 {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {csv}"));
+    row[k]
+        .parse()
+        .unwrap_or_else(|_| panic!("{name} = {:?} is not a number: {csv}", row[k]))
+}
+
 /// A study of `metric` over one combination of `case`, written to `dir`.
 fn one_run_study(dir: &Path, case: &str, set: &str, metric: &str, extra: &str) -> PathBuf {
     let study = dir.join("study.toml");
@@ -503,13 +517,7 @@ fn the_lid_driven_cavity_follows_ghia_at_20_x_20() {
         "",
     );
     let summary = summary_of(&study, &dir.join("out"));
-    let mut lines = summary.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let value = |name: &str| -> f64 {
-        let k = header.iter().position(|h| *h == name).unwrap();
-        row[k].parse().unwrap_or(f64::NAN)
-    };
+    let value = |name: &str| first_row_value(&summary, name);
     for (name, bound) in [
         ("u_max", 0.3),
         ("u_rms", 0.12),
@@ -674,13 +682,7 @@ fn the_dam_break_reaches_lobovskys_sensors_late_at_h_over_dx_20() {
     let metric = &text[text.find("[metric]").unwrap()..];
     let study = one_run_study(&dir, "cases/dam_break_2d.toml", set, metric, "");
     let csv = summary_of(&study, &dir.join("out"));
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let value = |name: &str| -> f64 {
-        let k = header.iter().position(|h| *h == name).unwrap();
-        row[k].parse().unwrap()
-    };
+    let value = |name: &str| first_row_value(&csv, name);
     for (sensor, arrival_bound) in [
         ("sensor1", 0.72),
         ("sensor2", 0.70),
