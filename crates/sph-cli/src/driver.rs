@@ -11,6 +11,7 @@ use sph_schemes::{Formulation, Simulation, SimulationBuilder, SolveReport, StepS
 
 use crate::CliError;
 use crate::formulation::AnyFormulation;
+use crate::interpolation::InterpolationErrors;
 use crate::setup::{self, AnyBoundary, AnyFinder, Dim, WallGeometry};
 
 /// Global quantities of a state: the scheme's [`StepStats`] (padded to three dimensions)
@@ -125,6 +126,9 @@ pub trait Driver {
     /// Shepard-interpolated pressure and velocity at each probe point (NaN where no fluid
     /// is near).
     fn probe_samples(&self, points: &[Vec<f64>]) -> Vec<ProbeSample>;
+    /// The errors of the SPH interpolation of a smooth field of `wavelength` over the
+    /// current fluid particles (see [`crate::interpolation`]).
+    fn interpolation_errors(&self, wavelength: f64) -> Result<InterpolationErrors, CliError>;
     /// Writes a checkpoint.
     fn write_checkpoint(
         &self,
@@ -278,6 +282,17 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
                 }
             })
             .collect()
+    }
+    fn interpolation_errors(&self, wavelength: f64) -> Result<InterpolationErrors, CliError> {
+        let p = self.sim.particles();
+        let volume: Vec<R> = p
+            .m()
+            .iter()
+            .zip(p.rho())
+            .map(|(&m, &rho)| m / rho)
+            .collect();
+        let h: Vec<R> = (0..p.len()).map(|i| p.h(i)).collect();
+        crate::interpolation::interpolation_errors(&K::default(), p.x(), &volume, &h, wavelength)
     }
     fn write_checkpoint(
         &self,

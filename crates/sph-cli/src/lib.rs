@@ -9,6 +9,7 @@
 
 pub mod driver;
 pub mod formulation;
+pub mod interpolation;
 pub mod plot;
 pub mod report;
 pub mod run;

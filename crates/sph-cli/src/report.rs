@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use sph_io::{Goal, Study};
 
 use crate::CliError;
-use crate::study::{PlotFile, StudyRow, markdown_table, score_cell, summary_table};
+use crate::study::{
+    PlotFile, StudyRow, markdown_table, order_caption, order_table, score_cell, summary_table,
+};
 
 /// One study's part of a report.
 pub struct ReportSection<'a> {
@@ -218,6 +220,13 @@ pub fn write_report(
         let (header, cells) = summary_table(s.study, s.rows);
         md += &markdown_table(&header, &cells);
         md += "\n";
+        if let (Some((header, cells)), Some(caption)) =
+            (order_table(s.study, s.rows)?, order_caption(s.study))
+        {
+            md += &format!("### Observed order\n\n{caption}\n\n");
+            md += &markdown_table(&header, &cells);
+            md += "\n";
+        }
         if !s.plots.is_empty() {
             md += "### Plots\n\n";
             for p in &s.plots {

@@ -9,12 +9,15 @@
 //! - [`Metric::VelocityProfile`]: start-up Poiseuille flow (Morris, Fox & Zhu 1997) against
 //!   the series solution.
 //! - [`Metric::CavityCentrelines`]: the lid-driven cavity against Ghia, Ghia & Shin (1982).
+//! - [`Metric::KernelInterpolation`]: a smooth field's SPH interpolation over the initial
+//!   particles ([`score_initial`], no run).
 
 use std::path::Path;
 
 use sph_io::{Case, Metric, ReferenceTable, Sensor, Study};
 
 use crate::CliError;
+use crate::driver::Driver;
 
 /// One named score of a run.
 #[derive(Clone, Debug, PartialEq)]
@@ -256,6 +259,8 @@ pub fn plot_specs(study: &Study) -> Result<Vec<PlotSpec>, CliError> {
                 ),
             ]
         }
+        // One number per norm and run: the report's observed-order table is its figure.
+        Metric::KernelInterpolation { .. } => Vec::new(),
     })
 }
 
@@ -370,7 +375,31 @@ pub fn score_run(study: &Study, case: &Case, series: &Path) -> Result<Scored, Cl
             coordinate,
             *u_max,
         ),
+        Metric::KernelInterpolation { .. } => Err(CliError::Setup(
+            "the kernel_interpolation metric scores the initial particles, not a run's \
+             series"
+                .into(),
+        )),
     }
+}
+
+/// The scores of a metric that needs no run ([`Metric::needs_no_run`]) on the simulation
+/// `driver` as built, before its first step; `None` for a metric that scores a run.
+pub fn score_initial(study: &Study, driver: &dyn Driver) -> Option<Result<Scored, CliError>> {
+    let Metric::KernelInterpolation { wavelength } = study.metric else {
+        return None;
+    };
+    Some(driver.interpolation_errors(wavelength).map(|e| Scored {
+        scores: vec![
+            score("value_l2", e.value.l2),
+            score("value_linf", e.value.linf),
+            score("shepard_l2", e.shepard.l2),
+            score("shepard_linf", e.shepard.linf),
+            score("gradient_l2", e.gradient.l2),
+            score("gradient_linf", e.gradient.linf),
+        ],
+        curves: Vec::new(),
+    }))
 }
 
 /// [`Metric::VelocityProfile`]: the probes' `vx` against the table's `u_t<T>s` columns at

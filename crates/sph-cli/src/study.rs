@@ -13,7 +13,7 @@ use sph_io::{Case, Combination, Study};
 use crate::CliError;
 use crate::run::{RunOptions, Summary};
 pub use crate::score::{Curve, Score, rms_relative};
-use crate::score::{Scored, plot_specs, reference_table, score_run};
+use crate::score::{Scored, plot_specs, reference_table, score_initial, score_run};
 
 /// The figures of a finished run that a study's table keeps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -165,6 +165,9 @@ pub fn check_study(study: &Study, line: &mut dyn FnMut(&str)) -> Result<(), CliE
 }
 
 fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) -> StudyRow {
+    if study.metric.needs_no_run() {
+        return row_without_run(study, c);
+    }
     let mut row = StudyRow::unrun(c);
     let ran = (|| -> Result<(Case, Summary), CliError> {
         let (case, text) = crate::read_case(&study.case_path(), &c.set)?;
@@ -185,6 +188,36 @@ fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) ->
             row.take_scores(score_run(study, &case, &dir.join("series.csv")));
             row.figures = Some(RunFigures::from(&summary));
             row.summary = Some(summary);
+        }
+        Err(e) => row.error = Some(e.to_string()),
+    }
+    row
+}
+
+/// The row of combination `c` under a metric that [needs no
+/// run](sph_io::Metric::needs_no_run): its simulation built and scored before its first
+/// step; the figures' wall time is the scoring's, with no step taken.
+fn row_without_run(study: &Study, c: &Combination) -> StudyRow {
+    let mut row = StudyRow::unrun(c);
+    let scored = (|| -> Result<(RunFigures, Scored), CliError> {
+        let (case, _) = crate::read_case(&study.case_path(), &c.set)?;
+        crate::check_memory(&case, false)?;
+        let sim = crate::driver::build(&case)?;
+        let start = std::time::Instant::now();
+        let scored = score_initial(study, sim.as_ref())
+            .ok_or_else(|| CliError::Setup("the metric scores a run".into()))??;
+        let figures = RunFigures {
+            particles: sim.fluid_count(),
+            steps: 0,
+            wall_seconds: start.elapsed().as_secs_f64(),
+            ns_per_particle_step: 0.0,
+        };
+        Ok((figures, scored))
+    })();
+    match scored {
+        Ok((figures, scored)) => {
+            row.figures = Some(figures);
+            row.take_scores(Ok(scored));
         }
         Err(e) => row.error = Some(e.to_string()),
     }
@@ -229,6 +262,11 @@ pub fn rescore_study(study: &Study, out: &Path) -> Result<StudyOutcome, CliError
                     c.labels.join(" / ")
                 ))
             })?;
+        if study.metric.needs_no_run() {
+            // Nothing was run: scoring again costs less than reading the scores back.
+            rows.push(row_without_run(study, &c));
+            continue;
+        }
         let mut row = StudyRow::unrun(&c);
         if !cells[error].is_empty() {
             row.error = Some(cells[error].clone());
@@ -324,6 +362,100 @@ pub fn summary_table(study: &Study, rows: &[StudyRow]) -> (Vec<String>, Vec<Vec<
     (header, rows.iter().map(cells).collect())
 }
 
+/// The observed orders of a study's [`Convergence`](sph_io::Convergence), as a table: the
+/// other axes' labels, the coarse and the fine label of the convergence axis, then one
+/// column per score with `p = ln(e_coarse / e_fine) / ln(dx_coarse / dx_fine)`, `dx` each
+/// combination's `fluid.dx`. A pair where either run failed, or a score is not positive,
+/// has an empty cell. `None` when the study has no `[convergence]`.
+pub fn order_table(
+    study: &Study,
+    rows: &[StudyRow],
+) -> Result<Option<(Vec<String>, Vec<Vec<String>>)>, CliError> {
+    let Some(convergence) = &study.convergence else {
+        return Ok(None);
+    };
+    let axis = study
+        .axes
+        .iter()
+        .position(|a| a.name == convergence.axis)
+        .ok_or_else(|| CliError::Setup(format!("no axis `{}`", convergence.axis)))?;
+    let others = |labels: &[String]| -> Vec<String> {
+        labels
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| k != axis)
+            .map(|(_, l)| l.clone())
+            .collect()
+    };
+    let position = |labels: &[String]| {
+        study.axes[axis]
+            .values
+            .iter()
+            .position(|v| v.label == labels[axis])
+    };
+    let spacing = |c: &Combination| -> Result<f64, CliError> {
+        Ok(crate::read_case(&study.case_path(), &c.set)?.0.fluid.dx)
+    };
+    let mut header: Vec<String> = study
+        .axes
+        .iter()
+        .enumerate()
+        .filter(|&(k, _)| k != axis)
+        .map(|(_, a)| a.name.clone())
+        .collect();
+    header.push(format!("{} from", convergence.axis));
+    header.push("to".into());
+    header.extend(convergence.scores.iter().map(|s| format!("order of {s}")));
+    let mut cells = Vec::new();
+    for coarse in rows {
+        let labels = &coarse.combination.labels;
+        let Some(k) = position(labels) else { continue };
+        let fine = rows.iter().find(|r| {
+            position(&r.combination.labels) == Some(k + 1)
+                && others(&r.combination.labels) == others(labels)
+        });
+        let Some(fine) = fine else { continue };
+        let ratio = spacing(&coarse.combination)? / spacing(&fine.combination)?;
+        let mut row = others(labels);
+        row.push(labels[axis].clone());
+        row.push(fine.combination.labels[axis].clone());
+        for name in &convergence.scores {
+            let value = |r: &StudyRow| {
+                r.scores
+                    .iter()
+                    .find(|s| &s.name == name)
+                    .map(|s| s.value.abs())
+                    .filter(|v| *v > 0.0 && v.is_finite())
+            };
+            row.push(match (value(coarse), value(fine)) {
+                (Some(a), Some(b)) => format!("{:.2}", (a / b).ln() / ratio.ln()),
+                _ => String::new(),
+            });
+        }
+        cells.push(row);
+    }
+    Ok(Some((header, cells)))
+}
+
+/// The sentence that introduces a study's observed orders.
+pub fn order_caption(study: &Study) -> Option<String> {
+    let c = study.convergence.as_ref()?;
+    let expected = c
+        .expected
+        .map(|p| {
+            format!(
+                " The expected order is {p}; a run whose error has a part that does not \
+                 shrink with dx falls below it."
+            )
+        })
+        .unwrap_or_default();
+    Some(format!(
+        "Observed order between successive values of `{}`: \
+         `p = ln(e_coarse / e_fine) / ln(dx_coarse / dx_fine)`, `dx` the run's `fluid.dx`.{expected}",
+        c.axis
+    ))
+}
+
 /// A score as a table cell: six decimals, or three significant digits in scientific
 /// notation below 1e-3 (an energy floor of 1e-7 is not `0.000000`).
 pub fn score_cell(value: f64) -> String {
@@ -364,11 +496,19 @@ fn write_summary(study: &Study, rows: &[StudyRow], out: &Path) -> Result<(), Cli
     for row in &cells {
         csv += &(row.iter().map(csv_cell).collect::<Vec<_>>().join(",") + "\n");
     }
-    let md = format!(
+    let mut md = format!(
         "# Study of {}\n\n{}",
         study.case.display(),
         markdown_table(&header, &cells)
     );
+    if let (Some((header, cells)), Some(caption)) =
+        (order_table(study, rows)?, order_caption(study))
+    {
+        md += &format!(
+            "\n## Observed order\n\n{caption}\n\n{}",
+            markdown_table(&header, &cells)
+        );
+    }
     write_text(&out.join("summary.csv"), &csv)?;
     write_text(&out.join("summary.md"), &md)
 }

@@ -764,3 +764,60 @@ fn the_velocity_profile_metric_scores_the_series_itself_as_exact_and_an_offset_a
         assert_eq!(scored.curves[0].points.len(), 2);
     }
 }
+
+#[test]
+fn the_shepard_interpolant_converges_at_order_two_and_the_plain_one_stops_at_the_lattice_error() {
+    // The bundled kernel study at 1/dx = 25, 50, 100 (its 200 is left to the study): no
+    // step is taken, so this is the metric and the order table on the real lattices.
+    let mut study =
+        sph_io::Study::read(&workspace().join("studies/validation/kernel_interpolation.toml"))
+            .unwrap();
+    let axis = study.axes.iter_mut().find(|a| a.name == "1/dx").unwrap();
+    axis.values.retain(|v| v.label != "200");
+    assert_eq!(axis.values.len(), 3);
+    let out = scratch("kernel-interpolation");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let outcome = sph_cli::study::run_study(&study, &out, 1, stop, &|_| {}).unwrap();
+    assert!(
+        outcome.rows.iter().all(|r| r.error.is_none()),
+        "{:?}",
+        outcome.rows
+    );
+    let (header, cells) = sph_cli::study::order_table(&study, &outcome.rows)
+        .unwrap()
+        .unwrap();
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let order = |kernel: &str, from: &str, name: &str| -> f64 {
+        let row = cells
+            .iter()
+            .find(|r| r[0] == kernel && r[column("1/dx from")] == from)
+            .unwrap_or_else(|| panic!("no {kernel} from {from}: {cells:?}"));
+        row[column(&format!("order of {name}"))].parse().unwrap()
+    };
+    // Two pairs per kernel, five kernels.
+    assert_eq!(cells.len(), 10, "{cells:?}");
+    // The Shepard value's error is the kernel's smoothing, O(h^2) at a fixed h/dx (measured
+    // 1.98-2.10 on every kernel and pair).
+    for row in &cells {
+        let p: f64 = row[column("order of shepard_l2")].parse().unwrap();
+        assert!(
+            (1.85..=2.25).contains(&p),
+            "Shepard order {p} off 2: {row:?}"
+        );
+    }
+    // Wendland C2 at h = 1.5 dx has a Shepard sum 0.5 % off 1 on the lattice: the plain
+    // value's error stops there (measured order 0.12 from 50 to 100).
+    let plain = order("Wendland C2, h = 1.5 dx", "50", "value_l2");
+    assert!(
+        plain < 0.5,
+        "the plain value kept converging at order {plain}"
+    );
+    // The cubic spline's gradient moment at h = 1.2 dx is off 1 likewise (order 0.55).
+    let gradient = order("cubic spline, h = 1.2 dx", "50", "gradient_l2");
+    assert!(
+        gradient < 1.0,
+        "the gradient kept converging at order {gradient}"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("## Observed order"), "{summary}");
+}

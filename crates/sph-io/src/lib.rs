@@ -33,5 +33,5 @@ pub use ply::write_ply;
 pub use points::{PointCloud, pad, write_atomic};
 pub use reference::ReferenceTable;
 pub use series::Series;
-pub use study::{Axis, AxisValue, Combination, Goal, Metric, Sensor, Study, StudySet};
+pub use study::{Axis, AxisValue, Combination, Convergence, Goal, Metric, Sensor, Study, StudySet};
 pub use vtk::{PvdEntry, PvdSeries, write_vtu};

@@ -1,7 +1,8 @@
 //! Study files: one case run over a matrix of variants (formulations, boundary models,
 //! kernels, resolutions) and scored with one metric ([`Metric`]: `dam_break_front`,
-//! `wall_pressure`, `hydrostatic_profile`, `elliptical_drop`), with optional `[[goal]]`
-//! bounds on the scores ([`Goal`]). `sph study STUDY.toml` runs them; a [`StudySet`] runs
+//! `wall_pressure`, `hydrostatic_profile`, `velocity_profile`, `elliptical_drop`,
+//! `cavity_centrelines`, `kernel_interpolation`), with optional `[[goal]]` bounds on the
+//! scores ([`Goal`]) and an optional `[convergence]` section ([`Convergence`]). `sph study STUDY.toml` runs them; a [`StudySet`] runs
 //! several into one report.
 //!
 //! ```toml
@@ -63,6 +64,9 @@ pub struct Study {
     /// Bounds on scores that the report checks against every combination.
     #[serde(default, rename = "goal")]
     pub goals: Vec<Goal>,
+    /// Observed orders of convergence to report (see [`Convergence`]).
+    #[serde(default)]
+    pub convergence: Option<Convergence>,
     /// The folder of published reference tables, relative to the study file (default: the
     /// `shared/reference` folder beside the study or a folder above it).
     #[serde(default)]
@@ -247,6 +251,42 @@ pub enum Metric {
         #[serde(default = "default_side")]
         side: f64,
     },
+    /// The SPH interpolation of a smooth field over the case's initial particles, with no
+    /// time step taken: the field `f(x) = 1 + prod_k sin(2 pi x_k / wavelength)` at every
+    /// particle at least one kernel support inside the particles' bounding box (where the
+    /// kernel is not cut), `<f>_i = sum_j f_j W_ij V_j` (`value_*`), its Shepard-normalised
+    /// form `<f>_i / sum_j W_ij V_j` (`shepard_*`) and the difference gradient
+    /// `sum_j (f_j - f_i) grad_i W_ij V_j` (`gradient_*`, in units of `2 pi / wavelength`)
+    /// against the exact values, as L2 (root mean square) and L-inf norms. The error is the
+    /// kernel's smoothing, `O(h^2)` for a symmetric kernel (Monaghan 2005), plus the
+    /// particle sum's, which on a lattice depends on `h / dx` and not on `dx`.
+    KernelInterpolation {
+        /// The field's wavelength, in the case's length unit.
+        wavelength: f64,
+    },
+}
+
+impl Metric {
+    /// Whether the metric scores the case's initial particles without a run.
+    pub fn needs_no_run(&self) -> bool {
+        matches!(self, Metric::KernelInterpolation { .. })
+    }
+}
+
+/// The observed order of convergence of some scores along one axis of a study, whose
+/// values refine the case's particle spacing `fluid.dx`: between two successive values
+/// of the axis at the same labels of the other axes,
+/// `p = ln(e_coarse / e_fine) / ln(dx_coarse / dx_fine)`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Convergence {
+    /// The axis whose values refine `fluid.dx`, e.g. `"resolution"`.
+    pub axis: String,
+    /// The scores whose orders are reported.
+    pub scores: Vec<String>,
+    /// The order theory gives, stated in the report beside the observed ones.
+    #[serde(default)]
+    pub expected: Option<f64>,
 }
 
 fn default_side() -> f64 {
@@ -384,6 +424,19 @@ impl Study {
                     return Err(invalid("metric: u_max must be positive"));
                 }
             }
+            Metric::KernelInterpolation { wavelength } => {
+                if !(wavelength.is_finite() && wavelength > 0.0) {
+                    return Err(invalid("metric: wavelength must be positive and finite"));
+                }
+            }
+        }
+        if let Some(c) = &study.convergence {
+            if !study.axes.iter().any(|a| a.name == c.axis) {
+                return Err(invalid(&format!("convergence: no axis named `{}`", c.axis)));
+            }
+            if c.scores.is_empty() {
+                return Err(invalid("convergence: name at least one score"));
+            }
         }
         if let Some(goal) = study.goals.iter().find(|g| g.at_most.is_nan()) {
             return Err(invalid(&format!(
@@ -431,6 +484,7 @@ impl Study {
             Metric::CavityCentrelines {
                 u_table, v_table, ..
             } => vec![u_table.as_str(), v_table.as_str()],
+            Metric::KernelInterpolation { .. } => Vec::new(),
         }
     }
 
