@@ -431,11 +431,19 @@ fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
             s.wall_images
         );
     }
+    let energy = if case.walls_do_work() {
+        // The lid puts energy in: its change says nothing of the scheme.
+        "energy not conserved (a sliding wall does work)".to_owned()
+    } else {
+        format!(
+            "energy change {:+.3} % (kinetic + internal + potential)",
+            100.0 * s.energy_drift
+        )
+    };
     println!(
-        "  mass drift {:.1e}, energy change {:+.3} % (kinetic + internal + potential), \
-         momentum change {:.2e} of M v_max, max density error {:.3} %",
+        "  mass drift {:.1e}, {energy}, momentum change {:.2e} of M v_max, max density \
+         error {:.3} %",
         s.mass_drift,
-        100.0 * s.energy_drift,
         s.momentum_drift,
         100.0 * s.max_density_error
     );

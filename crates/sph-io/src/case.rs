@@ -875,6 +875,14 @@ impl Case {
         })
     }
 
+    /// Whether a wall does work on the fluid (a sliding face), so that the total energy
+    /// is not conserved by the physics and its change is no measure of the scheme's drift.
+    pub fn walls_do_work(&self) -> bool {
+        self.walls
+            .iter()
+            .any(|w| matches!(w, Wall::Box { sliding, .. } if !sliding.is_empty()))
+    }
+
     /// The gravity vector (zero when none is given), `dimension` components.
     pub fn gravity(&self) -> Vec<f64> {
         self.body_force

@@ -212,6 +212,17 @@ fn a_sliding_face_must_slide_in_its_plane_on_fixed_ghosts() {
         ),
         other => panic!("{other:?}"),
     }
+    // A sliding lid works on the fluid; the same box at rest does not.
+    assert!(c.walls_do_work());
+    let still = Case::parse(
+        &format!(
+            "{MINIMAL}[boundary]\nkind = \"dummy_particles\"\n[[wall]]\nkind = \"box\"\n\
+             lower = [-0.1, -0.1]\nupper = [1.1, 1.1]\n"
+        ),
+        "still",
+    )
+    .unwrap();
+    assert!(!still.walls_do_work());
     for (model, face, names) in [
         (
             "dummy_particles",
