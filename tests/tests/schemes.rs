@@ -496,7 +496,12 @@ fn a_blow_up_is_an_error_naming_step_time_and_particle() {
 
 #[test]
 fn elliptical_drop_semi_axes_match_the_ode_solution() {
-    let config = EllipticalDropConfig::default();
+    // At 1/dx = 20, the suite's resolution; 1/dx = 40 and 60, across kernels, are the
+    // validation study's (`studies/validation/elliptical_drop.toml`, VALIDATION.md).
+    let config = EllipticalDropConfig {
+        dx: 0.05,
+        ..EllipticalDropConfig::default()
+    };
     println!(
         "elliptical drop, dx = {}, h = {} dx, c0 = {}, quintic spline, {:?}",
         config.dx, config.h_over_dx, config.c0, config.integrator
@@ -509,13 +514,13 @@ fn elliptical_drop_semi_axes_match_the_ode_solution() {
     for r in &reports {
         println!("{r}");
     }
-    // Bounds from the runs at this resolution (5025 particles): the major semi-axis
-    // (the tip particle's |y|) within 0.5 % (measured 0.22-0.39 %: the surface particles
-    // overshoot the affine motion slightly); from second moments, which average over all
-    // particles, within 0.3 % (measured 0.01-0.1 %). The minor axis is compressed to
-    // x-spacing 0.013 against y-spacing 0.049 at the end, an anisotropy of 3.8 that an
-    // isotropic kernel of h = 0.0325 does not follow: 1.5 % (measured 1.0-1.1 % from
-    // moments; 0.1-0.6 % at dx = 1/60).
+    // Bounds from the runs at this resolution (1257 particles, measured 2026-12-14): the
+    // major semi-axis (the tip particle's |y|) within 0.5 % (measured 0.05-0.20 %: the
+    // surface particles overshoot the affine motion slightly); from second moments, which
+    // average over all particles, within 0.3 % (measured 0.02-0.20 %). The minor axis is
+    // compressed to an x-spacing a quarter of the y-spacing at the end, an anisotropy
+    // that an isotropic kernel does not follow: within 1.2 % from moments (measured
+    // 0.76-0.95 %; 1.0-1.1 % at 1/dx = 40 and 0.1-0.6 % at 60, so not monotone in dx).
     for r in &reports {
         assert!(r.major_error < 5e-3, "major semi-axis: {r}");
         assert!(
@@ -523,7 +528,7 @@ fn elliptical_drop_semi_axes_match_the_ode_solution() {
             "major semi-axis from moments: {r}"
         );
         assert!(
-            r.moment_errors.1 < 1.5e-2,
+            r.moment_errors.1 < 1.2e-2,
             "minor semi-axis from moments: {r}"
         );
     }

@@ -406,6 +406,9 @@ pub fn order_table(
     header.push(format!("{} from", convergence.axis));
     header.push("to".into());
     header.extend(convergence.scores.iter().map(|s| format!("order of {s}")));
+    if let Some(key) = &convergence.curve {
+        header.push(format!("RMS change of {key}"));
+    }
     let mut cells = Vec::new();
     for coarse in rows {
         let labels = &coarse.combination.labels;
@@ -430,6 +433,32 @@ pub fn order_table(
             row.push(match (value(coarse), value(fine)) {
                 (Some(a), Some(b)) => format!("{:.2}", (a / b).ln() / ratio.ln()),
                 _ => String::new(),
+            });
+        }
+        if let Some(key) = &convergence.curve {
+            fn curve<'a>(r: &'a StudyRow, key: &str) -> Option<&'a [(f64, f64)]> {
+                r.curves
+                    .iter()
+                    .find(|c| c.key == key)
+                    .map(|c| c.points.as_slice())
+            }
+            let change = match (curve(coarse, key), curve(fine, key)) {
+                (Some(c), Some(f)) => {
+                    let [t0, t1] = convergence.window.unwrap_or([f64::MIN, f64::MAX]);
+                    let reference: Vec<(f64, f64)> = c
+                        .iter()
+                        .copied()
+                        .filter(|(t, _)| (t0..=t1).contains(t))
+                        .collect();
+                    let (t, v): (Vec<f64>, Vec<f64>) = f.iter().copied().unzip();
+                    rms_relative(&t, &v, &reference, 0.0)
+                }
+                _ => f64::NAN,
+            };
+            row.push(if change.is_finite() {
+                score_cell(change)
+            } else {
+                String::new()
             });
         }
         cells.push(row);

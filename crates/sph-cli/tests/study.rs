@@ -821,3 +821,68 @@ fn the_shepard_interpolant_converges_at_order_two_and_the_plain_one_stops_at_the
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("## Observed order"), "{summary}");
 }
+
+#[test]
+fn the_order_table_pairs_successive_resolutions_and_measures_the_curves_change() {
+    // The a/dx = 25, 50, 100 study with made-up rows: front_rms 0.04, 0.01, 0.0025 (order
+    // 2 on each refinement, dx halving), and fronts Z = T, 1.02 T, 1.03 T: RMS changes of
+    // 2 % and 1.03 / 1.02 - 1 = 0.98 % over the window. A failed run leaves its pair's
+    // cells empty.
+    let study =
+        sph_io::Study::read(&workspace().join("studies/validation/martin_moyce_100.toml")).unwrap();
+    let combinations = study.combinations();
+    let row = |k: usize, rms: f64, slope: f64, error: bool| StudyRow {
+        combination: combinations[k].clone(),
+        figures: None,
+        summary: None,
+        scores: vec![
+            Score {
+                name: "front_rms".into(),
+                value: rms,
+            },
+            Score {
+                name: "front_rms_shifted".into(),
+                value: rms / 2.0,
+            },
+        ],
+        curves: vec![score::Curve {
+            key: "front".into(),
+            points: (0..=50)
+                .map(|i| 0.1 * i as f64)
+                .map(|t| (t, slope * t))
+                .collect(),
+        }],
+        error: error.then(|| "blew up".to_owned()),
+    };
+    let mut rows = vec![
+        row(0, 0.04, 1.0, false),
+        row(1, 0.01, 1.02, false),
+        row(2, 0.0025, 1.03, false),
+    ];
+    // The mirrored ghosts' finest run failed: no scores, no curve.
+    rows.push(row(3, 0.04, 1.0, false));
+    rows.push(row(4, 0.01, 1.02, false));
+    let mut failed = row(5, 0.0, 1.0, true);
+    failed.scores.clear();
+    failed.curves.clear();
+    rows.push(failed);
+    let (header, cells) = sph_cli::study::order_table(&study, &rows).unwrap().unwrap();
+    assert_eq!(
+        header,
+        [
+            "boundary",
+            "a/dx from",
+            "to",
+            "order of front_rms",
+            "order of front_rms_shifted",
+            "RMS change of front"
+        ]
+    );
+    assert_eq!(cells.len(), 4, "{cells:?}");
+    assert_eq!(cells[0][..5], ["fixed ghosts", "25", "50", "2.00", "2.00"]);
+    assert_eq!(cells[1][..5], ["fixed ghosts", "50", "100", "2.00", "2.00"]);
+    let change = |k: usize| cells[k][5].parse::<f64>().unwrap();
+    assert!((change(0) - 0.02).abs() < 1e-9, "{cells:?}");
+    assert!((change(1) - (1.03 / 1.02 - 1.0)).abs() < 1e-6, "{cells:?}");
+    assert_eq!(cells[3][3..], ["", "", ""], "{cells:?}");
+}

@@ -287,6 +287,14 @@ pub struct Convergence {
     /// The order theory gives, stated in the report beside the observed ones.
     #[serde(default)]
     pub expected: Option<f64>,
+    /// A curve of the metric (e.g. `"front"`) whose change between successive values is
+    /// also reported: the RMS relative difference of the finer run's curve from the
+    /// coarser one's at the coarser one's points with abscissae in `window`.
+    #[serde(default)]
+    pub curve: Option<String>,
+    /// The abscissae compared for `curve` (default: all of the coarser curve's).
+    #[serde(default)]
+    pub window: Option<[f64; 2]>,
 }
 
 fn default_side() -> f64 {
