@@ -228,7 +228,9 @@ fn row_without_run(study: &Study, c: &Combination) -> StudyRow {
 /// each combination's scores and curves come from its `runs/<combination>/series.csv`
 /// with the current metric, its table figures (particles, steps, wall time) and any error
 /// from the earlier `summary.csv`. Writes `summary.csv`, `summary.md` and the plots again.
-/// A combination missing from the earlier summary is an error.
+/// A combination whose series is gone (the runs are not committed with the summary)
+/// keeps the earlier summary's scores; the plots already drawn are then kept and listed
+/// rather than redrawn. A combination missing from the earlier summary is an error.
 pub fn rescore_study(study: &Study, out: &Path) -> Result<StudyOutcome, CliError> {
     let path = out.join("summary.csv");
     let text =
@@ -251,6 +253,7 @@ pub fn rescore_study(study: &Study, out: &Path) -> Result<StudyOutcome, CliError
         column("error")?,
     );
     let mut rows = Vec::new();
+    let mut reused = 0;
     for c in study.combinations() {
         let cells = earlier
             .iter()
@@ -286,11 +289,33 @@ pub fn rescore_study(study: &Study, out: &Path) -> Result<StudyOutcome, CliError
         });
         let (case, _) = crate::read_case(&study.case_path(), &c.set)?;
         let series = out.join("runs").join(c.slug()).join("series.csv");
-        row.take_scores(score_run(study, &case, &series));
+        if series.is_file() {
+            row.take_scores(score_run(study, &case, &series));
+        } else {
+            // The runs are not kept with the summary (a fresh checkout has only the
+            // summary and the plots): its scores stand as they are.
+            reused += 1;
+            for (k, name) in header.iter().enumerate().take(error).skip(ns + 1) {
+                if !cells[k].is_empty() {
+                    row.scores.push(Score {
+                        name: name.clone(),
+                        value: number(k)?,
+                    });
+                }
+            }
+        }
         rows.push(row);
     }
     write_summary(study, &rows, out)?;
-    let plots = write_plots(study, &rows, out)?;
+    let plots = if reused == 0 {
+        write_plots(study, &rows, out)?
+    } else {
+        // Without the series there are no curves to draw: keep the plots drawn from them.
+        plot_files(study)?
+            .into_iter()
+            .filter(|p| out.join(&p.path).is_file())
+            .collect()
+    };
     Ok(StudyOutcome { rows, plots })
 }
 
@@ -569,18 +594,9 @@ pub fn write_plots(
     let dir = out.join("plots");
     std::fs::create_dir_all(&dir).map_err(|e| CliError::Io(sph_io::Error::file(&dir, e)))?;
     let split = study.axes.len() > 1;
-    let groups: Vec<Option<&str>> = if split {
-        study.axes[0]
-            .values
-            .iter()
-            .map(|v| Some(v.label.as_str()))
-            .collect()
-    } else {
-        vec![None]
-    };
     let mut files = Vec::new();
     for spec in &specs {
-        for group in &groups {
+        for group in plot_groups(study) {
             let curves: Vec<(String, &[(f64, f64)])> = rows
                 .iter()
                 .filter(|r| group.is_none_or(|g| r.combination.labels[0] == g))
@@ -594,19 +610,52 @@ pub fn write_plots(
                     Some((labels.join(", "), curve.points.as_slice()))
                 })
                 .collect();
-            let (name, title) = match group {
-                Some(g) => (
-                    format!("{}_{}.png", spec.key, Combination::slug_of(g)),
-                    format!("{}: {g}", spec.title),
-                ),
-                None => (format!("{}.png", spec.key), spec.title.clone()),
-            };
-            crate::plot::write_png(&dir.join(&name), spec, &title, &curves)?;
-            files.push(PlotFile {
-                path: PathBuf::from("plots").join(name),
-                title,
-            });
+            let file = plot_file(spec, group);
+            crate::plot::write_png(&out.join(&file.path), spec, &file.title, &curves)?;
+            files.push(file);
         }
     }
     Ok(files)
+}
+
+/// The groups a study's plots are split by: each value of the first axis when there is
+/// more than one axis, else one group of every run.
+fn plot_groups(study: &Study) -> Vec<Option<&str>> {
+    if study.axes.len() > 1 {
+        study.axes[0]
+            .values
+            .iter()
+            .map(|v| Some(v.label.as_str()))
+            .collect()
+    } else {
+        vec![None]
+    }
+}
+
+/// The file and caption of `spec`'s plot of `group`.
+fn plot_file(spec: &crate::score::PlotSpec, group: Option<&str>) -> PlotFile {
+    let (name, title) = match group {
+        Some(g) => (
+            format!("{}_{}.png", spec.key, Combination::slug_of(g)),
+            format!("{}: {g}", spec.title),
+        ),
+        None => (format!("{}.png", spec.key), spec.title.clone()),
+    };
+    PlotFile {
+        path: PathBuf::from("plots").join(name),
+        title,
+    }
+}
+
+/// The plot files [`write_plots`] writes for `study`, in order, without drawing them.
+pub fn plot_files(study: &Study) -> Result<Vec<PlotFile>, CliError> {
+    let specs = plot_specs(study)?;
+    Ok(specs
+        .iter()
+        .flat_map(|spec| {
+            plot_groups(study)
+                .into_iter()
+                .map(move |g| plot_file(spec, g))
+        })
+        .collect())
 }

@@ -468,6 +468,37 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(log.contains("Drop: re-scored 1 runs"), "{log}");
     assert_eq!(std::fs::read_to_string(&summary).unwrap(), first);
+    // A fresh checkout has the summary and the plots but not the runs: re-scoring then
+    // keeps the summary's scores and the plots as drawn, and the report lists them.
+    std::fs::remove_dir_all(out.join("study/runs")).unwrap();
+    let drawn = std::fs::read(out.join("study/plots/semi_axis_y.png")).unwrap();
+    std::fs::remove_file(&report).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
+        .args([
+            "study",
+            dir.join("set.toml").to_str().unwrap(),
+            "--rescore",
+            "--out",
+        ])
+        .arg(&out)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(&summary).unwrap(), first);
+    assert_eq!(
+        std::fs::read(out.join("study/plots/semi_axis_y.png")).unwrap(),
+        drawn
+    );
+    // The same report but for its command line.
+    let body = |md: &str| md.lines().skip(3).collect::<Vec<_>>().join("\n");
+    let again = std::fs::read_to_string(&report).unwrap();
+    assert_eq!(
+        body(&again),
+        body(&md),
+        "the report changed when the runs were gone"
+    );
     // Each plot is a 900 x 560 RGB PNG with the first curve's colour in it, more than
     // the legend's sample line (24 x 2 pixels) alone.
     for name in ["semi_axis_x.png", "semi_axis_y.png"] {
