@@ -517,7 +517,8 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
 /// The cavity study's run at the resolution the suite can afford: 20 x 20 particles,
 /// Wendland C2 at h = 2 dx, to t = 20 (about 11 s in release). Measured 2026-12-14:
 /// u_max 0.236, u_rms 0.098, v_max 0.055, v_rms 0.027, drift 0.0043; at 50 x 50 the study
-/// gives 0.045, 0.015, 0.011, 0.006. Most of the coarse error is at the lid's boundary
+/// gives 0.045, 0.015, 0.011, 0.006, and at 100 x 100 0.0077, 0.0048, 0.0044, 0.0024
+/// (inside issue 7's 0.01, VALIDATION.md). Most of the coarse error is at the lid's boundary
 /// layer, which 20 rows (a support of 0.2 L) cannot resolve. The bounds are those figures
 /// with a quarter of margin: the run is deterministic, so they catch a change of the
 /// scheme, the sliding lid or the metric, not noise.
