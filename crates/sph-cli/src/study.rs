@@ -196,20 +196,20 @@ fn run_one(study: &Study, c: &Combination, dir: &Path, stop: Arc<AtomicBool>) ->
 
 /// The row of combination `c` under a metric that [needs no
 /// run](sph_io::Metric::needs_no_run): its simulation built and scored before its first
-/// step; the figures' wall time is the scoring's, with no step taken.
+/// step. No step is taken, so the figures' steps and stepping time are 0 (which also
+/// keeps a re-scored summary identical).
 fn row_without_run(study: &Study, c: &Combination) -> StudyRow {
     let mut row = StudyRow::unrun(c);
     let scored = (|| -> Result<(RunFigures, Scored), CliError> {
         let (case, _) = crate::read_case(&study.case_path(), &c.set)?;
         crate::check_memory(&case, false)?;
         let sim = crate::driver::build(&case)?;
-        let start = std::time::Instant::now();
         let scored = score_initial(study, sim.as_ref())
             .ok_or_else(|| CliError::Setup("the metric scores a run".into()))??;
         let figures = RunFigures {
             particles: sim.fluid_count(),
             steps: 0,
-            wall_seconds: start.elapsed().as_secs_f64(),
+            wall_seconds: 0.0,
             ns_per_particle_step: 0.0,
         };
         Ok((figures, scored))
