@@ -550,14 +550,19 @@ fn slope_integral(tank: &SlopedTankGeometry) -> Result<BoundaryIntegral<f64, 2>,
 
 #[test]
 fn still_water_settles_beside_a_sloped_wall() {
-    // H/dx = 20, delta-SPH, t = 2. Fixed ghosts fill the wall region on the fluid's lattice
-    // behind the polyline, corners included. Measured (2026-12-13): fixed ghosts closest
-    // approach 0.32 dx, E_k/(M g H) 9.3e-5 (a weak current along the slope persists: 8.5e-5
-    // still at t = 4, against 1e-7 in the rectangular tank); boundary integral 0.17 dx,
-    // 4.7e-4; mirrored ghosts let a particle 0.09 dx behind the slope (its image repulsion
-    // fades as a particle nears the wall, and particles arrive along the slope), so it is
-    // reported, not held to the bound. None sticks above the water.
-    let config = SlopedTankConfig::default();
+    // H/dx = 14 (540 particles), delta-SPH, t = 2. Fixed ghosts fill the wall region on
+    // the fluid's lattice behind the polyline, corners included. Measured (2026-12-15):
+    // fixed ghosts closest approach 0.28 dx, E_k/(M g H) 1.7e-4; boundary integral
+    // 0.19 dx, 8.3e-4; mirrored ghosts let a particle reach the wall (0.000 dx; its image
+    // repulsion fades as a particle nears the wall, and particles arrive along the slope),
+    // so it is reported, not held to the bound. None sticks above the water. At H/dx = 20
+    // (2026-12-13, five times the cost): 0.32 dx and 9.3e-5 (a weak current along the
+    // slope persists: 8.5e-5 still at t = 4, against 1e-7 in the rectangular tank), 0.17 dx
+    // and 4.7e-4, mirrored 0.09 dx behind the slope.
+    let config = SlopedTankConfig {
+        rows: 14,
+        ..SlopedTankConfig::default()
+    };
     let fixed = run_sloped_tank(delta_sph::<2>(), QuinticSpline, slope_dummies, &config).unwrap();
     let mirrored =
         run_sloped_tank(delta_sph::<2>(), QuinticSpline, slope_mirrored, &config).unwrap();
