@@ -220,11 +220,11 @@ pub fn write_report(
         let (header, cells) = summary_table(s.study, s.rows);
         md += &markdown_table(&header, &cells);
         md += "\n";
-        if let (Some((header, cells)), Some(caption)) =
+        if let (Some(orders), Some(caption)) =
             (order_table(s.study, s.rows)?, order_caption(s.study))
         {
             md += &format!("### Observed order\n\n{caption}\n\n");
-            md += &markdown_table(&header, &cells);
+            md += &markdown_table(&orders.header, &orders.cells);
             md += "\n";
         }
         if !s.plots.is_empty() {

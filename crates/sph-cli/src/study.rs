@@ -392,10 +392,7 @@ pub fn summary_table(study: &Study, rows: &[StudyRow]) -> (Vec<String>, Vec<Vec<
 /// column per score with `p = ln(e_coarse / e_fine) / ln(dx_coarse / dx_fine)`, `dx` each
 /// combination's `fluid.dx`. A pair where either run failed, or a score is not positive,
 /// has an empty cell. `None` when the study has no `[convergence]`.
-pub fn order_table(
-    study: &Study,
-    rows: &[StudyRow],
-) -> Result<Option<(Vec<String>, Vec<Vec<String>>)>, CliError> {
+pub fn order_table(study: &Study, rows: &[StudyRow]) -> Result<Option<OrderTable>, CliError> {
     let Some(convergence) = &study.convergence else {
         return Ok(None);
     };
@@ -488,7 +485,16 @@ pub fn order_table(
         }
         cells.push(row);
     }
-    Ok(Some((header, cells)))
+    Ok(Some(OrderTable { header, cells }))
+}
+
+/// The observed orders of a study, as [`order_table`] gives them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OrderTable {
+    /// The column names.
+    pub header: Vec<String>,
+    /// One row of cells per pair of successive resolutions.
+    pub cells: Vec<Vec<String>>,
 }
 
 /// The sentence that introduces a study's observed orders.
@@ -555,12 +561,10 @@ fn write_summary(study: &Study, rows: &[StudyRow], out: &Path) -> Result<(), Cli
         study.case.display(),
         markdown_table(&header, &cells)
     );
-    if let (Some((header, cells)), Some(caption)) =
-        (order_table(study, rows)?, order_caption(study))
-    {
+    if let (Some(orders), Some(caption)) = (order_table(study, rows)?, order_caption(study)) {
         md += &format!(
             "\n## Observed order\n\n{caption}\n\n{}",
-            markdown_table(&header, &cells)
+            markdown_table(&orders.header, &orders.cells)
         );
     }
     write_text(&out.join("summary.csv"), &csv)?;

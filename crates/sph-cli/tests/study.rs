@@ -815,9 +815,10 @@ fn the_shepard_interpolant_converges_at_order_two_and_the_plain_one_stops_at_the
         "{:?}",
         outcome.rows
     );
-    let (header, cells) = sph_cli::study::order_table(&study, &outcome.rows)
-        .unwrap()
-        .unwrap();
+    let sph_cli::study::OrderTable { header, cells } =
+        sph_cli::study::order_table(&study, &outcome.rows)
+            .unwrap()
+            .unwrap();
     let column = |name: &str| header.iter().position(|h| h == name).unwrap();
     let order = |kernel: &str, from: &str, name: &str| -> f64 {
         let row = cells
@@ -898,7 +899,8 @@ fn the_order_table_pairs_successive_resolutions_and_measures_the_curves_change()
     failed.scores.clear();
     failed.curves.clear();
     rows.push(failed);
-    let (header, cells) = sph_cli::study::order_table(&study, &rows).unwrap().unwrap();
+    let sph_cli::study::OrderTable { header, cells } =
+        sph_cli::study::order_table(&study, &rows).unwrap().unwrap();
     assert_eq!(
         header,
         [
