@@ -427,14 +427,19 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
     .unwrap();
     let report = dir.join("REPORT.md");
     let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
-        .args(["study", dir.join("set.toml").to_str().unwrap(), "--out"])
-        .arg(&out)
-        .arg("--report")
-        .arg(&report)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // `sph study` on the set into `out` with the report, `--rescore` or not; its stdout.
+    let study = |rescore: bool| {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_sph"));
+        command.args(["study", dir.join("set.toml").to_str().unwrap(), "--out"]);
+        command.arg(&out).arg("--report").arg(&report);
+        if rescore {
+            command.arg("--rescore");
+        }
+        let o = command.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    study(false);
     let md = std::fs::read_to_string(&report).unwrap();
     for expected in [
         "# Report test",
@@ -452,20 +457,7 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
     let summary = out.join("study/summary.csv");
     let first = std::fs::read_to_string(&summary).unwrap();
     std::fs::remove_file(out.join("study/plots/semi_axis_x.png")).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
-        .args([
-            "study",
-            dir.join("set.toml").to_str().unwrap(),
-            "--rescore",
-            "--out",
-        ])
-        .arg(&out)
-        .arg("--report")
-        .arg(&report)
-        .output()
-        .unwrap();
-    let log = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = study(true);
     assert!(log.contains("Drop: re-scored 1 runs"), "{log}");
     assert_eq!(std::fs::read_to_string(&summary).unwrap(), first);
     // A fresh checkout has the summary and the plots but not the runs: re-scoring then
@@ -473,19 +465,7 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
     std::fs::remove_dir_all(out.join("study/runs")).unwrap();
     let drawn = std::fs::read(out.join("study/plots/semi_axis_y.png")).unwrap();
     std::fs::remove_file(&report).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_sph"))
-        .args([
-            "study",
-            dir.join("set.toml").to_str().unwrap(),
-            "--rescore",
-            "--out",
-        ])
-        .arg(&out)
-        .arg("--report")
-        .arg(&report)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    study(true);
     assert_eq!(std::fs::read_to_string(&summary).unwrap(), first);
     assert_eq!(
         std::fs::read(out.join("study/plots/semi_axis_y.png")).unwrap(),
