@@ -137,6 +137,8 @@ impl<const D: usize> OperatorFixture<D> {
             boundary: sph_core::boundary::Contributors::none(),
             boundary_pairs: &self.empty,
             gamma: None,
+            cutoff_squared: kernel.support_radius(self.particles.h_max()).powi(2),
+            boundary_c: &[],
         }
     }
 }

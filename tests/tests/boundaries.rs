@@ -1174,3 +1174,132 @@ fn walls_hold_a_collapsing_column_where_its_surface_meets_them() {
         "the surge stalled (Martin & Moyce: Z = 2.33 at T = 1.98): {mirrored}"
     );
 }
+
+/// Every particle's position, velocity, density and pressure, as bits.
+fn state_bits<const D: usize>(p: &sph_core::Particles<f64, D>) -> Vec<u64> {
+    p.x()
+        .iter()
+        .chain(p.v())
+        .flat_map(|v| v.iter().map(|c| c.to_bits()))
+        .chain(p.rho().iter().chain(p.p()).map(|r| r.to_bits()))
+        .collect()
+}
+
+#[test]
+fn a_verlet_skin_builds_the_lists_less_often_and_changes_no_bit() {
+    use sph_schemes::{BodyForce, SimulationBuilder};
+    // A 2D dam break: a 0.4 x 0.8 column (dx = 0.02, 800 particles) collapsing in a 1.6 x
+    // 1.0 box of fixed ghosts, delta-SPH, to t = 0.3 (the surge runs at about 1.7 m/s);
+    // reordered every 25 evaluations as by default. The lists, the reorders and every sum
+    // must be those of building at every evaluation.
+    let (dx, rho0) = (0.02, 1000.0);
+    let run = |skin: f64| {
+        let particles =
+            sph_tests::particles_at(sph_tests::lattice_points([20, 40], dx), dx, rho0, 1.3 * dx)
+                .unwrap();
+        let walls = WallBox::new(Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(1.6, 1.0))
+            .unwrap()
+            .layers(dx, 2.6 * dx)
+            .unwrap();
+        let eos =
+            sph_core::EquationOfState::cole(rho0, 10.0 * (2.0 * 9.81 * 0.8_f64).sqrt()).unwrap();
+        let mut sim = SimulationBuilder::new(particles, delta_sph::<2>(), eos)
+            .kernel(WendlandC2)
+            .boundary(DummyParticles::fixed(walls, dx * dx).unwrap())
+            .body_force(BodyForce::Constant(Vector::<f64, 2>::new(0.0, -9.81)))
+            .verlet_skin(skin)
+            .build()
+            .unwrap();
+        let steps = sim.run_until(0.3, |_| {}).unwrap();
+        (state_bits(sim.particles()), sim.list_builds(), steps)
+    };
+    let (fresh, fresh_builds, steps) = run(0.0);
+    assert_eq!(
+        fresh_builds,
+        steps + 1,
+        "without a skin: one build per evaluation"
+    );
+    for skin in [0.1, 0.5] {
+        let (bits, builds, skin_steps) = run(skin);
+        println!(
+            "skin {skin}: {builds} list builds in {skin_steps} steps (no skin: {fresh_builds})"
+        );
+        assert_eq!(skin_steps, steps, "skin {skin}: a different step count");
+        assert!(
+            bits == fresh,
+            "skin {skin}: the state differs from building every evaluation"
+        );
+        assert!(
+            builds * 3 < fresh_builds,
+            "skin {skin}: {builds} builds against {fresh_builds}: the lists were not reused"
+        );
+    }
+}
+
+#[test]
+fn a_verlet_skin_follows_moving_walls_and_periodic_wraps_to_the_bit() {
+    use sph_core::{Axis, Domain};
+    use sph_schemes::SimulationBuilder;
+    // A Couette channel 8 dx long and periodic, the upper plate moving at 0.05 m/s: the
+    // fluid crosses the periodic bound (a wrap is a jump of one period, which must force a
+    // build) and the plate's particles move through the lists.
+    let (width, rho0, speed) = (1e-3, 1000.0, 0.05);
+    let (across, along) = (20usize, 8usize);
+    let dx = width / across as f64;
+    let h = 1.2 * dx;
+    let length = along as f64 * dx;
+    let domain = Domain::new([
+        Axis::Periodic {
+            lower: 0.0,
+            upper: length,
+        },
+        Axis::Unbounded,
+    ])
+    .unwrap();
+    let run = |skin: f64| {
+        let particles =
+            sph_tests::particles_at(sph_tests::lattice_points([along, across], dx), dx, rho0, h)
+                .unwrap();
+        let walls = WallBox::new(
+            Vector::<f64, 2>::zeros(),
+            Vector::<f64, 2>::new(length, width),
+        )
+        .unwrap()
+        .open(0)
+        .unwrap()
+        .layers(dx, 3.0 * h)
+        .unwrap();
+        let velocity: Vec<_> = walls
+            .iter()
+            .map(|x| Vector::<f64, 2>::new(if x[1] > width { speed } else { 0.0 }, 0.0))
+            .collect();
+        let plates = DummyParticles::moving(walls, dx * dx, velocity)
+            .unwrap()
+            .wrapped_in(domain);
+        let eos = sph_core::EquationOfState::cole(rho0, 10.0 * speed).unwrap();
+        let mut sim =
+            SimulationBuilder::new(particles, Wcsph::new(Viscosity::morris(rho0 * 1e-6)), eos)
+                .kernel(QuinticSpline)
+                .finder(sph_neighbors::CellGrid::new(domain))
+                .boundary(plates)
+                .verlet_skin(skin)
+                .build()
+                .unwrap();
+        // Long enough for the plate to travel 1.5 channel lengths.
+        let steps = sim.run_until(1.5 * length / speed, |_| {}).unwrap();
+        (state_bits(sim.particles()), sim.list_builds(), steps)
+    };
+    let (fresh, fresh_builds, steps) = run(0.0);
+    let (bits, builds, _) = run(0.2);
+    println!(
+        "Couette: {builds} list builds with a skin of 0.2, {fresh_builds} without, {steps} steps"
+    );
+    assert!(
+        bits == fresh,
+        "the state differs from building every evaluation"
+    );
+    assert!(
+        builds * 2 < fresh_builds,
+        "{builds} builds against {fresh_builds}: the lists were not reused"
+    );
+}

@@ -203,6 +203,12 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for DummyParticles<R, D> {
         Ok(())
     }
 
+    // The wall particles are placed once and only translate; their states come from
+    // `wall_state`, which skips list entries beyond the cutoff.
+    fn contributors_persist(&self) -> bool {
+        true
+    }
+
     fn contributors(&self) -> Contributors<'_, R, D> {
         Contributors {
             kind: ContributorKind::Volume,

@@ -2,6 +2,7 @@
 //! models whose wall points take their state from the fluid around them.
 
 use sph_core::boundary::BoundaryContext;
+use sph_core::operators::squared_norm;
 use sph_core::{Kernel, Real, Vector};
 
 /// A wall point's state extrapolated from the fluid within its kernel support.
@@ -31,7 +32,11 @@ pub(crate) fn wall_state<R: Real, const D: usize, K: Kernel<R, D>>(
     for &f in c.fluid_near_contributor.neighbors(w) {
         let f = f as usize;
         let r_wf = c.domain.separation(x_w, &fx[f]);
-        let weight = c.kernel.w(r_wf.norm(), fluid.h(f));
+        let r2 = squared_norm(&r_wf);
+        if r2 > c.cutoff_squared {
+            continue;
+        }
+        let weight = c.kernel.w(r2.sqrt(), fluid.h(f));
         sum_w += weight;
         sum_p += fp[f] * weight;
         sum_rho_r += r_wf * (frho[f] * weight);

@@ -366,6 +366,7 @@ where
     let mut builder = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
         .finder(AnyFinder::new(case.neighbors.kind, domain))
+        .verlet_skin(R::of(case.neighbors.skin))
         .boundary(boundary)
         .body_force(setup::body_force::<R, D>(case))
         .integrator(setup::integrator(case))

@@ -321,6 +321,9 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for AnyBoundary<R, D> {
     fn confine(&self, x: &Vector<R, D>, v: &Vector<R, D>) -> Option<(Vector<R, D>, Vector<R, D>)> {
         each_boundary!(self, b => BoundaryModel::<R, D>::confine(b, x, v))
     }
+    fn contributors_persist(&self) -> bool {
+        each_boundary!(self, b => BoundaryModel::<R, D>::contributors_persist(b))
+    }
 }
 
 /// Wall geometry in a given dimension: boxes in both, polylines in 2D, meshes in 3D.

@@ -250,6 +250,10 @@ pub struct BoundaryContext<'a, R: Real, const D: usize, K> {
     pub body_force: Vector<R, D>,
     /// The simulated time.
     pub time: R,
+    /// `r_c^2`, the squared support radius: list entries farther apart are not partners
+    /// (the lists may be built with a Verlet skin, see
+    /// [`crate::operators::Interactions::cutoff_squared`]).
+    pub cutoff_squared: R,
 }
 
 /// A boundary model: places contributors, sets their states, exposes them to the operators.
@@ -281,6 +285,15 @@ pub trait BoundaryModel<R: Real, const D: usize>: Send + Sync {
     /// The renormalisation `gamma_i` per fluid particle, or `None` for 1 everywhere.
     fn renormalisation(&self) -> Option<&[R]> {
         None
+    }
+
+    /// Whether [`BoundaryModel::place`] keeps the same contributors, in the same order,
+    /// only moving them, and [`BoundaryModel::prepare`] reads its lists only through
+    /// pairs within [`BoundaryContext::cutoff_squared`]: then the driver may reuse lists
+    /// built with a Verlet skin while no point has moved farther than the skin allows.
+    /// Models that regenerate their contributors (mirrored ghosts) keep this default.
+    fn contributors_persist(&self) -> bool {
+        false
     }
 
     /// Called by the driver on every fluid particle after each position update: a model
@@ -324,5 +337,9 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for IntegralNeglect {
 
     fn contributors(&self) -> Contributors<'_, R, D> {
         Contributors::none()
+    }
+
+    fn contributors_persist(&self) -> bool {
+        true
     }
 }

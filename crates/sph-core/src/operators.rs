@@ -156,6 +156,15 @@ pub struct Interactions<'a, R: Real, const D: usize, K> {
     pub boundary_pairs: &'a NeighborList,
     /// `gamma_i` per fluid particle, or `None` for 1.
     pub gamma: Option<&'a [R]>,
+    /// `r_c^2`, the square of the kernel's support radius at the largest smoothing length:
+    /// partners with `r_ij . r_ij > r_c^2` ([`squared_norm`]) are skipped. Lists built at
+    /// `r_c` hold no such partner; lists built with a Verlet skin (a larger radius, reused
+    /// over several steps) do, and skipping them gives the same partners, in the same
+    /// ascending order, so the same sums to the bit.
+    pub cutoff_squared: R,
+    /// The contributors' sound speeds `c(rho_b)`, one per contributor, or empty to have
+    /// each pair evaluate the equation of state.
+    pub boundary_c: &'a [R],
 }
 
 impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
@@ -249,7 +258,11 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
                 SmoothingLength::PerParticle(hs) => (hi + hs[ju]) * R::of(0.5),
             };
             let r_ij = self.domain.separation(&xi, &f.x[ju]);
-            let r = r_ij.norm();
+            let r2 = squared_norm(&r_ij);
+            if r2 > self.cutoff_squared {
+                continue;
+            }
+            let r = r2.sqrt();
             let (w, grad_w) = self.kernel.w_and_grad(&r_ij, r, h);
             visit(&Pair {
                 partner: Partner::Fluid(j),
@@ -287,7 +300,11 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
         for &k in self.boundary_pairs.neighbors(i) {
             let ku = k as usize;
             let r_ij = self.domain.separation(&xi, &b.x[ku]);
-            let r = r_ij.norm();
+            let r2 = squared_norm(&r_ij);
+            if r2 > self.cutoff_squared {
+                continue;
+            }
+            let r = r2.sqrt();
             let rho = b.rho[ku];
             let (w, grad_w) = match b.kind {
                 ContributorKind::Volume => self.kernel.w_and_grad(&r_ij, r, hi),
@@ -318,7 +335,11 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
                 },
                 rho,
                 p: b.contact.pair_pressure(p_i, b.p[ku]),
-                c: self.eos.sound_speed(rho),
+                c: if self.boundary_c.is_empty() {
+                    self.eos.sound_speed(rho)
+                } else {
+                    self.boundary_c[ku]
+                },
             });
         }
     }
@@ -462,6 +483,19 @@ pub fn correction_from_moments<R: Real, const D: usize>(b: &Matrix<R, D>) -> Mat
         return Matrix::<R, D>::identity();
     }
     try_inverse(b).unwrap_or_else(Matrix::<R, D>::identity)
+}
+
+/// `d . d` summed axis by axis, `d_0^2 + d_1^2 + ...`: the neighbour rule's squared
+/// distance (every finder in `sph-neighbors` computes it this way), so a pair sum that
+/// filters its list by it keeps exactly the pairs a list built at that radius holds. It
+/// has the bits of nalgebra's `norm_squared`, so `squared_norm(d).sqrt()` is `d.norm()`.
+#[inline(always)]
+pub fn squared_norm<R: Real, const D: usize>(d: &Vector<R, D>) -> R {
+    let mut s = d[0] * d[0];
+    for k in 1..D {
+        s += d[k] * d[k];
+    }
+    s
 }
 
 /// One pair's term of the continuity equation, `m_j (v_i - v_j) . grad W_ij`.
@@ -701,5 +735,36 @@ impl<R: Real> ArtificialViscosity<R> {
         let c = (c_i + pair.c) * half;
         let rho = (rho_i + pair.rho) * half;
         (-self.alpha * c * mu + self.beta * mu * mu) / rho
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_squared_norm_has_the_bits_of_nalgebras() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..10_000 {
+            let d3 = Vector::<f64, 3>::new(next(), next() * 1e-3, next() * 1e3);
+            assert_eq!(
+                squared_norm(&d3).to_bits(),
+                d3.norm_squared().to_bits(),
+                "{d3:?}"
+            );
+            assert_eq!(squared_norm(&d3).sqrt().to_bits(), d3.norm().to_bits());
+            let d2 = Vector::<f32, 2>::new(next() as f32, next() as f32 * 1e-2);
+            assert_eq!(
+                squared_norm(&d2).to_bits(),
+                d2.norm_squared().to_bits(),
+                "{d2:?}"
+            );
+        }
     }
 }

@@ -144,12 +144,30 @@ pub enum KernelKind {
 }
 
 /// `[neighbors]`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NeighborSection {
     /// The finder (default `"cell_grid"`).
     #[serde(default)]
     pub kind: NeighborKind,
+    /// The Verlet skin of the lists as a fraction of the support radius, in [0, 1]
+    /// (default 0.1): lists are built at `(1 + skin) r_c` and kept while they hold every
+    /// pair. Results do not depend on it to the bit; `0` rebuilds at every evaluation.
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+}
+
+impl Default for NeighborSection {
+    fn default() -> Self {
+        NeighborSection {
+            kind: NeighborKind::default(),
+            skin: default_skin(),
+        }
+    }
+}
+
+fn default_skin() -> f64 {
+    0.1
 }
 
 /// The neighbour finders of `sph-neighbors`.
@@ -1040,6 +1058,14 @@ impl Case {
         positive("simulation.end_time", self.simulation.end_time)?;
         positive("fluid.dx", self.fluid.dx)?;
         positive("fluid.density", self.fluid.density)?;
+        let skin = self.neighbors.skin;
+        if !(skin.is_finite() && (0.0..=1.0).contains(&skin)) {
+            return Err(invalid(
+                "neighbors.skin",
+                fmt(skin),
+                "a fraction of the support radius in [0, 1]",
+            ));
+        }
         let h = self.kernel.h_over_dx;
         if !(h.is_finite() && (0.5..=4.0).contains(&h)) {
             return Err(invalid("kernel.h_over_dx", fmt(h), "between 0.5 and 4"));

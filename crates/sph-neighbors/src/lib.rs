@@ -177,16 +177,11 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
     }
 }
 
-/// `d . d` summed left to right, `((d0 d0 + d1 d1) + d2 d2)`: spelled out (not nalgebra's
-/// `norm_squared`, whose summation order is its own) so that finders storing coordinates
-/// axis by axis can reproduce it to the bit.
+/// `d . d` summed left to right ([`sph_core::operators::squared_norm`]), so that finders
+/// storing coordinates axis by axis, and pair sums filtering a list, reproduce it to the bit.
 #[inline(always)]
 pub(crate) fn squared_length<R: Real, const D: usize>(d: &Vector<R, D>) -> R {
-    let mut s = d[0] * d[0];
-    for k in 1..D {
-        s += d[k] * d[k];
-    }
-    s
+    sph_core::operators::squared_norm(d)
 }
 
 /// The neighbour rule: squared separation at most the squared radius, in `R`.

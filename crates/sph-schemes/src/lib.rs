@@ -35,6 +35,7 @@ mod pcisph_solenthaler2009;
 pub mod projection;
 mod riemann_zhang2017;
 mod simulation;
+mod verlet_skin;
 mod wcsph_monaghan1994;
 
 pub use delta_sph_antuono2010::DeltaSph;
@@ -47,6 +48,7 @@ pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
 pub use projection::{DensityErrors, PressureTolerance, SolveReport, StepKind};
 pub use riemann_zhang2017::RiemannSph;
 pub use simulation::{
-    CachedRates, Simulation, SimulationBuilder, SimulationState, StepStats, global_quantities,
+    CachedRates, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState, StepStats,
+    global_quantities,
 };
 pub use wcsph_monaghan1994::Wcsph;

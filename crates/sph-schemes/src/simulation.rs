@@ -19,7 +19,11 @@ use crate::integrator::{BodyForce, Integrator, StepLimits, TimeStep};
 use crate::projection::{
     PressureProblem, ProjectionOutput, SolveReport, StepKind, displacement_step,
 };
+use crate::verlet_skin::VerletSkin;
 use crate::{BlowUpCause, Error};
+
+/// The default Verlet skin, a fraction of the support radius ([`SimulationBuilder::verlet_skin`]).
+pub const DEFAULT_SKIN: f64 = 0.1;
 
 /// Global quantities after a step, in `f64` whatever the simulation's precision.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,6 +106,7 @@ pub struct SimulationBuilder<R: Real, const D: usize, F, K, N, B> {
     filter: Option<FilterSchedule>,
     density_bounds: (R, R),
     reorder_interval: Option<u32>,
+    skin: R,
 }
 
 impl<R: Real, const D: usize, F: Formulation<R, D>>
@@ -130,6 +135,7 @@ impl<R: Real, const D: usize, F: Formulation<R, D>>
             filter: None,
             density_bounds,
             reorder_interval: Some(25),
+            skin: R::of(DEFAULT_SKIN),
         }
     }
 }
@@ -156,6 +162,7 @@ where
             filter: self.filter,
             density_bounds: self.density_bounds,
             reorder_interval: self.reorder_interval,
+            skin: self.skin,
         }
     }
 
@@ -177,6 +184,7 @@ where
             filter: self.filter,
             density_bounds: self.density_bounds,
             reorder_interval: self.reorder_interval,
+            skin: self.skin,
         }
     }
 
@@ -198,6 +206,7 @@ where
             filter: self.filter,
             density_bounds: self.density_bounds,
             reorder_interval: self.reorder_interval,
+            skin: self.skin,
         }
     }
 
@@ -247,6 +256,19 @@ where
         self
     }
 
+    /// The Verlet skin `s` of the neighbour lists, a fraction of the support radius: the
+    /// lists are built at `(1 + s) r_c` and reused until some point has moved far enough
+    /// to bring a pair from outside that radius to within `r_c` (Verlet 1967). Results
+    /// are bit-identical for every `s` (the sums skip entries beyond `r_c`); only the cost
+    /// changes: fewer builds against longer rows. `0` builds at every evaluation. The lists
+    /// are built at every evaluation anyway for projection schemes (their predicted
+    /// positions move within a step) and for boundary models whose contributors do not
+    /// persist ([`BoundaryModel::contributors_persist`]). Default 0.1, see BENCHMARKS.md.
+    pub fn verlet_skin(mut self, skin: R) -> Self {
+        self.skin = skin;
+        self
+    }
+
     /// Validates the composition and evaluates the rates once (so input errors surface
     /// here, not as a blow-up at step 1).
     pub fn build(self) -> Result<Simulation<R, D, F, K, N, B>, Error> {
@@ -258,6 +280,13 @@ where
                 name: "filter interval",
                 value: 0.0,
                 expected: "at least 1 step",
+            });
+        }
+        if !(self.skin.finite() && self.skin >= R::zero() && self.skin <= R::one()) {
+            return Err(Error::Parameter {
+                name: "Verlet skin",
+                value: self.skin.to_f64(),
+                expected: "a fraction of the support radius in [0, 1]",
             });
         }
         let (lo, hi) = self.density_bounds;
@@ -284,6 +313,8 @@ where
             reorder_interval: self.reorder_interval,
             evaluations_since_reorder: u32::MAX,
             lists_current: false,
+            verlet: VerletSkin::new(self.skin),
+            list_builds: 0,
             original_index: (0..n as u32).collect(),
             buffers: Buffers::new(n),
             rates_valid: false,
@@ -338,6 +369,10 @@ struct OperatorInputs<R: Real, const D: usize> {
     contributors_near_fluid: NeighborList,
     volume: Vec<R>,
     c: Vec<R>,
+    /// `r_c^2` at the last refresh (the lists may reach farther, see [`VerletSkin`]).
+    cutoff_squared: R,
+    /// `c(rho_b)` per boundary contributor.
+    boundary_c: Vec<R>,
 }
 
 /// Per-step arrays, allocated once.
@@ -386,6 +421,8 @@ impl<R: Real, const D: usize> OperatorInputs<R, D> {
             boundary: boundary.contributors(),
             boundary_pairs: &self.contributors_near_fluid,
             gamma: boundary.renormalisation(),
+            cutoff_squared: self.cutoff_squared,
+            boundary_c: &self.boundary_c,
         }
     }
 }
@@ -413,6 +450,8 @@ impl<R: Real, const D: usize> Buffers<R, D> {
                 contributors_near_fluid: NeighborList::new(),
                 volume: vec![R::zero(); n],
                 c: vec![R::zero(); n],
+                cutoff_squared: R::zero(),
+                boundary_c: Vec::new(),
             },
             acceleration: vec![Vector::<R, D>::zeros(); n],
             density_rate: vec![R::zero(); n],
@@ -470,8 +509,10 @@ pub struct Simulation<
     density_bounds: (R, R),
     reorder_interval: Option<u32>,
     evaluations_since_reorder: u32,
-    /// Whether the neighbour lists were built at the current positions.
+    /// Whether the neighbour lists are valid at the current positions.
     lists_current: bool,
+    verlet: VerletSkin<R, D>,
+    list_builds: u64,
     original_index: Vec<u32>,
     buffers: Buffers<R, D>,
     rates_valid: bool,
@@ -499,6 +540,7 @@ where
     pub fn particles_mut(&mut self) -> &mut Particles<R, D> {
         self.rates_valid = false;
         self.lists_current = false;
+        self.verlet.invalidate();
         &mut self.particles
     }
 
@@ -508,6 +550,7 @@ where
         self.original_index.permute(permutation)?;
         self.buffers.permute(permutation)?;
         self.lists_current = false;
+        self.verlet.invalidate();
         Ok(())
     }
 
@@ -639,6 +682,7 @@ where
         self.original_index = state.original_index;
         self.evaluations_since_reorder = state.evaluations_since_reorder;
         self.lists_current = false;
+        self.verlet.invalidate();
         self.rates_valid = false;
         if let Some(rates) = state.rates {
             self.buffers.acceleration = rates.acceleration;
@@ -656,24 +700,63 @@ where
         Ok((&self.buffers.acceleration, &self.buffers.density_rate))
     }
 
-    /// Rebuilds the index and the CSR lists at the current positions (reordering the
-    /// particles first when due) and places the boundary.
+    /// Makes the CSR lists valid at the current positions and places the boundary: keeps
+    /// the lists of the last build while its Verlet skin covers the motion since, else
+    /// rebuilds the index and the lists (reordering the particles first when due).
     fn refresh_neighbours(&mut self) -> Result<(), Error> {
         let radius = self.kernel.support_radius(self.particles.h_max());
-        let b = &mut self.buffers;
-        self.finder.build(self.particles.x(), radius)?;
+        self.buffers.inputs.cutoff_squared = radius * radius;
         self.evaluations_since_reorder = self.evaluations_since_reorder.saturating_add(1);
-        if let Some(interval) = self.reorder_interval
-            && self.evaluations_since_reorder >= interval
-            && let Some(order) = self.finder.locality_order()?
-        {
-            self.evaluations_since_reorder = 0;
-            // Every per-particle array moves together, mid-step ones included, so the
-            // integrator's saved states stay aligned.
-            self.particles.permute(&order)?;
-            self.original_index.permute(&order)?;
-            b.permute(&order)?;
+        let reorder_due = self
+            .reorder_interval
+            .is_some_and(|interval| self.evaluations_since_reorder >= interval);
+        let reuse = self.verlet.skin > R::zero()
+            && !self.projection()
+            && self.boundary.contributors_persist();
+        if reuse && !reorder_due {
+            // Persistent contributors are placed as a function of time alone, so placing
+            // them again after a rebuild below gives the same points.
+            self.boundary.place(&self.particles, self.time)?;
+            if self
+                .verlet
+                .covers(self.particles.x(), self.boundary.positions(), radius)
+            {
+                self.lists_current = true;
+                return Ok(());
+            }
+        }
+        let list_radius = if reuse {
+            // A periodic axis takes radii up to half its period (each neighbour once):
+            // the skin shrinks to fit, down to none.
+            let domain = self.finder.domain();
+            (0..D)
+                .filter_map(|k| domain.period(k))
+                .fold(self.verlet.list_radius(radius), |r, period| {
+                    r.min(period * R::of(0.5))
+                })
+                .max(radius)
+        } else {
+            radius
+        };
+        let b = &mut self.buffers;
+        self.list_builds += 1;
+        if reorder_due {
+            // The order comes from an index built at r_c whatever the skin, so the
+            // particles' order, and with it every sum's, does not depend on the skin.
             self.finder.build(self.particles.x(), radius)?;
+            if let Some(order) = self.finder.locality_order()? {
+                self.evaluations_since_reorder = 0;
+                // Every per-particle array moves together, mid-step ones included, so
+                // the integrator's saved states stay aligned.
+                self.particles.permute(&order)?;
+                self.original_index.permute(&order)?;
+                b.permute(&order)?;
+                self.finder.build(self.particles.x(), list_radius)?;
+            } else if list_radius != radius {
+                self.finder.build(self.particles.x(), list_radius)?;
+            }
+        } else {
+            self.finder.build(self.particles.x(), list_radius)?;
         }
         self.finder
             .fill(self.particles.x(), &mut b.inputs.fluid_pairs)?;
@@ -685,6 +768,10 @@ where
             b.inputs
                 .fluid_near_contributor
                 .transpose_into(self.particles.len(), &mut b.inputs.contributors_near_fluid);
+        }
+        if reuse {
+            self.verlet
+                .record(self.particles.x(), positions, list_radius);
         }
         self.lists_current = true;
         Ok(())
@@ -739,8 +826,18 @@ where
             eos: &self.eos,
             body_force: self.body_force.at(self.time),
             time: self.time,
+            cutoff_squared: b.inputs.cutoff_squared,
         };
         self.boundary.prepare(&context)?;
+        // Once per contributor rather than once per pair (a `powf` each).
+        let eos = self.eos;
+        let rho = self.boundary.contributors().rho;
+        let c = &mut self.buffers.inputs.boundary_c;
+        c.resize(rho.len(), R::zero());
+        c.par_iter_mut()
+            .zip(rho.par_iter())
+            .with_min_len(ELEMENTS_PER_TASK)
+            .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
         Ok(())
     }
 
@@ -824,6 +921,12 @@ where
                 .formulation
                 .kinematic_viscosity(self.eos.rho0(), h_min, self.eos.c0()),
         }
+    }
+
+    /// How many times the neighbour lists have been built (once per rate evaluation
+    /// without a Verlet skin, see [`SimulationBuilder::verlet_skin`]).
+    pub fn list_builds(&self) -> u64 {
+        self.list_builds
     }
 
     /// The step size the time-step control would choose now.
