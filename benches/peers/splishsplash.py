@@ -7,6 +7,11 @@ first `--warmup` steps (the boundary sampling has happened in `init`) are not ti
 `--steps` steps are, and the script prints one JSON line: method, particles, steps,
 threads, wall seconds, simulated seconds and ns per fluid particle-step.
 
+With `--search N` it times SPlisHSPlasH's neighbour search alone (CompactNSearch,
+`Simulation.performNeighborhoodSearch`, every point set it searches) N times at the end of
+the run, and `--dump FILE` writes the points it searched (fluid, then wall particles) as
+little-endian f64 x, y, z after two u64 counts, for our finder to time on the same points.
+
 Run by `benches/peers/run` (which sets LD_PRELOAD, see there):
     python splishsplash.py --method iisph --steps 50
 """
@@ -14,6 +19,7 @@ Run by `benches/peers/run` (which sets LD_PRELOAD, see there):
 import argparse
 import json
 import os
+import struct
 import sys
 import tempfile
 import time
@@ -82,12 +88,28 @@ def scene(method: str, spacing: float, max_error: float) -> dict:
     }
 
 
+def dump(sim, path: str) -> None:
+    """The fluid's and the walls' positions, for our finder (see the module doc)."""
+    fluid = sim.getFluidModel(0)
+    xs = [fluid.getPosition(i) for i in range(fluid.numActiveParticles())]
+    walls = []
+    for b in range(sim.numberOfBoundaryModels()):
+        model = sim.getBoundaryModel(b)
+        walls += [model.getPosition(i) for i in range(model.numberOfParticles())]
+    with open(path, "wb") as f:
+        f.write(struct.pack("<QQ", len(xs), len(walls)))
+        for x in xs + walls:
+            f.write(struct.pack("<ddd", x[0], x[1], x[2]))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", choices=sorted(METHODS), default="dfsph")
     parser.add_argument("--spacing", type=float, default=0.0125)
     parser.add_argument("--steps", type=int, default=50)
     parser.add_argument("--warmup", type=int, default=3)
+    parser.add_argument("--search", type=int, default=0, help="time N neighbour searches")
+    parser.add_argument("--dump", help="write the searched points here")
     parser.add_argument("--max-error", type=float, default=0.01, help="pressure solve tolerance, percent of rho0 as SPlisHSPlasH counts it")
     args = parser.parse_args()
     work = tempfile.mkdtemp(prefix="splishsplash-")
@@ -102,6 +124,7 @@ def main() -> None:
     marks = []
     counts = {}
     iterations = []
+    searches = []
 
     def after_step() -> None:
         clock = sph.TimeManager.getCurrent()
@@ -123,6 +146,12 @@ def main() -> None:
                 sim.getBoundaryModel(i).numberOfParticles()
                 for i in range(sim.numberOfBoundaryModels())
             )
+            for _ in range(args.search):
+                start = time.perf_counter()
+                sim.performNeighborhoodSearch()
+                searches.append(time.perf_counter() - start)
+            if args.dump:
+                dump(sim, args.dump)
 
     base.setTimeStepCB(after_step)
     base.run()
@@ -131,6 +160,21 @@ def main() -> None:
     n, walls = counts["fluid"], counts["walls"]
     timed = iterations[args.warmup + 1 : args.warmup + args.steps + 1]
     mean_iterations = [sum(c) / len(timed) for c in zip(*timed)] if timed and timed[0] else []
+    if searches:
+        points = n + walls
+        # The median search: the first may still be sizing its arrays.
+        median = sorted(searches)[len(searches) // 2]
+        print(json.dumps({
+            "code": "SPlisHSPlasH 2.19.0",
+            "method": "neighbour search (CompactNSearch)",
+            "fluid": n,
+            "walls": walls,
+            "searches": len(searches),
+            "threads": int(os.environ.get("OMP_NUM_THREADS", os.cpu_count())),
+            "median_s": median,
+            "ns_per_point": 1e9 * median / points,
+        }))
+        return
     print(json.dumps({
         "code": "SPlisHSPlasH 2.19.0",
         "method": args.method.upper(),

@@ -106,6 +106,8 @@ pub trait Driver {
     /// Particles the boundary model replaced by their image since the driver was built
     /// (`Simulation::wall_images`).
     fn wall_images(&self) -> u64;
+    /// Neighbour-list builds since the driver was built (`Simulation::list_builds`).
+    fn list_builds(&self) -> u64;
     /// One controlled step, shortened to land on `end`.
     fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error>;
     /// The global quantities now.
@@ -197,6 +199,9 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
     }
     fn wall_images(&self) -> u64 {
         self.sim.wall_images()
+    }
+    fn list_builds(&self) -> u64 {
+        self.sim.list_builds()
     }
     fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error> {
         let s = self.sim.step_towards(R::of(end))?;

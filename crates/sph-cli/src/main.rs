@@ -425,6 +425,16 @@ fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
         "  {} steps to t = {:.6} s in {:.1} s: {:.0} ns per particle-step ({} fluid, {} boundary)",
         s.steps, s.time, s.wall_seconds, s.ns_per_particle_step, s.particles, s.boundary_points
     );
+    println!(
+        "  neighbour lists built {} times ({} skin {})",
+        s.list_builds,
+        if s.list_builds < s.steps {
+            "reused between steps:"
+        } else {
+            "at every evaluation:"
+        },
+        case.neighbors.skin
+    );
     if s.wall_images > 0 {
         println!(
             "  {} times a particle carried through a wall was replaced by its image (mirrored ghosts)",

@@ -41,6 +41,8 @@ pub struct Summary {
     /// Particles a position update carried through a wall that the boundary model
     /// replaced by their image (mirrored ghosts), counted in this run.
     pub wall_images: u64,
+    /// Neighbour-list builds in this run (fewer than the steps with a Verlet skin).
+    pub list_builds: u64,
     /// Wall-clock seconds of the stepping (output included).
     pub wall_seconds: f64,
     /// Wall-clock nanoseconds per particle and step.
@@ -353,6 +355,7 @@ pub fn run(
     let bar = progress_bar(options.progress, start.stats.time, end);
     let clock = Instant::now();
     let start_images = driver.wall_images();
+    let start_builds = driver.list_builds();
     let (mut steps, mut max_density_error) = (0u64, start.stats.max_density_error);
     let (mut solves, mut iterations) = (SolveSummary::default(), 0u64);
     let mut last = start;
@@ -449,6 +452,7 @@ pub fn run(
         particles: n,
         boundary_points: driver.boundary_count(),
         wall_images: driver.wall_images() - start_images,
+        list_builds: driver.list_builds() - start_builds,
         wall_seconds: wall,
         ns_per_particle_step: if steps > 0 {
             wall * 1e9 / (steps as f64 * n as f64)

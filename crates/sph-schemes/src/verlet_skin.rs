@@ -129,8 +129,10 @@ mod tests {
         assert!(skin.covers(&near, &shifted, 2.0));
         near[3].y -= 0.02;
         assert!(!skin.covers(&near, &shifted, 2.0));
-        // A larger support, a different point count, an invalidation: rebuild.
-        assert!(!skin.covers(&x, &walls, 2.1));
+        // A larger support still within r_list is covered, one beyond it is not; nor a
+        // different point count, nor anything after an invalidation.
+        assert!(skin.covers(&x, &walls, 2.19));
+        assert!(!skin.covers(&x, &walls, 2.21));
         assert!(!skin.covers(&x[1..], &walls, 2.0));
         skin.invalidate();
         assert!(!skin.covers(&x, &walls, 2.0));
