@@ -137,6 +137,15 @@ impl<R: Real, const D: usize> Pair<R, D> {
     }
 }
 
+/// What the boundary pairs of one fluid particle share.
+#[derive(Clone, Copy, Debug)]
+struct WallPairSetup<R> {
+    /// The particle's pressure.
+    p_i: R,
+    /// The squared lattice spacing of [`SurfaceClosure::LatticeCorrected`], if that closure.
+    lattice_dx2: Option<R>,
+}
+
 /// Everything a pair sum over the partners of a fluid particle needs.
 #[derive(Clone, Copy, Debug)]
 pub struct Interactions<'a, R: Real, const D: usize, K> {
@@ -243,105 +252,155 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
 
     /// Calls `visit` for every partner of fluid particle `i` except `i` itself: its fluid
     /// neighbours in list order, then its boundary contributors.
+    ///
+    /// One loop over both lists with one call of `visit`: with a call in each of two loops
+    /// the compiler kept a formulation's pair body out of line, built each `Pair` in
+    /// memory and called it per pair (measured: see BENCHMARKS.md, 2026-12-15).
     #[inline(always)]
     pub fn for_each_pair<F: FnMut(&Pair<R, D>)>(&self, i: usize, mut visit: F) {
-        let f = &self.fluid;
-        let xi = f.x[i];
+        let xi = self.fluid.x[i];
         let hi = self.h(i);
-        for &j in self.fluid_pairs.neighbors(i) {
-            let ju = j as usize;
-            if ju == i {
-                continue;
-            }
-            let h = match f.h {
-                SmoothingLength::Uniform(h) => *h,
-                SmoothingLength::PerParticle(hs) => (hi + hs[ju]) * R::of(0.5),
+        let fluid = self.fluid_pairs.neighbors(i);
+        let walls = if self.boundary.is_empty() {
+            &[][..]
+        } else {
+            self.boundary_pairs.neighbors(i)
+        };
+        let wall = self.wall_pair_setup(i);
+        for k in 0..fluid.len() + walls.len() {
+            let pair = if k < fluid.len() {
+                self.fluid_pair(i, &xi, hi, fluid[k])
+            } else {
+                self.boundary_pair(&xi, hi, &wall, walls[k - fluid.len()])
             };
-            let r_ij = self.domain.separation(&xi, &f.x[ju]);
-            let r2 = squared_norm(&r_ij);
-            if r2 > self.cutoff_squared {
-                continue;
+            if let Some(pair) = pair {
+                visit(&pair);
             }
-            let r = r2.sqrt();
-            let (w, grad_w) = self.kernel.w_and_grad(&r_ij, r, h);
-            visit(&Pair {
-                partner: Partner::Fluid(j),
-                kind: ContributorKind::Volume,
-                r_ij,
-                r,
-                h,
-                w,
-                grad_w,
-                weight: f.volume[ju],
-                mass: f.m[ju],
-                v: f.v[ju],
-                v_viscous: f.v[ju],
-                rho: f.rho[ju],
-                p: f.p[ju],
-                c: f.c[ju],
-            });
         }
-        self.for_each_boundary_pair(i, visit);
     }
 
     /// Calls `visit` for every boundary contributor of fluid particle `i`, in list order
     /// (the second half of [`Interactions::for_each_pair`]).
     #[inline(always)]
     pub fn for_each_boundary_pair<F: FnMut(&Pair<R, D>)>(&self, i: usize, mut visit: F) {
-        let b = &self.boundary;
-        if b.is_empty() {
+        if self.boundary.is_empty() {
             return;
         }
         let xi = self.fluid.x[i];
         let hi = self.h(i);
-        let p_i = self.fluid.p[i];
-        let lattice_dx2 = (b.closure == SurfaceClosure::LatticeCorrected)
-            .then(|| SurfaceClosure::spacing_squared::<R, D>(self.fluid.m[i], self.eos.rho0()));
+        let wall = self.wall_pair_setup(i);
         for &k in self.boundary_pairs.neighbors(i) {
-            let ku = k as usize;
-            let r_ij = self.domain.separation(&xi, &b.x[ku]);
-            let r2 = squared_norm(&r_ij);
-            if r2 > self.cutoff_squared {
-                continue;
+            if let Some(pair) = self.boundary_pair(&xi, hi, &wall, k) {
+                visit(&pair);
             }
-            let r = r2.sqrt();
-            let rho = b.rho[ku];
-            let (w, grad_w) = match b.kind {
-                ContributorKind::Volume => self.kernel.w_and_grad(&r_ij, r, hi),
-                ContributorKind::Surface => {
-                    let n = b.normal[ku];
-                    let mut g = n * self.kernel.w(r, hi);
-                    if let Some(dx2) = lattice_dx2 {
-                        g += lattice_correction(&self.kernel, &r_ij, r, hi, &n) * dx2;
-                    }
-                    (R::zero(), g)
-                }
-            };
-            visit(&Pair {
-                partner: Partner::Boundary(k),
-                kind: b.kind,
-                r_ij,
-                r,
-                h: hi,
-                w,
-                grad_w,
-                weight: b.measure[ku],
-                mass: rho * b.measure[ku],
-                v: b.v[ku],
-                v_viscous: if b.v_viscous.is_empty() {
-                    b.v[ku]
-                } else {
-                    b.v_viscous[ku]
-                },
-                rho,
-                p: b.contact.pair_pressure(p_i, b.p[ku]),
-                c: if self.boundary_c.is_empty() {
-                    self.eos.sound_speed(rho)
-                } else {
-                    self.boundary_c[ku]
-                },
-            });
         }
+    }
+
+    /// Fluid neighbour `j` of particle `i` (at `xi`, smoothing length `hi`) as a pair, or
+    /// `None` for `i` itself and for entries beyond the cutoff.
+    #[inline(always)]
+    fn fluid_pair(&self, i: usize, xi: &Vector<R, D>, hi: R, j: u32) -> Option<Pair<R, D>> {
+        let f = &self.fluid;
+        let ju = j as usize;
+        if ju == i {
+            return None;
+        }
+        let h = match f.h {
+            SmoothingLength::Uniform(h) => *h,
+            SmoothingLength::PerParticle(hs) => (hi + hs[ju]) * R::of(0.5),
+        };
+        let r_ij = self.domain.separation(xi, &f.x[ju]);
+        let r2 = squared_norm(&r_ij);
+        if r2 > self.cutoff_squared {
+            return None;
+        }
+        let r = r2.sqrt();
+        let (w, grad_w) = self.kernel.w_and_grad(&r_ij, r, h);
+        Some(Pair {
+            partner: Partner::Fluid(j),
+            kind: ContributorKind::Volume,
+            r_ij,
+            r,
+            h,
+            w,
+            grad_w,
+            weight: f.volume[ju],
+            mass: f.m[ju],
+            v: f.v[ju],
+            v_viscous: f.v[ju],
+            rho: f.rho[ju],
+            p: f.p[ju],
+            c: f.c[ju],
+        })
+    }
+
+    /// What every boundary pair of particle `i` shares: its pressure (for the contact
+    /// rule) and, for lattice-corrected surfaces, the squared spacing.
+    #[inline(always)]
+    fn wall_pair_setup(&self, i: usize) -> WallPairSetup<R> {
+        let b = &self.boundary;
+        WallPairSetup {
+            p_i: self.fluid.p[i],
+            lattice_dx2: (b.kind == ContributorKind::Surface
+                && b.closure == SurfaceClosure::LatticeCorrected)
+                .then(|| SurfaceClosure::spacing_squared::<R, D>(self.fluid.m[i], self.eos.rho0())),
+        }
+    }
+
+    /// Boundary contributor `k` of the particle at `xi` as a pair, or `None` beyond the
+    /// cutoff.
+    #[inline(always)]
+    fn boundary_pair(
+        &self,
+        xi: &Vector<R, D>,
+        hi: R,
+        wall: &WallPairSetup<R>,
+        k: u32,
+    ) -> Option<Pair<R, D>> {
+        let b = &self.boundary;
+        let ku = k as usize;
+        let r_ij = self.domain.separation(xi, &b.x[ku]);
+        let r2 = squared_norm(&r_ij);
+        if r2 > self.cutoff_squared {
+            return None;
+        }
+        let r = r2.sqrt();
+        let rho = b.rho[ku];
+        let (w, grad_w) = match b.kind {
+            ContributorKind::Volume => self.kernel.w_and_grad(&r_ij, r, hi),
+            ContributorKind::Surface => {
+                let n = b.normal[ku];
+                let mut g = n * self.kernel.w(r, hi);
+                if let Some(dx2) = wall.lattice_dx2 {
+                    g += lattice_correction(&self.kernel, &r_ij, r, hi, &n) * dx2;
+                }
+                (R::zero(), g)
+            }
+        };
+        Some(Pair {
+            partner: Partner::Boundary(k),
+            kind: b.kind,
+            r_ij,
+            r,
+            h: hi,
+            w,
+            grad_w,
+            weight: b.measure[ku],
+            mass: rho * b.measure[ku],
+            v: b.v[ku],
+            v_viscous: if b.v_viscous.is_empty() {
+                b.v[ku]
+            } else {
+                b.v_viscous[ku]
+            },
+            rho,
+            p: b.contact.pair_pressure(wall.p_i, b.p[ku]),
+            c: if self.boundary_c.is_empty() {
+                self.eos.sound_speed(rho)
+            } else {
+                self.boundary_c[ku]
+            },
+        })
     }
 
     /// Summation density `rho_i = (m_i W_ii + sum_j m_j W_ij) / gamma_i`.
