@@ -73,7 +73,10 @@ fn chains_avx512(seed: f64) -> f64 {
     chains::<true>(seed)
 }
 
-fn avx512() -> Option<fn(f64) -> f64> {
+/// A chains kernel: a seed in, the accumulators' sum out.
+type Chains = fn(f64) -> f64;
+
+fn avx512() -> Option<Chains> {
     #[cfg(target_arch = "x86_64")]
     if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
         // SAFETY: the CPU has both features (checked just above).
@@ -87,7 +90,7 @@ fn fma(c: &mut Criterion) {
     let threads = rayon::current_num_threads();
     let mut group = c.benchmark_group("fma");
     group.throughput(Throughput::Elements(flops));
-    let mut kernels: Vec<(&str, fn(f64) -> f64)> = vec![("baseline", chains_baseline)];
+    let mut kernels: Vec<(&str, Chains)> = vec![("baseline", chains_baseline)];
     if let Some(k) = avx512() {
         kernels.push(("avx512", k));
     }
