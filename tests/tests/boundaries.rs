@@ -815,7 +815,6 @@ fn mirrored_ghosts_swap_a_particle_carried_through_a_wall_with_its_image() {
 /// Morris viscous term: free slip exerts no shear on it, no slip brakes it.
 #[test]
 fn mirrored_ghosts_free_slip_leaves_a_uniform_stream_alone() {
-    use sph_core::{Axis, Domain};
     use sph_schemes::SimulationBuilder;
     let (dx, across, along) = (0.05, 20, 12);
     let (u0, nu) = (0.1, 1e-2);
@@ -839,14 +838,7 @@ fn mirrored_ghosts_free_slip_leaves_a_uniform_stream_alone() {
         .planes();
         let support = 3.0 * 1.2 * dx;
         let ghosts = MirroredGhosts::new(planes, support, slip, GhostPressure::Copied).unwrap();
-        let domain = Domain::new([
-            Axis::Periodic {
-                lower: 0.0,
-                upper: length,
-            },
-            Axis::Unbounded,
-        ])
-        .unwrap();
+        let domain = periodic_along_x(length);
         let eos = sph_core::EquationOfState::cole(1.0, 10.0 * u0).unwrap();
         let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::morris(nu)), eos)
             .kernel(QuinticSpline)
@@ -1015,50 +1007,97 @@ fn a_sliding_lid_drags_the_fluid_and_stays_in_place() {
     );
 }
 
-#[test]
-fn a_moving_wall_drives_couette_flow() {
+/// A 2D domain periodic along x over `[0, length)`, unbounded along y.
+fn periodic_along_x(length: f64) -> sph_core::Domain<f64, 2> {
     use sph_core::{Axis, Domain};
-    use sph_schemes::SimulationBuilder;
-    let (width, nu, speed, rho0) = (1e-3, 1e-6, 2.5e-5, 1000.0);
-    let (across, along) = (40usize, 8usize);
-    let dx = width / across as f64;
-    let h = 1.2 * dx;
-    let length = along as f64 * dx;
-    let particles =
-        sph_tests::particles_at(sph_tests::lattice_points([along, across], dx), dx, rho0, h)
-            .unwrap();
-    let n = particles.len();
-    let domain = Domain::new([
+    Domain::new([
         Axis::Periodic {
             lower: 0.0,
             upper: length,
         },
         Axis::Unbounded,
     ])
-    .unwrap();
-    let walls = WallBox::new(
-        Vector::<f64, 2>::zeros(),
-        Vector::<f64, 2>::new(length, width),
-    )
     .unwrap()
-    .open(0)
-    .unwrap()
-    .layers(dx, 3.0 * h)
-    .unwrap();
-    let velocity: Vec<_> = walls
-        .iter()
-        .map(|x| Vector::<f64, 2>::new(if x[1] > width { speed } else { 0.0 }, 0.0))
-        .collect();
-    let plates = DummyParticles::moving(walls, dx * dx, velocity)
+}
+
+/// A Couette channel of `along x across` particles between plates `width` apart,
+/// periodic along x, the upper plate moving at `speed`: WCSPH with the Morris term
+/// (kinematic viscosity `nu`), quintic spline at h = 1.2 dx, fixed ghosts 3h deep.
+struct CouetteChannel {
+    width: f64,
+    across: usize,
+    along: usize,
+    nu: f64,
+    speed: f64,
+}
+
+impl CouetteChannel {
+    fn simulation(
+        &self,
+        skin: f64,
+    ) -> sph_schemes::Simulation<
+        f64,
+        2,
+        Wcsph<f64>,
+        QuinticSpline,
+        sph_neighbors::CellGrid<f64, 2>,
+        DummyParticles<f64, 2>,
+    > {
+        let rho0 = 1000.0;
+        let dx = self.width / self.across as f64;
+        let h = 1.2 * dx;
+        let length = self.along as f64 * dx;
+        let particles = sph_tests::particles_at(
+            sph_tests::lattice_points([self.along, self.across], dx),
+            dx,
+            rho0,
+            h,
+        )
+        .unwrap();
+        let domain = periodic_along_x(length);
+        let walls = WallBox::new(
+            Vector::<f64, 2>::zeros(),
+            Vector::<f64, 2>::new(length, self.width),
+        )
         .unwrap()
-        .wrapped_in(domain);
-    let eos = sph_core::EquationOfState::cole(rho0, 10.0 * speed).unwrap();
-    let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::morris(rho0 * nu)), eos)
+        .open(0)
+        .unwrap()
+        .layers(dx, 3.0 * h)
+        .unwrap();
+        let velocity: Vec<_> = walls
+            .iter()
+            .map(|x| Vector::<f64, 2>::new(if x[1] > self.width { self.speed } else { 0.0 }, 0.0))
+            .collect();
+        let plates = DummyParticles::moving(walls, dx * dx, velocity)
+            .unwrap()
+            .wrapped_in(domain);
+        let eos = sph_core::EquationOfState::cole(rho0, 10.0 * self.speed).unwrap();
+        sph_schemes::SimulationBuilder::new(
+            particles,
+            Wcsph::new(Viscosity::morris(rho0 * self.nu)),
+            eos,
+        )
         .kernel(QuinticSpline)
         .finder(sph_neighbors::CellGrid::new(domain))
         .boundary(plates)
+        .verlet_skin(skin)
         .build()
-        .unwrap();
+        .unwrap()
+    }
+}
+
+#[test]
+fn a_moving_wall_drives_couette_flow() {
+    let (width, nu, speed) = (1e-3, 1e-6, 2.5e-5);
+    let channel = CouetteChannel {
+        width,
+        across: 40,
+        along: 8,
+        nu,
+        speed,
+    };
+    let mut sim = channel.simulation(sph_schemes::DEFAULT_SKIN);
+    let n = sim.particles().len();
     let steps = sim.run_until(1.0, |_| {}).unwrap();
     let p = sim.particles();
     let worst = p
@@ -1238,55 +1277,21 @@ fn a_verlet_skin_builds_the_lists_less_often_and_changes_no_bit() {
 
 #[test]
 fn a_verlet_skin_follows_moving_walls_and_periodic_wraps_to_the_bit() {
-    use sph_core::{Axis, Domain};
-    use sph_schemes::SimulationBuilder;
     // A Couette channel 8 dx long and periodic, the upper plate moving at 0.05 m/s: the
     // fluid crosses the periodic bound (a wrap is a jump of one period, which must force a
     // build) and the plate's particles move through the lists.
-    let (width, rho0, speed) = (1e-3, 1000.0, 0.05);
-    let (across, along) = (20usize, 8usize);
-    let dx = width / across as f64;
-    let h = 1.2 * dx;
-    let length = along as f64 * dx;
-    let domain = Domain::new([
-        Axis::Periodic {
-            lower: 0.0,
-            upper: length,
-        },
-        Axis::Unbounded,
-    ])
-    .unwrap();
+    let channel = CouetteChannel {
+        width: 1e-3,
+        across: 20,
+        along: 8,
+        nu: 1e-6,
+        speed: 0.05,
+    };
+    let length = channel.along as f64 * channel.width / channel.across as f64;
     let run = |skin: f64| {
-        let particles =
-            sph_tests::particles_at(sph_tests::lattice_points([along, across], dx), dx, rho0, h)
-                .unwrap();
-        let walls = WallBox::new(
-            Vector::<f64, 2>::zeros(),
-            Vector::<f64, 2>::new(length, width),
-        )
-        .unwrap()
-        .open(0)
-        .unwrap()
-        .layers(dx, 3.0 * h)
-        .unwrap();
-        let velocity: Vec<_> = walls
-            .iter()
-            .map(|x| Vector::<f64, 2>::new(if x[1] > width { speed } else { 0.0 }, 0.0))
-            .collect();
-        let plates = DummyParticles::moving(walls, dx * dx, velocity)
-            .unwrap()
-            .wrapped_in(domain);
-        let eos = sph_core::EquationOfState::cole(rho0, 10.0 * speed).unwrap();
-        let mut sim =
-            SimulationBuilder::new(particles, Wcsph::new(Viscosity::morris(rho0 * 1e-6)), eos)
-                .kernel(QuinticSpline)
-                .finder(sph_neighbors::CellGrid::new(domain))
-                .boundary(plates)
-                .verlet_skin(skin)
-                .build()
-                .unwrap();
+        let mut sim = channel.simulation(skin);
         // Long enough for the plate to travel 1.5 channel lengths.
-        let steps = sim.run_until(1.5 * length / speed, |_| {}).unwrap();
+        let steps = sim.run_until(1.5 * length / channel.speed, |_| {}).unwrap();
         (state_bits(sim.particles()), sim.list_builds(), steps)
     };
     let (fresh, fresh_builds, steps) = run(0.0);
