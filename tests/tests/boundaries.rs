@@ -1264,9 +1264,11 @@ fn a_verlet_skin_builds_the_lists_less_often_and_changes_no_bit() {
             "skin {skin}: {builds} list builds in {skin_steps} steps (no skin: {fresh_builds})"
         );
         assert_eq!(skin_steps, steps, "skin {skin}: a different step count");
+        let differing = bits.iter().zip(&fresh).filter(|(a, b)| a != b).count();
         assert!(
             bits == fresh,
-            "skin {skin}: the state differs from building every evaluation"
+            "skin {skin}: {differing} of {} values differ from building every evaluation",
+            fresh.len()
         );
         assert!(
             builds * 3 < fresh_builds,
@@ -1299,9 +1301,11 @@ fn a_verlet_skin_follows_moving_walls_and_periodic_wraps_to_the_bit() {
     println!(
         "Couette: {builds} list builds with a skin of 0.2, {fresh_builds} without, {steps} steps"
     );
+    let differing = bits.iter().zip(&fresh).filter(|(a, b)| a != b).count();
     assert!(
         bits == fresh,
-        "the state differs from building every evaluation"
+        "{differing} of {} values differ from building every evaluation",
+        fresh.len()
     );
     assert!(
         builds * 2 < fresh_builds,
