@@ -354,7 +354,8 @@ where
     let time_step = setup::time_step::<R>(case, formulation.default_time_step());
     let kernel = K::default();
     let eos: EquationOfState<R> = setup::equation_of_state(case)?;
-    let particles = setup::fluid_particles::<R, D>(case, &eos)?;
+    let volume = setup::particle_volume::<R, D, K>(case, kernel);
+    let particles = setup::fluid_particles::<R, D>(case, &eos, volume)?;
     // From the particles the case generates (also when a checkpoint is restored next), so
     // a restart measures against the same wall.
     let back_wall = particles
@@ -367,7 +368,7 @@ where
         .support_radius(R::of(case.kernel.h_over_dx * case.fluid.dx))
         .to_f64();
     let domain = setup::domain::<R, D>(case)?;
-    let boundary = setup::boundary::<R, D>(case, support)?;
+    let boundary = setup::boundary::<R, D>(case, support, volume)?;
     let mut builder = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
         .finder(AnyFinder::new(case.neighbors.kind, domain))

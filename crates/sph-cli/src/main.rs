@@ -373,8 +373,12 @@ fn describe(case: &Case) -> String {
         sph_io::Precision::F32 => "f32",
         sph_io::Precision::F64 => "f64",
     };
+    let volume = match case.particle_volume() {
+        sph_io::ParticleVolume::Spacing => "",
+        sph_io::ParticleVolume::KernelLattice => ", particle volume dx^D / lattice kernel sum",
+    };
     format!(
-        "{}D {precision}, {formulation}, {:?} h = {} dx, {boundary}",
+        "{}D {precision}, {formulation}, {:?} h = {} dx, {boundary}{volume}",
         case.simulation.dimension, case.kernel.kind, case.kernel.h_over_dx
     )
 }

@@ -13,9 +13,10 @@ use sph_core::{
 };
 use sph_io::{
     BlockShape, BoundarySection, Case, ClosureKind, ContactKind, EosKind, FaceSide,
-    GhostPressureKind, InitialPressure, IntegratorKind, NeighborKind, SlipKind, TangentialKind,
-    Wall, WallShearKind,
+    GhostPressureKind, InitialPressure, IntegratorKind, NeighborKind, ParticleVolume, SlipKind,
+    TangentialKind, Wall, WallShearKind,
 };
+use sph_kernels::lattice_sums;
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
 use sph_schemes::{AdaptiveTimeStep, BodyForce, DensityFilter, Integrator, TimeStep};
 
@@ -25,10 +26,12 @@ fn vector<R: Real, const D: usize>(c: &[f64]) -> Vector<R, D> {
     Vector::<R, D>::from_fn(|k, _| R::of(c.get(k).copied().unwrap_or(0.0)))
 }
 
-/// The fluid particles of the case's blocks, in block order.
+/// The fluid particles of the case's blocks, in block order, each of volume `volume`
+/// ([`particle_volume`]).
 pub fn fluid_particles<R: Real, const D: usize>(
     case: &Case,
     eos: &EquationOfState<R>,
+    volume: f64,
 ) -> Result<Particles<R, D>, CliError> {
     let dx = case.fluid.dx;
     let gravity = case.gravity();
@@ -72,13 +75,25 @@ pub fn fluid_particles<R: Real, const D: usize>(
             };
             x.push(vector::<R, D>(&q));
             v.push(vector::<R, D>(&vel));
-            m.push(density * R::of(dx.powi(D as i32)));
+            m.push(density * R::of(volume));
             rho.push(density);
             p.push(R::of(pressure));
         }
     }
     let h = SmoothingLength::Uniform(R::of(case.kernel.h_over_dx * dx));
     Ok(Particles::new(x, v, m, rho, h)?.with_pressure(p)?)
+}
+
+/// The volume of a fluid particle and of a fixed-ghost wall particle under the case's
+/// [`ParticleVolume`] rule, for kernel `K` at the case's `h / dx`.
+pub fn particle_volume<R: Real, const D: usize, K: Kernel<R, D>>(case: &Case, kernel: K) -> f64 {
+    let cell = case.fluid.dx.powi(D as i32);
+    match case.particle_volume() {
+        ParticleVolume::Spacing => cell,
+        ParticleVolume::KernelLattice => {
+            cell / lattice_sums::<R, K, D>(kernel, case.kernel.h_over_dx, [0.0; D]).shepard
+        }
+    }
 }
 
 /// Lattice points of a block: a box at `lower + (k + 1/2) dx`, a ball at `center + k dx`.
@@ -488,6 +503,7 @@ fn sliding_velocity<R: Real, const D: usize>(wall: &Wall, x: &Vector<R, D>) -> V
 pub fn boundary<R: Real, const D: usize>(
     case: &Case,
     support: f64,
+    volume: f64,
 ) -> Result<AnyBoundary<R, D>, CliError>
 where
     Dim: WallGeometry<R, D>,
@@ -501,7 +517,7 @@ where
                 velocities.extend(layers.iter().map(|x| sliding_velocity::<R, D>(w, x)));
                 positions.extend(layers);
             }
-            let volume = R::of(case.fluid.dx.powi(D as i32));
+            let volume = R::of(volume);
             let walls = if velocities.iter().all(|v| v.iter().all(|c| *c == R::zero())) {
                 DummyParticles::fixed(positions, volume)?
             } else {

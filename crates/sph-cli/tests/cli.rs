@@ -155,6 +155,54 @@ fn dam_break_runs_end_to_end_at_reduced_resolution() {
 }
 
 #[test]
+fn projection_schemes_start_at_rest_density_with_kernel_lattice_volumes() {
+    // IISPH on the 3D dam break at h = dx, where Wendland C2's sum over the lattice is
+    // 1.034: with volumes dx^3 the fluid starts 3.4 % compressed, and the first solve
+    // expands it (measured: energy +15 % by t = 0.1 s, a solve at the iteration limit).
+    // The default volume dx^3 / 1.034 starts the column at rest density (-1.1 %, no
+    // solve at the limit); the energy only falls, by viscosity, in the 0.1 s.
+    let energy_change = |volume: Option<&str>| {
+        let dir = scratch(&format!("lattice-volume-{}", volume.unwrap_or("default")));
+        let mut sets = vec![
+            "formulation={ kind = \"iisph\" }".to_owned(),
+            "simulation.precision=\"f64\"".to_owned(),
+            "kernel.h_over_dx=1.0".to_owned(),
+            "fluid.dx=0.03".to_owned(),
+            "simulation.end_time=0.1".to_owned(),
+            "output.every=0.1".to_owned(),
+        ];
+        if let Some(v) = volume {
+            sets.push(format!("fluid.volume=\"{v}\""));
+        }
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let o = run_case("dam_break_3d.toml", &dir, &sets, &[]);
+        assert!(o.status.success(), "{}", text(&o));
+        let summary = String::from_utf8_lossy(&o.stdout).into_owned();
+        let change: f64 = summary
+            .split("energy change ")
+            .nth(1)
+            .and_then(|rest| rest.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no energy change in {summary}"));
+        (change, summary)
+    };
+    let (lattice, summary) = energy_change(None);
+    assert!(
+        summary.contains("particle volume dx^D / lattice kernel sum"),
+        "{summary}"
+    );
+    assert!(
+        (-3.0..=0.0).contains(&lattice) && summary.contains("0 stopped at the iteration limit"),
+        "kernel-lattice volumes: energy change {lattice} %, expected within [-3, 0] %\n{summary}"
+    );
+    let (spacing, summary) = energy_change(Some("spacing"));
+    assert!(
+        spacing > 5.0,
+        "volumes dx^3: energy change {spacing} %, expected the start-up expansion (> 5 %)\n{summary}"
+    );
+}
+
+#[test]
 fn the_3d_dam_break_runs_in_f32() {
     // Frame times like 0.05 are not f32 values: the run must land on their f32 roundings.
     let dir = scratch("dam3d");

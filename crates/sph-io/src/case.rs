@@ -198,6 +198,27 @@ pub struct FluidSection {
     /// `[[fluid.block]]`: the fluid's initial shape, one or more blocks (required).
     #[serde(default, rename = "block")]
     pub blocks: Vec<FluidBlock>,
+    /// How each particle's volume, and with `density` its mass, is set (default:
+    /// [`ParticleVolume::KernelLattice`] for the projection formulations,
+    /// [`ParticleVolume::Spacing`] for the others; see [`Case::particle_volume`]).
+    #[serde(default)]
+    pub volume: Option<ParticleVolume>,
+}
+
+/// `[fluid] volume`: the volume `V` of a fluid particle (mass `rho0 V`) and of a fixed-ghost
+/// wall particle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParticleVolume {
+    /// `V = dx^D`, the lattice cell.
+    Spacing,
+    /// `V = dx^D / S` with `S = sum_k W(k dx, h) dx^D` the kernel's sum over the
+    /// infinite lattice at a node, so that the summation density of the initial lattice
+    /// is `rho0` away from the surface. A formulation that sums its densities and drives
+    /// them to `rho0` otherwise starts compressed by `S - 1` (3.4 % for Wendland C2 at
+    /// `h = dx` in 3D, 1.0 % at `h = 1.3 dx` in 2D) and expands the fluid in its
+    /// first steps.
+    KernelLattice,
 }
 
 fn default_density() -> f64 {
@@ -899,6 +920,20 @@ impl Case {
         self.walls
             .iter()
             .any(|w| matches!(w, Wall::Box { sliding, .. } if !sliding.is_empty()))
+    }
+
+    /// The particle volume rule: `[fluid] volume`, or by default
+    /// [`ParticleVolume::KernelLattice`] for the projection formulations (PCISPH and
+    /// IISPH sum their densities and solve for `rho0`) and [`ParticleVolume::Spacing`]
+    /// for the weakly compressible ones.
+    pub fn particle_volume(&self) -> ParticleVolume {
+        self.fluid
+            .volume
+            .unwrap_or(if self.formulation.is_projection() {
+                ParticleVolume::KernelLattice
+            } else {
+                ParticleVolume::Spacing
+            })
     }
 
     /// The gravity vector (zero when none is given), `dimension` components.

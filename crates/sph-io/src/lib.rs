@@ -13,9 +13,9 @@ pub use case::{
     DomainSection, EosKind, EosSection, Estimate, FaceSide, FilterKind, FilterSection, FluidBlock,
     FluidSection, FormulationSection, FrameFormat, GhostPressureKind, IisphSolverSection,
     InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
-    NeighborSection, OutputSection, Precision, Probe, ProbeQuantity, SimulationSection,
-    SlidingFace, SlipKind, TangentialKind, TimeSection, ViscositySection, Wall, WallShearKind,
-    apply_overrides,
+    NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
+    SimulationSection, SlidingFace, SlipKind, TangentialKind, TimeSection, ViscositySection, Wall,
+    WallShearKind, apply_overrides,
 };
 pub use error::{Error, InvalidValue, Location};
 mod checkpoint;

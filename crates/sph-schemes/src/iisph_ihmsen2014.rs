@@ -67,6 +67,12 @@
 //!
 //! Both solve the same complementarity problem; a step solved either way gives the same
 //! pressures to the solver tolerance (tested).
+//!
+//! The densities are summations driven to `rho0`, so the masses set the rest state: with
+//! `m = rho0 dx^D` a lattice sums to `rho0 S`, `S = sum_k W(k dx) dx^D` (1.034 for
+//! Wendland C2 at `h = dx` in 3D), and the first solves expand a fluid at rest by
+//! `S - 1`. Give masses `rho0 dx^D / S` (`sph_kernels::lattice_sums(..).shepard`), as
+//! `sph run` does by default for the projection schemes (`[fluid] volume`).
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
