@@ -7,8 +7,8 @@ use sph_core::operators::ArtificialViscosity;
 use sph_core::{EquationOfState, Kernel, SurfaceClosure, Vector};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
-    BodyForce, Formulation, Iisph, IisphSolver, Pcisph, PressureTolerance, SimulationBuilder,
-    Viscosity,
+    AdaptiveTimeStep, BodyForce, DensityErrorMeasure, Formulation, Iisph, IisphSolver, Pcisph,
+    PressureTolerance, SimulationBuilder, TimeStep, Viscosity,
 };
 use sph_tests::{
     HydrostaticReport, HydrostaticTankConfig, SchemeCheckConfig, TankGeometry,
@@ -228,6 +228,17 @@ fn incompressible_schemes_give_bit_identical_results_for_1_and_2_threads() {
 /// A 12 x 12 column at rest under `g = 1` in a tank twice as wide, fixed ghosts: the
 /// simulation after `steps` Jacobi steps of 0.01.
 fn settling_column<F: Formulation<f64, 2>>(formulation: F) -> DamBreakSimulation<F> {
+    settling_column_with(
+        formulation,
+        TimeStep::Adaptive(AdaptiveTimeStep::projection()),
+    )
+}
+
+/// The same with the given step control.
+fn settling_column_with<F: Formulation<f64, 2>>(
+    formulation: F,
+    time_step: TimeStep<f64>,
+) -> DamBreakSimulation<F> {
     let dx = 0.9 / 12.0;
     let h = 1.2 * dx;
     let particles = particles_at(lattice_points([12, 12], dx), dx, 1000.0, h).unwrap();
@@ -244,8 +255,39 @@ fn settling_column<F: Formulation<f64, 2>>(formulation: F) -> DamBreakSimulation
     .kernel(QuinticSpline)
     .boundary(DummyParticles::fixed(walls, dx * dx).unwrap())
     .body_force(BodyForce::Constant(Vector::<f64, 2>::new(0.0, -1.0)))
+    .time_step(time_step)
     .build()
     .unwrap()
+}
+
+#[test]
+fn the_gravity_wave_bounds_the_projection_step_unless_switched_off() {
+    // The column at rest: v = 0, so with the gravity wave the Courant condition is
+    // 0.4 h / sqrt(|g| H), H the column's extent along g; without it only the distance
+    // fallen under a_np bounds the step (Ihmsen et al. 2014's rule), here about 7x longer.
+    let first_dt = |gravity_wave: bool| {
+        let rule = AdaptiveTimeStep {
+            gravity_wave,
+            ..AdaptiveTimeStep::projection()
+        };
+        let mut sim = settling_column_with(Iisph::<f64, 2>::new(av()), TimeStep::Adaptive(rule));
+        let ys = sim.particles().x().iter().map(|x| x[1]);
+        let extent = ys.clone().fold(f64::MIN, f64::max) - ys.fold(f64::MAX, f64::min);
+        (sim.next_dt().unwrap(), extent)
+    };
+    let (with_wave, extent) = first_dt(true);
+    let h = 1.2 * 0.9 / 12.0;
+    let courant = 0.4 * h / (1.0 * extent).sqrt();
+    assert!(
+        (with_wave - courant).abs() <= 1e-12 * courant,
+        "with the wave term: dt = {with_wave}, expected 0.4 h / sqrt(g H) = {courant}"
+    );
+    let (without, _) = first_dt(false);
+    assert!(
+        without > 3.0 * with_wave && without <= (2.0 * 0.4 * h / 1.0).sqrt() * (1.0 + 1e-12),
+        "without the wave term: dt = {without} (with it {with_wave}; the fall bound is {})",
+        (2.0 * 0.4 * h).sqrt()
+    );
 }
 
 #[test]
@@ -259,6 +301,7 @@ fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
         maximum: None,
         min_iterations: 2,
         max_iterations: 40_000,
+        measure: DensityErrorMeasure::Complementarity,
     };
     let state = {
         let mut sim = settling_column(jacobi());

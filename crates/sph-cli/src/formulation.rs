@@ -9,11 +9,14 @@
 
 use sph_core::operators::{ArtificialViscosity, Interactions};
 use sph_core::{Kernel, Real};
-use sph_io::{DensityKind, FormulationSection, IisphSolverSection, ViscositySection};
+use sph_io::{
+    DensityKind, ErrorMeasureKind, FormulationSection, IisphSolverSection, ViscositySection,
+};
 use sph_schemes::projection::{PressureProblem, ProjectionOutput};
 use sph_schemes::{
-    DeltaSph, DensityEvolution, Error, Formulation, Iisph, IisphSolver, Pcisph, PressureTolerance,
-    Rates, RiemannSph, SolveReport, StepKind, TimeStep, Viscosity, Wcsph,
+    DeltaSph, DensityErrorMeasure, DensityEvolution, Error, Formulation, Iisph, IisphSolver,
+    Pcisph, PressureTolerance, Rates, RiemannSph, SolveReport, StepKind, TimeStep, Viscosity,
+    Wcsph,
 };
 
 /// One of the five formulations of [`sph_schemes`].
@@ -44,17 +47,22 @@ fn viscosity<R: Real>(section: ViscositySection) -> Viscosity<R> {
     }
 }
 
-/// `default` with the case's `eta` and `max_iterations`, where given.
+/// `default` with the case's `eta`, `max_iterations` (where given) and error measure.
 fn tolerance<R: Real>(
     default: PressureTolerance<R>,
     eta: Option<f64>,
     max_iterations: Option<u32>,
+    measure: ErrorMeasureKind,
 ) -> PressureTolerance<R> {
     let max_iterations = max_iterations.unwrap_or(default.max_iterations);
     PressureTolerance {
         average: eta.map_or(default.average, R::of),
         max_iterations,
         min_iterations: default.min_iterations.min(max_iterations),
+        measure: match measure {
+            ErrorMeasureKind::Complementarity => DensityErrorMeasure::Complementarity,
+            ErrorMeasureKind::AverageDensity => DensityErrorMeasure::AverageDensity,
+        },
         ..default
     }
 }
@@ -83,20 +91,22 @@ impl<R: Real, const D: usize> AnyFormulation<R, D> {
                 viscosity: v,
                 eta,
                 max_iterations,
+                error_measure,
                 relaxation,
             } => {
                 let f = Pcisph::new(viscosity(v));
-                let t = tolerance(f.tolerance(), eta, max_iterations);
+                let t = tolerance(f.tolerance(), eta, max_iterations, error_measure);
                 AnyFormulation::Pcisph(f.with_tolerance(t)?.with_relaxation(R::of(relaxation))?)
             }
             FormulationSection::Iisph {
                 viscosity: v,
                 eta,
                 max_iterations,
+                error_measure,
                 solver,
             } => {
                 let f = Iisph::new(viscosity(v));
-                let t = tolerance(f.tolerance(), eta, max_iterations);
+                let t = tolerance(f.tolerance(), eta, max_iterations, error_measure);
                 let solver = match solver {
                     IisphSolverSection::RelaxedJacobi { omega } => {
                         IisphSolver::RelaxedJacobi { omega }

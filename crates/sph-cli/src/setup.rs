@@ -197,6 +197,7 @@ pub fn time_step<R: Real>(case: &Case, formulation_default: TimeStep<R>) -> Time
             force: R::of(t.force),
             viscous: R::of(t.viscous),
             max_dt: t.max_dt.map(R::of),
+            gravity_wave: t.gravity_wave,
         }),
     }
 }

@@ -352,6 +352,12 @@ pub enum FormulationSection {
         /// The most pressure iterations per step (default 100).
         #[serde(default)]
         max_iterations: Option<u32>,
+        /// The error `eta` bounds: `"complementarity"` (default; the mean of
+        /// `|rho/rho0 - 1|` where the pressure is positive and of the compression where it
+        /// is clamped) or `"average_density"` (Ihmsen et al.'s `rho_avg - rho0` over the
+        /// pressurised particles, signed, as SPlisHSPlasH's IISPH counts it).
+        #[serde(default)]
+        error_measure: ErrorMeasureKind,
         /// The factor on the prototype's `delta`, in `(0, 1]` (default 0.5).
         #[serde(default = "default_relaxation")]
         relaxation: f64,
@@ -368,6 +374,12 @@ pub enum FormulationSection {
         /// The most pressure iterations per step (default 100).
         #[serde(default)]
         max_iterations: Option<u32>,
+        /// The error `eta` bounds: `"complementarity"` (default; the mean of
+        /// `|rho/rho0 - 1|` where the pressure is positive and of the compression where it
+        /// is clamped) or `"average_density"` (Ihmsen et al.'s `rho_avg - rho0` over the
+        /// pressurised particles, signed, as SPlisHSPlasH's IISPH counts it).
+        #[serde(default)]
+        error_measure: ErrorMeasureKind,
         /// How the system is solved (default relaxed Jacobi, omega 0.25).
         #[serde(default)]
         solver: IisphSolverSection,
@@ -383,6 +395,17 @@ impl FormulationSection {
             FormulationSection::Pcisph { .. } | FormulationSection::Iisph { .. }
         )
     }
+}
+
+/// `error_measure` of the projection formulations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorMeasureKind {
+    /// `|rho/rho0 - 1|` where `p > 0`, compression where `p = 0` (default).
+    #[default]
+    Complementarity,
+    /// `sum_{p > 0} (rho/rho0 - 1) / N`, signed.
+    AverageDensity,
 }
 
 /// `solver = { kind = ... }` of IISPH.
@@ -745,6 +768,15 @@ pub struct TimeSection {
     /// Upper bound on the adaptive step, s (default none).
     #[serde(default)]
     pub max_dt: Option<f64>,
+    /// pcisph and iisph: whether the Courant condition counts the gravity-wave speed
+    /// `sqrt(|g| H)` besides the largest speed (default true); false gives Ihmsen et al.'s
+    /// (2014) `cfl h / v_max` alone.
+    #[serde(default = "default_true")]
+    pub gravity_wave: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 fn default_quarter() -> f64 {
@@ -763,6 +795,7 @@ impl Default for TimeSection {
             force: default_quarter(),
             viscous: default_eighth(),
             max_dt: None,
+            gravity_wave: true,
         }
     }
 }
@@ -1166,6 +1199,7 @@ impl Case {
                 eta,
                 max_iterations,
                 relaxation,
+                ..
             } => {
                 viscosity_valid(viscosity)?;
                 tolerance_valid(eta, max_iterations)?;
@@ -1176,6 +1210,7 @@ impl Case {
                 eta,
                 max_iterations,
                 solver,
+                ..
             } => {
                 viscosity_valid(viscosity)?;
                 tolerance_valid(eta, max_iterations)?;

@@ -10,10 +10,10 @@ mod error;
 
 pub use case::{
     BlockShape, BodyForceSection, BoundarySection, Case, ClosureKind, ContactKind, DensityKind,
-    DomainSection, EosKind, EosSection, Estimate, FaceSide, FilterKind, FilterSection, FluidBlock,
-    FluidSection, FormulationSection, FrameFormat, GhostPressureKind, IisphSolverSection,
-    InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
-    NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
+    DomainSection, EosKind, EosSection, ErrorMeasureKind, Estimate, FaceSide, FilterKind,
+    FilterSection, FluidBlock, FluidSection, FormulationSection, FrameFormat, GhostPressureKind,
+    IisphSolverSection, InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES,
+    NeighborKind, NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
     SimulationSection, SlidingFace, SlipKind, TangentialKind, TimeSection, ViscositySection, Wall,
     WallShearKind, apply_overrides,
 };

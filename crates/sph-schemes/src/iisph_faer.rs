@@ -20,8 +20,8 @@ use sph_core::{Kernel, Real};
 
 use crate::iisph_ihmsen2014::IisphBuffers;
 use crate::projection::{
-    DensityErrors, PressureTolerance, SolveReport, WallPressure, density_change,
-    fill_predicted_density, fill_pressure_acceleration, partner_mass,
+    DensityErrorMeasure, DensityErrors, PressureTolerance, SolveReport, WallPressure,
+    density_change, fill_predicted_density, fill_pressure_acceleration, partner_mass,
 };
 
 /// The wall term `E = B C` of the pressure gradient: `B` (`D N x N_b`) the walls' gradient
@@ -317,6 +317,7 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
         proximal,
         error_scale: &error_scale,
         average_error: tolerance.average.to_f64(),
+        measure: tolerance.measure,
     };
     let mut p: Vec<f64> = b.p.iter().map(|p| p.to_f64()).collect();
     let mut report = problem.solve(&mut p);
@@ -325,7 +326,7 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     }
     fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
     fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
-    report.errors = DensityErrors::measure(&b.rho_pred, &b.p, rho0);
+    report.errors = DensityErrors::measure_with(tolerance.measure, &b.rho_pred, &b.p, rho0);
     report.converged = tolerance.met(&report.errors);
     report
 }
@@ -351,6 +352,8 @@ struct ClampedSystem<'a> {
     error_scale: &'a [f64],
     /// `eta`: the proximal steps stop at this average density error.
     average_error: f64,
+    /// How that error is measured.
+    measure: DensityErrorMeasure,
 }
 
 impl ClampedSystem<'_> {
@@ -396,7 +399,9 @@ impl ClampedSystem<'_> {
             let pressure: Vec<f64> = (0..n)
                 .map(|i| if free[i] { p[i].max(0.0) } else { 0.0 })
                 .collect();
-            if DensityErrors::measure(&density, &pressure, 1.0).average <= self.average_error {
+            if DensityErrors::measure_with(self.measure, &density, &pressure, 1.0).average
+                <= self.average_error
+            {
                 break;
             }
         }

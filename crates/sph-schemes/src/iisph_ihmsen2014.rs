@@ -83,8 +83,8 @@ use sph_core::{Kernel, Real, Vector};
 use crate::Error;
 use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
 use crate::projection::{
-    DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput, SolveReport, StepKind,
-    WallPressure, advected_density, boundary_kernel, fill_predicted_density,
+    DensityErrorMeasure, DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput,
+    SolveReport, StepKind, WallPressure, advected_density, boundary_kernel, fill_predicted_density,
     fill_pressure_acceleration, fill_rest_wall_density, partner_mass,
 };
 
@@ -196,6 +196,7 @@ impl<R: Real, const D: usize> Iisph<R, D> {
                 maximum: None,
                 min_iterations: 2,
                 max_iterations: 100,
+                measure: DensityErrorMeasure::Complementarity,
             },
             buffers: IisphBuffers::default(),
         }
@@ -446,7 +447,7 @@ fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
         fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
         fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
         report.iterations += 1;
-        report.errors = DensityErrors::measure(&b.rho_pred, &b.p, rho0);
+        report.errors = DensityErrors::measure_with(tolerance.measure, &b.rho_pred, &b.p, rho0);
         report.converged = tolerance.met(&report.errors);
         if (report.converged && report.iterations >= tolerance.min_iterations)
             || report.iterations >= tolerance.max_iterations

@@ -72,6 +72,17 @@ pub struct AdaptiveTimeStep<R> {
     pub viscous: R,
     /// An upper bound on `dt`, if any.
     pub max_dt: Option<R>,
+    /// Projection formulations only: whether the Courant condition also counts the
+    /// gravity-wave speed `sqrt(|g| H)` (default true, see [`crate::Simulation::next_dt`]).
+    /// Without it the step is Ihmsen et al.'s (2014) `0.4 h / v_max` on the distance
+    /// travelled, as SPlisHSPlasH takes it; set `max_dt` then, or a fluid at rest takes
+    /// steps of `sqrt(2 C_cfl h / |g|)`.
+    #[serde(default = "gravity_wave_default")]
+    pub gravity_wave: bool,
+}
+
+fn gravity_wave_default() -> bool {
+    true
 }
 
 impl<R: Real> Default for AdaptiveTimeStep<R> {
@@ -81,6 +92,7 @@ impl<R: Real> Default for AdaptiveTimeStep<R> {
             force: R::of(0.25),
             viscous: R::of(0.125),
             max_dt: None,
+            gravity_wave: true,
         }
     }
 }

@@ -45,7 +45,9 @@ pub use formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSu
 pub use iisph_ihmsen2014::{Iisph, IisphSolver};
 pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
 pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
-pub use projection::{DensityErrors, PressureTolerance, SolveReport, StepKind};
+pub use projection::{
+    DensityErrorMeasure, DensityErrors, PressureTolerance, SolveReport, StepKind,
+};
 pub use riemann_zhang2017::RiemannSph;
 pub use simulation::{
     CachedRates, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState, StepStats,

@@ -33,8 +33,8 @@ use crate::Error;
 use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
 use crate::iisph_ihmsen2014::non_pressure_rates;
 use crate::projection::{
-    DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput, SolveReport, StepKind,
-    WallPressure, fill_pressure_acceleration, wall_volume_fraction,
+    DensityErrorMeasure, DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput,
+    SolveReport, StepKind, WallPressure, fill_pressure_acceleration, wall_volume_fraction,
 };
 
 /// Solenthaler & Pajarola's (2009) PCISPH.
@@ -89,6 +89,7 @@ impl<R: Real, const D: usize> Pcisph<R, D> {
                 maximum: Some(R::of(1e-2)),
                 min_iterations: 3,
                 max_iterations: 100,
+                measure: DensityErrorMeasure::Complementarity,
             },
             relaxation: R::of(0.5),
             delta: R::zero(),
@@ -253,7 +254,8 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
                     *r = predicted_density(it, i, x_star, wall_gradient, rho0, dt);
                 });
             report.iterations += 1;
-            report.errors = DensityErrors::measure(&self.rho_star, &self.p, rho0);
+            report.errors =
+                DensityErrors::measure_with(self.tolerance.measure, &self.rho_star, &self.p, rho0);
             report.converged = self.tolerance.met(&report.errors);
             if (report.converged && report.iterations >= self.tolerance.min_iterations)
                 || report.iterations >= self.tolerance.max_iterations

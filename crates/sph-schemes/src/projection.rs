@@ -101,6 +101,28 @@ pub struct PressureTolerance<R> {
     /// At most this many; a solve that reaches it is reported as not converged and the
     /// step goes on with its last pressures, as both papers do.
     pub max_iterations: u32,
+    /// Which errors `e_i` the averages are taken of (default
+    /// [`DensityErrorMeasure::Complementarity`]).
+    #[serde(default)]
+    pub measure: DensityErrorMeasure,
+}
+
+/// The per-particle density error `e_i` a pressure iteration is stopped on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityErrorMeasure {
+    /// `e_i = |rho_i/rho0 - 1|` where `p_i > 0`, `max(rho_i/rho0 - 1, 0)` where the clamp
+    /// holds `p_i = 0`: the residual of the complementarity problem `p >= 0`,
+    /// `rho <= rho0`, `p (rho - rho0) = 0`, so an overshoot that leaves a pressurised
+    /// particle light counts.
+    #[default]
+    Complementarity,
+    /// The deviation of the average density, Ihmsen et al.'s (2014, algorithm 2)
+    /// `rho_avg - rho0`, summed over the pressurised particles as SPlisHSPlasH does:
+    /// `average = sum_{p_i > 0} (rho_i/rho0 - 1) / N`, signed, so compressed and
+    /// expanded particles cancel (`maximum` is the largest compression). Weaker than
+    /// the complementarity residual; for comparisons at a peer's tolerance.
+    AverageDensity,
 }
 
 impl<R: Real> PressureTolerance<R> {
@@ -133,6 +155,7 @@ impl<R: Real> PressureTolerance<R> {
 
     /// Whether measured errors meet the tolerance.
     pub fn met(&self, errors: &DensityErrors) -> bool {
+        debug_assert_eq!(errors.measure, self.measure, "errors measured another way");
         errors.average <= self.average.to_f64()
             && self.maximum.is_none_or(|m| errors.maximum <= m.to_f64())
     }
@@ -147,23 +170,50 @@ pub struct DensityErrors {
     pub average: f64,
     /// `max_i e_i`.
     pub maximum: f64,
+    /// What `e_i` is.
+    pub measure: DensityErrorMeasure,
 }
 
 impl DensityErrors {
-    /// Measures the errors of `density` under `pressure` (sums in particle order).
+    /// Measures the errors of `density` under `pressure` (sums in particle order) with
+    /// [`DensityErrorMeasure::Complementarity`].
     pub fn measure<R: Real>(density: &[R], pressure: &[R], rho0: R) -> Self {
+        Self::measure_with(
+            DensityErrorMeasure::Complementarity,
+            density,
+            pressure,
+            rho0,
+        )
+    }
+
+    /// The same with the given measure.
+    pub fn measure_with<R: Real>(
+        measure: DensityErrorMeasure,
+        density: &[R],
+        pressure: &[R],
+        rho0: R,
+    ) -> Self {
         let mut sum = 0.0;
         let mut maximum = 0.0_f64;
         for (rho, p) in density.iter().zip(pressure) {
             let e = rho.to_f64() / rho0.to_f64() - 1.0;
-            let e = if *p > R::zero() { e.abs() } else { e.max(0.0) };
-            sum += e;
-            maximum = maximum.max(e);
+            let pressurised = *p > R::zero();
+            sum += match measure {
+                DensityErrorMeasure::Complementarity if pressurised => e.abs(),
+                DensityErrorMeasure::Complementarity => e.max(0.0),
+                DensityErrorMeasure::AverageDensity if pressurised => e,
+                DensityErrorMeasure::AverageDensity => 0.0,
+            };
+            maximum = match measure {
+                DensityErrorMeasure::Complementarity if pressurised => maximum.max(e.abs()),
+                _ => maximum.max(e),
+            };
         }
         let n = density.len().max(1) as f64;
         DensityErrors {
             average: sum / n,
             maximum,
+            measure,
         }
     }
 }
@@ -513,5 +563,26 @@ mod tests {
         let e = DensityErrors::measure(&rho, &p, 1000.0);
         assert!((e.average - 2e-3 / 3.0).abs() < 1e-12, "{e:?}");
         assert!((e.maximum - 1e-3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_average_density_measure_lets_errors_cancel_over_pressurised_particles() {
+        // Compressed and expanded pressurised particles cancel; clamped ones do not count,
+        // whatever their density; the maximum is the largest compression.
+        let rho = [1002.0_f64, 999.0, 1004.0, 990.0];
+        let p = [5.0, 5.0, 0.0, 0.0];
+        let e = DensityErrors::measure_with(DensityErrorMeasure::AverageDensity, &rho, &p, 1000.0);
+        assert!((e.average - 1e-3 / 4.0).abs() < 1e-12, "{e:?}");
+        assert!((e.maximum - 4e-3).abs() < 1e-12, "{e:?}");
+        let c = DensityErrors::measure(&rho, &p, 1000.0);
+        assert!((c.average - 7e-3 / 4.0).abs() < 1e-12, "{c:?}");
+        let tolerance = PressureTolerance {
+            average: 1e-3,
+            maximum: None,
+            min_iterations: 1,
+            max_iterations: 10,
+            measure: DensityErrorMeasure::AverageDensity,
+        };
+        assert!(tolerance.met(&e));
     }
 }

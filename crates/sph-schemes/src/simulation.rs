@@ -929,7 +929,11 @@ where
         self.list_builds
     }
 
-    /// The step size the time-step control would choose now.
+    /// The step size the time-step control would choose now. For a projection formulation
+    /// with an adaptive step it is the Courant condition on the distance travelled,
+    /// `|v| dt + |a_np| dt^2 / 2 <= C_cfl h`, and, with
+    /// [`AdaptiveTimeStep::gravity_wave`](crate::AdaptiveTimeStep::gravity_wave), `dt <= C_cfl h / (|v| + sqrt(|g| H))`, `H` the
+    /// fluid's extent along `g`; the viscous criterion and `max_dt` bound both.
     pub fn next_dt(&mut self) -> Result<R, Error> {
         if !self.rates_valid {
             self.evaluate()?;
@@ -941,11 +945,11 @@ where
                 // non-pressure acceleration; no sound speed, no force criterion.
                 // The fastest signal of a free-surface incompressible flow besides the
                 // flow itself is the gravity wave, sqrt(|g| H) with H the fluid's extent
-                // along g (the final g of a ramp): without it a tank at rest would step
-                // without bound. The distance travelled under a_np bounds the step too.
+                // along g (the final g of a ramp). Without it a tank at rest steps by
+                // the distance it would fall, sqrt(2 C_cfl h / |g|).
                 let h = limits.h_min;
                 let g = self.body_force.max_norm();
-                let wave = if g > R::zero() {
+                let wave = if g > R::zero() && a.gravity_wave {
                     let dir = self.body_force.at(R::max_value().unwrap_or(R::one())) / g;
                     let (lo, hi) = self.particles.x().iter().fold(
                         (
