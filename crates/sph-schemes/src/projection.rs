@@ -153,17 +153,18 @@ impl<R: Real> PressureTolerance<R> {
         Ok(())
     }
 
-    /// Whether measured errors meet the tolerance.
+    /// Whether measured errors meet the tolerance (measure them with
+    /// `DensityErrors::measure_with(self.measure, ..)`).
     pub fn met(&self, errors: &DensityErrors) -> bool {
-        debug_assert_eq!(errors.measure, self.measure, "errors measured another way");
         errors.average <= self.average.to_f64()
             && self.maximum.is_none_or(|m| errors.maximum <= m.to_f64())
     }
 }
 
-/// The density error of a prediction, as fractions of `rho0`: `e_i = |rho_i/rho0 - 1|`
-/// where `p_i > 0`, and only compression, `max(rho_i/rho0 - 1, 0)`, where the pressure is
-/// clamped at zero (a free-surface particle may be light).
+/// The density errors of a prediction, as fractions of `rho0`, under one
+/// [`DensityErrorMeasure`] (by default the complementarity residual: `|rho_i/rho0 - 1|`
+/// where `p_i > 0`, only compression where the pressure is clamped at zero, since a
+/// free-surface particle may be light).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct DensityErrors {
     /// `mean_i e_i`.
