@@ -786,14 +786,20 @@ impl<R: Real> ArtificialViscosity<R> {
     #[inline(always)]
     pub fn pi<const D: usize>(&self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R, c_i: R) -> R {
         let vr = (v_i - pair.v_viscous).dot(&pair.r_ij);
-        if self.switch == ViscositySwitch::Approaching && vr >= R::zero() {
-            return R::zero();
-        }
         let mu = pair.h * vr / (pair.r * pair.r + eta_squared(pair.h));
         let half = R::of(0.5);
         let c = (c_i + pair.c) * half;
         let rho = (rho_i + pair.rho) * half;
-        (-self.alpha * c * mu + self.beta * mu * mu) / rho
+        let pi = (-self.alpha * c * mu + self.beta * mu * mu) / rho;
+        // Computed for receding pairs too, then dropped: an early return branched on the
+        // sign of v_ij . r_ij, which in a disordered flow is random from pair to pair. The
+        // select made WCSPH's step 1.29x faster on the vortical block of
+        // `benches/main.rs` (171 to 133 ms; BENCHMARKS.md, stop 29), same values.
+        if self.switch == ViscositySwitch::Approaching && vr >= R::zero() {
+            R::zero()
+        } else {
+            pi
+        }
     }
 }
 
