@@ -67,6 +67,13 @@ struct AxisCells {
     len: usize,
 }
 
+impl AxisCells {
+    const EMPTY: AxisCells = AxisCells {
+        cells: [(0, 0.0); 2 * MAX_SUBDIVISION + 1],
+        len: 0,
+    };
+}
+
 impl<R: Real, const D: usize> CellGrid<R, D> {
     /// An empty grid over `domain` with two cells per search radius.
     pub fn new(domain: Domain<R, D>) -> Self {
@@ -201,15 +208,14 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         }
     }
 
-    /// The cells along axis `k` within reach of coordinate `x`.
+    /// Writes the cells along axis `k` within reach of coordinate `x` into `out` (in
+    /// place: returned by value, the 152-byte struct was copied by a `memmove` call per
+    /// axis and query, 13 % of a fill's samples).
     #[inline(always)]
-    fn axis_cells(&self, x: f64, k: usize, reach: f64) -> AxisCells {
+    fn axis_cells(&self, x: f64, k: usize, reach: f64, out: &mut AxisCells) {
         let n = self.dims[k];
         let periodic = self.domain.period(k).is_some();
-        let mut out = AxisCells {
-            cells: [(0, 0.0); 2 * MAX_SUBDIVISION + 1],
-            len: 0,
-        };
+        out.len = 0;
         // How many cells the reach spans on either side (at most `subdivision`, more only
         // where wide cells were forced by the cell cap, which also keeps this small).
         let span = ((reach * self.inv_width[k]).ceil() as i64).clamp(1, MAX_SUBDIVISION as i64);
@@ -219,7 +225,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
                 out.cells[c] = (c, 0.0);
             }
             out.len = n;
-            return out;
+            return;
         }
         let mut c0 = self.cell_coord(x, k);
         if periodic {
@@ -254,7 +260,6 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         if wrapped {
             out.cells[..out.len].sort_unstable_by_key(|&(c, _)| c);
         }
-        out
     }
 
     /// Calls `run(start, end)` for every run of sorted slots a query at `q` must test,
@@ -265,12 +270,9 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         let qf: [f64; D] = std::array::from_fn(|k| q[k].to_f64());
         let reach = radius.to_f64() + self.slack;
         let reach2 = reach * reach;
-        let mut around = [AxisCells {
-            cells: [(0, 0.0); 2 * MAX_SUBDIVISION + 1],
-            len: 0,
-        }; D];
+        let mut around = [AxisCells::EMPTY; D];
         for k in 0..D {
-            around[k] = self.axis_cells(qf[k], k, reach);
+            self.axis_cells(qf[k], k, reach, &mut around[k]);
             if around[k].len == 0 {
                 return;
             }
@@ -406,14 +408,17 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
     /// with 3 or 4 cells per radius) makes room run by run instead.
     #[inline(always)]
     fn append_runs<const PERIODIC: bool>(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
-        const MAX_RUNS: usize = 64;
+        // 25 rows at most with 2 cells per radius in 3D, one run each (two where a
+        // periodic axis wraps); more take the second path below. Kept small, in `u32`
+        // (slots are counted in `u32`), because the buffer is zeroed per query.
+        const MAX_RUNS: usize = 32;
         let r2 = radius * radius;
-        let mut runs = [(0usize, 0usize); MAX_RUNS];
+        let mut runs = [(0u32, 0u32); MAX_RUNS];
         let mut num_runs = 0usize;
         let mut candidates = 0usize;
         self.for_each_run(q, radius, |start, end| {
             if num_runs < MAX_RUNS {
-                runs[num_runs] = (start, end);
+                runs[num_runs] = (start as u32, end as u32);
             }
             num_runs += 1;
             candidates += end - start;
@@ -422,8 +427,8 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
             let old = out.len();
             out.resize(old + candidates, 0);
             let mut w = old;
-            for &run in &runs[..num_runs] {
-                w = self.compress_run::<PERIODIC>(q, r2, run, out, w);
+            for &(start, end) in &runs[..num_runs] {
+                w = self.compress_run::<PERIODIC>(q, r2, (start as usize, end as usize), out, w);
             }
             out.truncate(w);
         } else {
