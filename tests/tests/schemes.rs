@@ -186,6 +186,48 @@ fn cloud_fixture(seed: u64, jitter: f64) -> OperatorFixture<2> {
     OperatorFixture::new(cloud, QuinticSpline, eos)
 }
 
+/// The row gradients the projection solves cache are the pair sums' own: the bits
+/// `for_each_pair` hands over for the partners it visits, zero for the entries it skips
+/// (`i` itself and, with a cutoff below the list's radius as a Verlet skin leaves it,
+/// the partners beyond it).
+#[test]
+fn row_gradients_are_the_pairs_gradients_and_zero_where_pairs_are_skipped() {
+    let f = cloud_fixture(7, 0.3);
+    let mut it = f.interactions(QuinticSpline);
+    it.cutoff_squared *= 0.7;
+    let (mut visited, mut skipped) = (0, 0);
+    for i in 0..it.len() {
+        let row = it.fluid_pairs.neighbors(i);
+        let mut grads = vec![Vector::<f64, 2>::repeat(f64::NAN); row.len()];
+        it.fluid_row_gradients(i, &mut grads);
+        let mut pairs = Vec::new();
+        it.for_each_pair(i, |pair| {
+            if let sph_core::operators::Partner::Fluid(j) = pair.partner {
+                pairs.push((j, pair.grad_w));
+            }
+        });
+        let mut next = pairs.iter().peekable();
+        for (&j, g) in row.iter().zip(&grads) {
+            match next.peek() {
+                Some(&&(k, grad)) if k == j => {
+                    assert_eq!(g.map(f64::to_bits), grad.map(f64::to_bits), "i {i}, j {j}");
+                    next.next();
+                    visited += 1;
+                }
+                _ => {
+                    assert_eq!(*g, Vector::<f64, 2>::zeros(), "skipped i {i}, j {j}");
+                    skipped += 1;
+                }
+            }
+        }
+        assert!(next.next().is_none(), "row {i} missed a pair");
+    }
+    assert!(
+        visited > 1000 && skipped > 1000,
+        "{visited} visited, {skipped} skipped"
+    );
+}
+
 #[test]
 fn mls_filter_reproduces_linear_density_and_shepard_constant_density() {
     let mut worst_mls = 0.0_f64;

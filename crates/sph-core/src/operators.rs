@@ -279,6 +279,27 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
         }
     }
 
+    /// Writes `grad_i W_ij` of every entry `j` of fluid particle `i`'s fluid row into
+    /// `out` (one per entry, in row order), with the bits [`Interactions::for_each_pair`]
+    /// hands over, and zero for the entries it skips (`i` itself, partners beyond the
+    /// cutoff). A pair sum over a row weighted by these is the same sum to the bit: a
+    /// skipped entry adds a signed zero to a sum that starts at `+0`.
+    ///
+    /// # Panics
+    ///
+    /// If `out` is not as long as the row.
+    pub fn fluid_row_gradients(&self, i: usize, out: &mut [Vector<R, D>]) {
+        let xi = self.fluid.x[i];
+        let hi = self.h(i);
+        let row = self.fluid_pairs.neighbors(i);
+        assert_eq!(out.len(), row.len(), "one gradient per row entry");
+        for (g, &j) in out.iter_mut().zip(row) {
+            *g = self
+                .fluid_pair(i, &xi, hi, j)
+                .map_or(Vector::<R, D>::zeros(), |pair| pair.grad_w);
+        }
+    }
+
     /// Calls `visit` for every boundary contributor of fluid particle `i`, in list order
     /// (the second half of [`Interactions::for_each_pair`]).
     #[inline(always)]

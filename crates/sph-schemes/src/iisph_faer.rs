@@ -280,9 +280,9 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     // The walls' hydrostatic pressure is independent of p: its density change joins the
     // source term, and the system stays linear.
     let zeros = vec![R::zero(); n];
-    fill_pressure_acceleration(it, &zeros, &b.rho, &mut b.wall, &mut b.a_p);
+    fill_pressure_acceleration(it, &b.gradients, &zeros, &b.rho, &mut b.wall, &mut b.a_p);
     let rho_source: Vec<R> = (0..n)
-        .map(|i| b.rho_adv[i] + density_change(it, i, &b.a_p, rho0, dt))
+        .map(|i| b.rho_adv[i] + density_change(it, &b.gradients, i, &b.a_p, rho0, dt))
         .collect();
     let w: Vec<f64> = (0..n * D)
         .map(|k| (it.fluid.m[k / D] / it.gamma(k / D)).to_f64())
@@ -324,8 +324,8 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     for (bp, p) in b.p.iter_mut().zip(&p) {
         *bp = R::of(*p);
     }
-    fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
-    fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
+    fill_pressure_acceleration(it, &b.gradients, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
+    fill_predicted_density(it, &b.gradients, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
     report.errors = DensityErrors::measure_with(tolerance.measure, &b.rho_pred, &b.p, rho0);
     report.converged = tolerance.met(&report.errors);
     report

@@ -83,9 +83,9 @@ use sph_core::{Kernel, Real, Vector};
 use crate::Error;
 use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
 use crate::projection::{
-    DensityErrorMeasure, DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput,
-    SolveReport, StepKind, WallPressure, advected_density, boundary_kernel, fill_predicted_density,
-    fill_pressure_acceleration, fill_rest_wall_density, partner_mass,
+    DensityErrorMeasure, DensityErrors, FluidGradients, PressureProblem, PressureTolerance,
+    ProjectionOutput, SolveReport, StepKind, WallPressure, advected_density, boundary_kernel,
+    fill_predicted_density, fill_pressure_acceleration, fill_rest_wall_density, partner_mass,
 };
 
 /// How the IISPH pressure system is solved.
@@ -181,6 +181,7 @@ pub(crate) struct IisphBuffers<R: Real, const D: usize> {
     pub(crate) a_p: Vec<Vector<R, D>>,
     pub(crate) rho_pred: Vec<R>,
     pub(crate) wall: WallPressure<R>,
+    pub(crate) gradients: FluidGradients<R, D>,
 }
 
 impl<R: Real, const D: usize> Iisph<R, D> {
@@ -305,6 +306,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
 
         fill_rest_wall_density(it, &mut b.rho);
         b.wall.prepare(it, &problem.body_force);
+        b.gradients.prepare(it);
         let (v, a_np) = (it.fluid.v, problem.non_pressure_acceleration);
         b.v_adv
             .par_iter_mut()
@@ -444,8 +446,8 @@ fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
         ..SolveReport::default()
     };
     loop {
-        fill_pressure_acceleration(it, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
-        fill_predicted_density(it, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
+        fill_pressure_acceleration(it, &b.gradients, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
+        fill_predicted_density(it, &b.gradients, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
         report.iterations += 1;
         report.errors = DensityErrors::measure_with(tolerance.measure, &b.rho_pred, &b.p, rho0);
         report.converged = tolerance.met(&report.errors);

@@ -33,8 +33,9 @@ use crate::Error;
 use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
 use crate::iisph_ihmsen2014::non_pressure_rates;
 use crate::projection::{
-    DensityErrorMeasure, DensityErrors, PressureProblem, PressureTolerance, ProjectionOutput,
-    SolveReport, StepKind, WallPressure, fill_pressure_acceleration, wall_volume_fraction,
+    DensityErrorMeasure, DensityErrors, FluidGradients, PressureProblem, PressureTolerance,
+    ProjectionOutput, SolveReport, StepKind, WallPressure, fill_pressure_acceleration,
+    wall_volume_fraction,
 };
 
 /// Solenthaler & Pajarola's (2009) PCISPH.
@@ -73,6 +74,7 @@ pub struct Pcisph<R: Real, const D: usize> {
     a_p: Vec<Vector<R, D>>,
     rest: Vec<R>,
     wall: WallPressure<R>,
+    gradients: FluidGradients<R, D>,
     /// `grad (1 - gamma_i) = sum_s S_s W_is n_s` at `x^n` (boundary integral only).
     wall_gradient: Vec<Vector<R, D>>,
 }
@@ -99,6 +101,7 @@ impl<R: Real, const D: usize> Pcisph<R, D> {
             a_p: Vec::new(),
             rest: Vec::new(),
             wall: WallPressure::default(),
+            gradients: FluidGradients::default(),
             wall_gradient: Vec::new(),
         }
     }
@@ -213,6 +216,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
         self.rest.clear();
         self.rest.resize(n, rho0);
         self.wall.prepare(it, &problem.body_force);
+        self.gradients.prepare(it);
         self.wall_gradient.clear();
         if it.boundary.kind == ContributorKind::Surface && !it.boundary.is_empty() {
             self.wall_gradient.resize(n, Vector::<R, D>::zeros());
@@ -233,7 +237,14 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
         };
         loop {
             if report.iterations > 0 {
-                fill_pressure_acceleration(it, &self.p, &self.rest, &mut self.wall, &mut self.a_p);
+                fill_pressure_acceleration(
+                    it,
+                    &self.gradients,
+                    &self.p,
+                    &self.rest,
+                    &mut self.wall,
+                    &mut self.a_p,
+                );
             }
             let a_p = &self.a_p;
             self.x_star

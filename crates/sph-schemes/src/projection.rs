@@ -436,11 +436,67 @@ impl<R: Real> WallPressure<R> {
     }
 }
 
+/// The kernel gradients of every fluid pair of a step, one per entry of the fluid rows
+/// ([`Interactions::fluid_row_gradients`]). The positions do not move during a solve, so
+/// the pair passes of its iterations read them instead of evaluating the kernel again:
+/// on SPlisHSPlasH's scene (128,000 particles, `h = dx`, relaxed Jacobi at 19 sweeps a
+/// step) the step took 0.62-0.67x the time, same bits (BENCHMARKS.md, stop 29). The
+/// price is `D` reals per row entry: about 140 MB at `h = dx` there, 2.2x that at
+/// `h = 1.3 dx`.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct FluidGradients<R: Real, const D: usize> {
+    grad: Vec<Vector<R, D>>,
+}
+
+impl<R: Real, const D: usize> FluidGradients<R, D> {
+    /// Evaluates the gradients of the step's rows.
+    pub(crate) fn prepare<K: Kernel<R, D>>(&mut self, it: &Interactions<'_, R, D, K>) {
+        let offsets = it.fluid_pairs.offsets();
+        self.grad.clear();
+        self.grad
+            .resize(offsets[it.len()] as usize, Vector::<R, D>::zeros());
+        fill_rows(it, 0, it.len(), &mut self.grad);
+    }
+
+    /// The gradients of row `i`.
+    #[inline(always)]
+    fn row<K>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> &[Vector<R, D>] {
+        let offsets = it.fluid_pairs.offsets();
+        &self.grad[offsets[i] as usize..offsets[i + 1] as usize]
+    }
+}
+
+/// Fills the gradients of rows `lo..hi` into `grad` (their entries), halving the range
+/// in parallel down to tasks of [`PARTICLES_PER_TASK`] rows.
+fn fill_rows<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    lo: usize,
+    hi: usize,
+    grad: &mut [Vector<R, D>],
+) {
+    let offsets = it.fluid_pairs.offsets();
+    let base = offsets[lo] as usize;
+    if hi - lo <= PARTICLES_PER_TASK {
+        for i in lo..hi {
+            let row = offsets[i] as usize - base..offsets[i + 1] as usize - base;
+            it.fluid_row_gradients(i, &mut grad[row]);
+        }
+        return;
+    }
+    let mid = lo + (hi - lo) / 2;
+    let (left, right) = grad.split_at_mut(offsets[mid] as usize - base);
+    rayon::join(
+        || fill_rows(it, lo, mid, left),
+        || fill_rows(it, mid, hi, right),
+    );
+}
+
 /// The pressure acceleration `a_p,i` of the module docs, with the densities `rho` in the
 /// denominators and the wall pressures `wall` (one per contributor), divided by
 /// `gamma_i`.
 pub(crate) fn pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
+    gradients: &FluidGradients<R, D>,
     i: usize,
     p: &[R],
     rho: &[R],
@@ -450,15 +506,16 @@ pub(crate) fn pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
     let pi = p[i] / (rho[i] * rho[i]);
     let inv_rho0_2 = R::one() / (rho0 * rho0);
     let mut a = Vector::<R, D>::zeros();
-    it.for_each_pair(i, |pair| {
-        let coefficient = match pair.partner {
-            Partner::Fluid(j) => {
-                let j = j as usize;
-                pair.mass * (pi + p[j] / (rho[j] * rho[j]))
-            }
-            Partner::Boundary(k) => rho0 * pair.weight * (pi + wall[k as usize] * inv_rho0_2),
-        };
-        a -= pair.grad_w * coefficient;
+    let m = it.fluid.m;
+    for (&j, g) in it.fluid_pairs.neighbors(i).iter().zip(gradients.row(it, i)) {
+        let j = j as usize;
+        a -= g * (m[j] * (pi + p[j] / (rho[j] * rho[j])));
+    }
+    it.for_each_boundary_pair(i, |pair| {
+        if let Partner::Boundary(k) = pair.partner {
+            let coefficient = rho0 * pair.weight * (pi + wall[k as usize] * inv_rho0_2);
+            a -= pair.grad_w * coefficient;
+        }
     });
     a / it.gamma(i)
 }
@@ -467,6 +524,7 @@ pub(crate) fn pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
 /// density change the accelerations `a` cause over a step.
 pub(crate) fn density_change<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
+    gradients: &FluidGradients<R, D>,
     i: usize,
     a: &[Vector<R, D>],
     rho0: R,
@@ -474,12 +532,13 @@ pub(crate) fn density_change<R: Real, const D: usize, K: Kernel<R, D>>(
 ) -> R {
     let ai = a[i];
     let mut s = R::zero();
-    it.for_each_pair(i, |pair| {
-        let aj = match pair.partner {
-            Partner::Fluid(j) => a[j as usize],
-            Partner::Boundary(_) => Vector::<R, D>::zeros(),
-        };
-        s += partner_mass(pair, rho0) * (ai - aj).dot(&pair.grad_w);
+    let m = it.fluid.m;
+    for (&j, g) in it.fluid_pairs.neighbors(i).iter().zip(gradients.row(it, i)) {
+        let j = j as usize;
+        s += m[j] * (ai - a[j]).dot(g);
+    }
+    it.for_each_boundary_pair(i, |pair| {
+        s += partner_mass(pair, rho0) * ai.dot(&pair.grad_w)
     });
     dt * dt * s
 }
@@ -500,6 +559,7 @@ pub(crate) fn fill_rest_wall_density<R: Real, const D: usize, K: Kernel<R, D>>(
 /// extrapolated from `p`.
 pub(crate) fn fill_pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
+    gradients: &FluidGradients<R, D>,
     p: &[R],
     rho: &[R],
     wall: &mut WallPressure<R>,
@@ -511,12 +571,13 @@ pub(crate) fn fill_pressure_acceleration<R: Real, const D: usize, K: Kernel<R, D
     a.par_iter_mut()
         .enumerate()
         .with_min_len(PARTICLES_PER_TASK)
-        .for_each(|(i, ai)| *ai = pressure_acceleration(it, i, p, rho, wall, rho0));
+        .for_each(|(i, ai)| *ai = pressure_acceleration(it, gradients, i, p, rho, wall, rho0));
 }
 
 /// Fills `predicted` with `rho_adv + density_change(a)`.
 pub(crate) fn fill_predicted_density<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
+    gradients: &FluidGradients<R, D>,
     rho_adv: &[R],
     a: &[Vector<R, D>],
     dt: R,
@@ -527,7 +588,7 @@ pub(crate) fn fill_predicted_density<R: Real, const D: usize, K: Kernel<R, D>>(
         .par_iter_mut()
         .enumerate()
         .with_min_len(PARTICLES_PER_TASK)
-        .for_each(|(i, r)| *r = rho_adv[i] + density_change(it, i, a, rho0, dt));
+        .for_each(|(i, r)| *r = rho_adv[i] + density_change(it, gradients, i, a, rho0, dt));
 }
 
 /// The largest step with `v dt + |a| dt^2 / 2 <= C h`: the Courant condition on the
