@@ -440,7 +440,8 @@ impl<R: Real> WallPressure<R> {
 /// ([`Interactions::fluid_row_gradients`]). The positions do not move during a solve, so
 /// the pair passes of its iterations read them instead of evaluating the kernel again:
 /// on SPlisHSPlasH's scene (128,000 particles, `h = dx`, relaxed Jacobi at 19 sweeps a
-/// step) the step took 0.62-0.67x the time, same bits (BENCHMARKS.md, stop 29). The
+/// step) the step took 0.53x and 0.83x the time in two paired runs, same bits
+/// (BENCHMARKS.md, stop 29). The
 /// price is `D` reals per row entry: about 140 MB at `h = dx` there, 2.2x that at
 /// `h = 1.3 dx`.
 #[derive(Clone, Debug, Default)]
