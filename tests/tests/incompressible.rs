@@ -23,6 +23,16 @@ fn jacobi() -> Iisph<f64, 2> {
     Iisph::new(av())
 }
 
+/// The Jacobi sweeps at the same `omega` with Chebyshev weights.
+fn chebyshev() -> Iisph<f64, 2> {
+    Iisph::new(av())
+        .with_solver(IisphSolver::ChebyshevJacobi {
+            omega: 0.25,
+            spectral_radius: IisphSolver::default_spectral_radius(),
+        })
+        .unwrap()
+}
+
 fn bicgstab() -> Iisph<f64, 2> {
     Iisph::new(av())
         .with_solver(IisphSolver::bicgstab())
@@ -155,10 +165,13 @@ fn incompressible_dam_breaks_run_to_t_star_3_with_bounded_density_error() {
     let runs = [
         ("PCISPH", 3.0, dam_break(Pcisph::<f64, 2>::new(av()), 3.0)),
         ("IISPH Jacobi", 3.0, dam_break(jacobi(), 3.0)),
+        ("IISPH Chebyshev", 3.0, dam_break(chebyshev(), 3.0)),
         ("IISPH BiCGSTAB", 3.0, dam_break(bicgstab(), 3.0)),
     ];
+    let mut sweeps = Vec::new();
     for (name, t_star, run) in runs {
         let run = run.unwrap_or_else(|e| panic!("{name}: {e}"));
+        sweeps.push(run.mean_iterations);
         let wcsph_steps = wcsph_steps(t_star);
         let ratio = wcsph_steps / run.steps as f64;
         println!(
@@ -189,6 +202,13 @@ fn incompressible_dam_breaks_run_to_t_star_3_with_bounded_density_error() {
             "{name}: only {ratio:.1}x fewer steps than WCSPH"
         );
     }
+    // The same stopping rule in fewer sweeps (2.6 against 3.1 measured; most solves here
+    // stop at the 2-iteration minimum).
+    let (jacobi, chebyshev) = (sweeps[1], sweeps[2]);
+    assert!(
+        chebyshev < 0.9 * jacobi,
+        "Chebyshev took {chebyshev:.2} sweeps a step, Jacobi {jacobi:.2}"
+    );
 }
 
 #[test]
@@ -202,6 +222,7 @@ fn incompressible_schemes_give_bit_identical_results_for_1_and_2_threads() {
             [
                 dam_break(Pcisph::<f64, 2>::new(av()), 0.5),
                 dam_break(jacobi(), 0.5),
+                dam_break(chebyshev(), 0.5),
                 dam_break(bicgstab(), 0.5),
             ]
             .map(|r| r.unwrap())
@@ -318,6 +339,30 @@ fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
         (sim.particles().p().to_vec(), sim.last_solve().unwrap())
     };
     let (pa, ra) = step(IisphSolver::RelaxedJacobi { omega: 0.5 });
+    // Chebyshev's weights change the path, not the solution, and take fewer sweeps to it.
+    let (pc, rc) = step(IisphSolver::ChebyshevJacobi {
+        omega: 0.5,
+        spectral_radius: IisphSolver::default_spectral_radius(),
+    });
+    let p_max = pa.iter().fold(0.0_f64, |m, p| m.max(p.abs()));
+    let diff = pa
+        .iter()
+        .zip(&pc)
+        .map(|(a, c)| (a - c).abs())
+        .fold(0.0, f64::max)
+        / p_max;
+    println!("Chebyshev: {rc:?}\nmax |p_J - p_C| / max p = {diff:.2e}");
+    assert!(rc.converged, "{rc:?}");
+    assert!(
+        diff < 1e-4,
+        "Chebyshev's pressures differ by {diff:.3e} of max p"
+    );
+    assert!(
+        2 * rc.iterations < ra.iterations,
+        "Chebyshev took {} sweeps, Jacobi {}",
+        rc.iterations,
+        ra.iterations
+    );
     for proximal in [0.0, 1.0] {
         let (pb, rb) = step(IisphSolver::Bicgstab { proximal });
         let p_max = pa.iter().fold(0.0_f64, |m, p| m.max(p.abs()));

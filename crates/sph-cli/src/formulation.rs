@@ -111,6 +111,13 @@ impl<R: Real, const D: usize> AnyFormulation<R, D> {
                     IisphSolverSection::RelaxedJacobi { omega } => {
                         IisphSolver::RelaxedJacobi { omega }
                     }
+                    IisphSolverSection::ChebyshevJacobi {
+                        omega,
+                        spectral_radius,
+                    } => IisphSolver::ChebyshevJacobi {
+                        omega,
+                        spectral_radius,
+                    },
                     IisphSolverSection::Bicgstab { proximal } => IisphSolver::Bicgstab { proximal },
                 };
                 AnyFormulation::Iisph(f.with_tolerance(t)?.with_solver(solver)?)

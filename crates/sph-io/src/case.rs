@@ -418,6 +418,16 @@ pub enum IisphSolverSection {
         #[serde(default = "default_omega")]
         omega: f64,
     },
+    /// The relaxed Jacobi loop accelerated by Chebyshev semi-iteration (Wang 2015).
+    ChebyshevJacobi {
+        /// The relaxation factor, in `(0, 1]` (default 0.25).
+        #[serde(default = "default_omega")]
+        omega: f64,
+        /// The estimate of the relaxed iteration's spectral radius, in `(0, 1)` (default
+        /// 0.95).
+        #[serde(default = "default_spectral_radius")]
+        spectral_radius: f64,
+    },
     /// The system assembled as a faer sparse matrix, solved by BiCGSTAB inside
     /// proximal-point steps (needs the sph command built with its `faer` feature).
     Bicgstab {
@@ -443,6 +453,9 @@ fn default_proximal() -> f64 {
 }
 fn default_omega() -> f64 {
     0.25
+}
+fn default_spectral_radius() -> f64 {
+    0.95
 }
 
 fn default_delta() -> f64 {
@@ -1217,6 +1230,19 @@ impl Case {
                 match solver {
                     IisphSolverSection::RelaxedJacobi { omega } => {
                         unit_interval("formulation.solver.omega", omega)?;
+                    }
+                    IisphSolverSection::ChebyshevJacobi {
+                        omega,
+                        spectral_radius,
+                    } => {
+                        unit_interval("formulation.solver.omega", omega)?;
+                        if !(spectral_radius > 0.0 && spectral_radius < 1.0) {
+                            return Err(invalid(
+                                "formulation.solver.spectral_radius",
+                                fmt(spectral_radius),
+                                "in (0, 1)",
+                            ));
+                        }
                     }
                     IisphSolverSection::Bicgstab { proximal } => {
                         non_negative(&invalid, "formulation.solver.proximal", proximal)?;

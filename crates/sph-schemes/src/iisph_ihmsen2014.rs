@@ -21,6 +21,24 @@
 //!   two pair passes (`a_p`, then `rho_pred`), which is the paper's
 //!   `sum_j d_ij p_j` form evaluated without storing `d_ij`; stopped when the average density
 //!   error is below `eta`.
+//! - [`IisphSolver::ChebyshevJacobi`], the same sweeps accelerated by Chebyshev
+//!   semi-iteration (Golub & Varga 1961, in the form Wang 2015 gives it for projected
+//!   Jacobi: "A Chebyshev semi-iterative approach for accelerating projective and
+//!   position-based dynamics", ACM TOG 34(6), 246). With `y_i` the relaxed Jacobi update of
+//!   `p^k` and `rho` an estimate of the spectral radius of the relaxed Jacobi iteration,
+//!
+//!   ```text
+//!   w_1 = 1,   w_2 = 2 / (2 - rho^2),   w_{k+1} = 4 / (4 - rho^2 w_k)
+//!   p^{k+1} = max(0, p^{k-1} + w_{k+1} (y^{k+1} - p^{k-1}))
+//!   ```
+//!
+//!   so the first sweep is the plain one and the later ones extrapolate along the last
+//!   two iterates. The clamp makes it a projected method, as in Wang's position-based
+//!   constraints, for which no convergence proof is given: an eigenvalue of the relaxed
+//!   iteration outside `[-rho, rho]` is amplified, not damped, so `rho` must not be set
+//!   below the iteration's true spectral radius by much; and where relaxed Jacobi itself
+//!   diverges (`omega` too large for the kernel support, see [`IisphSolver::default`])
+//!   so does this.
 //! - [`IisphSolver::Bicgstab`], the same system assembled with `faer`. With
 //!   `sigma_i = m_i / rho_i^2`, `M = -sigma A = dt^2 G^T diag(m/gamma) (G + E)`,
 //!   where `G` (`D N x N`, row block `i`: `m_j / rho_j^2 grad W_ij` in column `j`,
@@ -97,6 +115,16 @@ pub enum IisphSolver {
         /// The relaxation factor, in `(0, 1]`.
         omega: f64,
     },
+    /// The relaxed Jacobi loop accelerated by Chebyshev semi-iteration (Wang 2015; see the
+    /// module docs) with the spectral-radius estimate `spectral_radius`.
+    ChebyshevJacobi {
+        /// The relaxation factor of the Jacobi update, in `(0, 1]`.
+        omega: f64,
+        /// `rho` of the weights `w_k`, in `(0, 1)`; see
+        /// [`IisphSolver::default_spectral_radius`].
+        #[serde(default = "IisphSolver::default_spectral_radius")]
+        spectral_radius: f64,
+    },
     /// The system assembled as a faer sparse matrix and solved by preconditioned BiCGSTAB
     /// (Jacobi preconditioner) inside a primal-dual active set for the clamp, inside
     /// proximal-point steps of weight `proximal` (see the module docs; needs the crate's
@@ -115,6 +143,13 @@ impl IisphSolver {
         IisphSolver::Bicgstab {
             proximal: Self::default_proximal(),
         }
+    }
+
+    /// 0.95: on SPlisHSPlasH's 3D scene (128,000 particles, `h = dx`, `omega = 0.5`, its
+    /// step rule, 0.1 s) 0.93, 0.95 and 0.97 took 7.4, 6.9 and 7.1 sweeps a step against
+    /// plain Jacobi's 17.8, 0.99 took 10.4 (measured, BENCHMARKS.md stop 30).
+    pub fn default_spectral_radius() -> f64 {
+        0.95
     }
 
     /// 1: in the 2D hydrostatic tank (`H/dx = 22`, fixed ghosts) the weights 0.1, 0.5, 1,
@@ -178,6 +213,8 @@ pub(crate) struct IisphBuffers<R: Real, const D: usize> {
     pub(crate) rho_adv: Vec<R>,
     pub(crate) a_ii: Vec<R>,
     pub(crate) p: Vec<R>,
+    /// `p^{k-1}` of the Chebyshev iteration.
+    pub(crate) p_last: Vec<R>,
     pub(crate) a_p: Vec<Vector<R, D>>,
     pub(crate) rho_pred: Vec<R>,
     pub(crate) wall: WallPressure<R>,
@@ -205,13 +242,25 @@ impl<R: Real, const D: usize> Iisph<R, D> {
 
     /// Chooses the solver.
     pub fn with_solver(mut self, solver: IisphSolver) -> Result<Self, Error> {
-        if let IisphSolver::RelaxedJacobi { omega } = solver
+        if let IisphSolver::RelaxedJacobi { omega } | IisphSolver::ChebyshevJacobi { omega, .. } =
+            solver
             && !(omega > 0.0 && omega <= 1.0)
         {
             return Err(Error::Parameter {
                 name: "omega",
                 value: omega,
                 expected: "in (0, 1]",
+            });
+        }
+        if let IisphSolver::ChebyshevJacobi {
+            spectral_radius, ..
+        } = solver
+            && !(spectral_radius > 0.0 && spectral_radius < 1.0)
+        {
+            return Err(Error::Parameter {
+                name: "spectral radius",
+                value: spectral_radius,
+                expected: "in (0, 1)",
             });
         }
         if let IisphSolver::Bicgstab { proximal } = solver
@@ -263,6 +312,7 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
     fn name(&self) -> &'static str {
         match self.solver {
             IisphSolver::RelaxedJacobi { .. } => "IISPH (relaxed Jacobi)",
+            IisphSolver::ChebyshevJacobi { .. } => "IISPH (Chebyshev-accelerated Jacobi)",
             IisphSolver::Bicgstab { .. } => "IISPH (faer BiCGSTAB)",
         }
     }
@@ -336,8 +386,19 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
 
         let report = match self.solver {
             IisphSolver::RelaxedJacobi { omega } => {
-                relaxed_jacobi(it, b, R::of(omega), dt, &self.tolerance)
+                relaxed_jacobi(it, b, R::of(omega), None, dt, &self.tolerance)
             }
+            IisphSolver::ChebyshevJacobi {
+                omega,
+                spectral_radius,
+            } => relaxed_jacobi(
+                it,
+                b,
+                R::of(omega),
+                Some(R::of(spectral_radius)),
+                dt,
+                &self.tolerance,
+            ),
             #[cfg(feature = "faer")]
             IisphSolver::Bicgstab { proximal } => {
                 crate::iisph_faer::krylov_solve(it, b, dt, &self.tolerance, proximal)
@@ -432,10 +493,14 @@ fn isolated<R: Real>(a_ii: R, scale: R) -> bool {
     a_ii.abs() <= scale * R::of(1e-9)
 }
 
+/// The relaxed Jacobi sweeps, accelerated by Chebyshev semi-iteration with the
+/// spectral-radius estimate `chebyshev` if one is given (the weights `w_k` of the module
+/// docs; `w = 1` is the plain sweep).
 fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
     b: &mut IisphBuffers<R, D>,
     omega: R,
+    chebyshev: Option<R>,
     dt: R,
     tolerance: &PressureTolerance<R>,
 ) -> SolveReport {
@@ -445,6 +510,12 @@ fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
         rounds: 1,
         ..SolveReport::default()
     };
+    b.p_last.clear();
+    if chebyshev.is_some() {
+        b.p_last.extend_from_slice(&b.p);
+    }
+    // The Chebyshev weight of the next update; `None` for a plain sweep.
+    let mut weight: Option<R> = None;
     loop {
         fill_pressure_acceleration(it, &b.gradients, &b.p, &b.rho, &mut b.wall, &mut b.a_p);
         fill_predicted_density(it, &b.gradients, &b.rho_adv, &b.a_p, dt, &mut b.rho_pred);
@@ -457,15 +528,39 @@ fn relaxed_jacobi<R: Real, const D: usize, K: Kernel<R, D>>(
             return report;
         }
         let (a_ii, rho_pred) = (&b.a_ii, &b.rho_pred);
+        let jacobi = |i: usize, p: R| {
+            if isolated(a_ii[i], scale) {
+                R::zero()
+            } else {
+                (p + omega * (rho0 - rho_pred[i]) / a_ii[i]).max(R::zero())
+            }
+        };
+        let Some(rho) = chebyshev else {
+            b.p.par_iter_mut()
+                .enumerate()
+                .with_min_len(ELEMENTS_PER_TASK)
+                .for_each(|(i, p)| *p = jacobi(i, *p));
+            continue;
+        };
+        // The first update (after the first prediction) is the plain sweep's.
+        let (two, four, rho2) = (R::of(2.0), R::of(4.0), rho * rho);
+        weight = match weight {
+            _ if report.iterations == 1 => None,
+            None => Some(two / (two - rho2)),
+            Some(w) => Some(four / (four - rho2 * w)),
+        };
         b.p.par_iter_mut()
+            .zip(b.p_last.par_iter_mut())
             .enumerate()
             .with_min_len(ELEMENTS_PER_TASK)
-            .for_each(|(i, p)| {
-                *p = if isolated(a_ii[i], scale) {
-                    R::zero()
-                } else {
-                    (*p + omega * (rho0 - rho_pred[i]) / a_ii[i]).max(R::zero())
+            .for_each(|(i, (p, last))| {
+                let y = jacobi(i, *p);
+                let next = match weight {
+                    Some(w) => (*last + w * (y - *last)).max(R::zero()),
+                    None => y,
                 };
+                *last = *p;
+                *p = next;
             });
     }
 }
