@@ -364,19 +364,19 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
             .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(i, va)| *va = v[i] + a_np[i] * dt);
         {
-            let (rho, v_adv, wall) = (&b.rho, &b.v_adv, &b.wall);
+            let (rho, v_adv, wall, gradients) = (&b.rho, &b.v_adv, &b.wall, &b.gradients);
             b.rho_adv
                 .par_iter_mut()
                 .enumerate()
                 .with_min_len(PARTICLES_PER_TASK)
                 .for_each(|(i, r)| {
-                    *r = advected_density(it, i, rho[i], v_adv, rho0, dt);
+                    *r = advected_density(it, gradients, i, rho[i], v_adv, rho0, dt);
                 });
             b.a_ii
                 .par_iter_mut()
                 .enumerate()
                 .with_min_len(PARTICLES_PER_TASK)
-                .for_each(|(i, a)| *a = diagonal(it, i, rho, wall, rho0, dt));
+                .for_each(|(i, a)| *a = diagonal(it, gradients, i, rho, wall, rho0, dt));
         }
         // The paper's warm start.
         let half = R::of(0.5);
@@ -448,8 +448,10 @@ pub(crate) fn non_pressure_rates<R: Real, const D: usize, K: Kernel<R, D>>(
 }
 
 /// `a_ii` of the module docs.
+/// (The fluid pairs' gradients are read from `gradients`.)
 fn diagonal<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
+    gradients: &FluidGradients<R, D>,
     i: usize,
     rho: &[R],
     wall: &WallPressure<R>,
@@ -458,31 +460,34 @@ fn diagonal<R: Real, const D: usize, K: Kernel<R, D>>(
 ) -> R {
     let inv_rho2 = R::one() / (rho[i] * rho[i]);
     let inv_rho0_2 = R::one() / (rho0 * rho0);
+    let (m, row, grad) = (
+        it.fluid.m,
+        it.fluid_pairs.neighbors(i),
+        gradients.row(it, i),
+    );
     let mut d_ii = Vector::<R, D>::zeros();
-    it.for_each_pair(i, |pair| {
-        let coefficient = match pair.partner {
-            Partner::Fluid(_) => pair.mass * inv_rho2,
+    for (&j, g) in row.iter().zip(grad) {
+        d_ii -= g * (m[j as usize] * inv_rho2);
+    }
+    it.for_each_boundary_pair(i, |pair| {
+        if let Partner::Boundary(k) = pair.partner {
             // p_i's own share in the extrapolated wall pressure, its kernel weight's
             // share (the coupling of p_i to the neighbours' walls is left out of the
             // diagonal).
-            Partner::Boundary(k) => {
-                let k = k as usize;
-                let share = wall.share(k, boundary_kernel(it, pair));
-                rho0 * pair.weight * (inv_rho2 + share * inv_rho0_2)
-            }
-        };
-        d_ii -= pair.grad_w * coefficient;
+            let share = wall.share(k as usize, boundary_kernel(it, pair));
+            d_ii -= pair.grad_w * (rho0 * pair.weight * (inv_rho2 + share * inv_rho0_2));
+        }
     });
     d_ii *= dt / it.gamma(i);
     let m_i = it.fluid.m[i];
     let mut s = R::zero();
-    it.for_each_pair(i, |pair| {
-        let psi = partner_mass(pair, rho0);
-        let d_ji = match pair.partner {
-            Partner::Fluid(j) => pair.grad_w * (dt * m_i * inv_rho2 / it.gamma(j as usize)),
-            Partner::Boundary(_) => Vector::<R, D>::zeros(),
-        };
-        s += psi * (d_ii - d_ji).dot(&pair.grad_w);
+    for (&j, g) in row.iter().zip(grad) {
+        let j = j as usize;
+        let d_ji = g * (dt * m_i * inv_rho2 / it.gamma(j));
+        s += m[j] * (d_ii - d_ji).dot(g);
+    }
+    it.for_each_boundary_pair(i, |pair| {
+        s += partner_mass(pair, rho0) * d_ii.dot(&pair.grad_w);
     });
     dt * s
 }

@@ -300,9 +300,11 @@ pub(crate) fn boundary_kernel<R: Real, const D: usize, K: Kernel<R, D>>(
 }
 
 /// `rho_i + dt sum_j Psi_j (v_i - v_j) . grad W_ij` with the fluid's velocities
-/// `v` (the advected ones) and the walls' own.
+/// `v` (the advected ones) and the walls' own, the fluid pairs' gradients read from
+/// `gradients`.
 pub(crate) fn advected_density<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
+    gradients: &FluidGradients<R, D>,
     i: usize,
     rho_i: R,
     v: &[Vector<R, D>],
@@ -311,12 +313,13 @@ pub(crate) fn advected_density<R: Real, const D: usize, K: Kernel<R, D>>(
 ) -> R {
     let vi = v[i];
     let mut s = R::zero();
-    it.for_each_pair(i, |pair| {
-        let vj = match pair.partner {
-            Partner::Fluid(j) => v[j as usize],
-            Partner::Boundary(_) => pair.v,
-        };
-        s += partner_mass(pair, rho0) * (vi - vj).dot(&pair.grad_w);
+    let m = it.fluid.m;
+    for (&j, g) in it.fluid_pairs.neighbors(i).iter().zip(gradients.row(it, i)) {
+        let j = j as usize;
+        s += m[j] * (vi - v[j]).dot(g);
+    }
+    it.for_each_boundary_pair(i, |pair| {
+        s += partner_mass(pair, rho0) * (vi - pair.v).dot(&pair.grad_w);
     });
     rho_i + dt * s
 }
@@ -461,7 +464,7 @@ impl<R: Real, const D: usize> FluidGradients<R, D> {
 
     /// The gradients of row `i`.
     #[inline(always)]
-    fn row<K>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> &[Vector<R, D>] {
+    pub(crate) fn row<K>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> &[Vector<R, D>] {
         let offsets = it.fluid_pairs.offsets();
         &self.grad[offsets[i] as usize..offsets[i + 1] as usize]
     }
