@@ -13,7 +13,7 @@
 //! ```
 //!
 //! (`Psi_j = m_j` for fluid partners, `rho0 V_b` for boundary contributors; the paper's
-//! `d_ii` carries `dt^2`, split here as `dt` in `d` and `dt` outside). Solved two ways:
+//! `d_ii` carries `dt^2`, split here as `dt` in `d` and `dt` outside). Solved three ways:
 //!
 //! - [`IisphSolver::RelaxedJacobi`], the paper's loop, matrix-free: from `p^0 = p^{n-1}/2`,
 //!   `p_i <- max(0, p_i + omega (rho0 - rho_pred,i) / a_ii)` (the paper's `omega = 0.5`;
@@ -33,12 +33,15 @@
 //!   ```
 //!
 //!   so the first sweep is the plain one and the later ones extrapolate along the last
-//!   two iterates. The clamp makes it a projected method, as in Wang's position-based
-//!   constraints, for which no convergence proof is given: an eigenvalue of the relaxed
-//!   iteration outside `[-rho, rho]` is amplified, not damped, so `rho` must not be set
-//!   below the iteration's true spectral radius by much; and where relaxed Jacobi itself
-//!   diverges (`omega` too large for the kernel support, see [`IisphSolver::default`])
-//!   so does this.
+//!   two iterates. For a symmetric system without the clamp, `k` sweeps multiply the
+//!   error's component along an eigenvalue `lambda` of the relaxed iteration by
+//!   `T_k(lambda / rho) / T_k(1 / rho)` (Chebyshev polynomials): the optimal damping inside
+//!   `[-rho, rho]`, slower but still below 1 for `rho < |lambda| < 1`. The wall term
+//!   makes this system non-symmetric and the clamp makes the method a projected one, as
+//!   in Wang's position-based constraints, for which no convergence proof is given; it
+//!   is tested instead (it reaches the plain loop's pressures). Where relaxed Jacobi
+//!   itself diverges (`omega` too large for the kernel support, see
+//!   [`IisphSolver::default`]) so does this.
 //! - [`IisphSolver::Bicgstab`], the same system assembled with `faer`. With
 //!   `sigma_i = m_i / rho_i^2`, `M = -sigma A = dt^2 G^T diag(m/gamma) (G + E)`,
 //!   where `G` (`D N x N`, row block `i`: `m_j / rho_j^2 grad W_ij` in column `j`,
@@ -83,8 +86,8 @@
 //!   tolerance the steps reach the Jacobi loop's pressures to 2e-9 of the largest).
 //!   `proximal = 0` solves it in one pass.
 //!
-//! Both solve the same complementarity problem; a step solved either way gives the same
-//! pressures to the solver tolerance (tested).
+//! All three solve the same complementarity problem; a step solved any of the three ways
+//! gives the same pressures to the solver tolerance (tested).
 //!
 //! The densities are summations driven to `rho0`, so the masses set the rest state: with
 //! `m = rho0 dx^D` a lattice sums to `rho0 S`, `S = sum_k W(k dx) dx^D` (1.034 for
