@@ -344,13 +344,16 @@ fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
         omega: 0.5,
         spectral_radius: IisphSolver::default_spectral_radius(),
     });
+    // max |p_J - p| / max |p_J|.
     let p_max = pa.iter().fold(0.0_f64, |m, p| m.max(p.abs()));
-    let diff = pa
-        .iter()
-        .zip(&pc)
-        .map(|(a, c)| (a - c).abs())
-        .fold(0.0, f64::max)
-        / p_max;
+    let from_jacobi = |p: &[f64]| {
+        pa.iter()
+            .zip(p)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+            / p_max
+    };
+    let diff = from_jacobi(&pc);
     println!("Chebyshev: {rc:?}\nmax |p_J - p_C| / max p = {diff:.2e}");
     assert!(rc.converged, "{rc:?}");
     assert!(
@@ -365,13 +368,7 @@ fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
     );
     for proximal in [0.0, 1.0] {
         let (pb, rb) = step(IisphSolver::Bicgstab { proximal });
-        let p_max = pa.iter().fold(0.0_f64, |m, p| m.max(p.abs()));
-        let diff = pa
-            .iter()
-            .zip(&pb)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
-            / p_max;
+        let diff = from_jacobi(&pb);
         let clamped = |p: &[f64]| p.iter().filter(|&&x| x == 0.0).count();
         println!(
             "Jacobi: {ra:?}\nBiCGSTAB: {rb:?}\nmax |p_J - p_B| / max p = {diff:.2e}, clamped {} / {}",
