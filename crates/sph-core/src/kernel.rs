@@ -92,4 +92,25 @@ pub trait Kernel<R: Real, const D: usize>:
         }
         (w, r_ij * (norm * inv_h * Self::df_dq(q) / r))
     }
+
+    /// [`Kernel::w_and_grad`] to the bit, written with selects instead of early returns,
+    /// so that a loop evaluating it for several pairs at once compiles to vector
+    /// instructions. `f` and `df_dq` are called at `q = 0` beyond the support.
+    #[inline(always)]
+    // `!(r >= limit)` is not `r < limit` for a NaN `r`, which must give NaN as in
+    // `w_and_grad`, not zero.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    fn w_and_grad_branchless(&self, r_ij: &Vector<R, D>, r: R, h: R) -> (R, Vector<R, D>) {
+        let inside = !(r >= R::of(Self::SUPPORT) * h);
+        let directed = inside && !(r <= R::EPSILON * h);
+        let inv_h = R::one() / h;
+        let q = if inside { r * inv_h } else { R::zero() };
+        let norm = R::of(Self::sigma()) * inv_h.powi(D as i32);
+        let w = norm * Self::f(q);
+        let slope = norm * inv_h * Self::df_dq(q) / r;
+        (
+            if inside { w } else { R::zero() },
+            Vector::<R, D>::from_fn(|k, _| if directed { r_ij[k] * slope } else { R::zero() }),
+        )
+    }
 }

@@ -137,6 +137,192 @@ impl<R: Real, const D: usize> Pair<R, D> {
     }
 }
 
+/// How many partners [`PairLaneBlocks::next_block`] hands over at a time: one
+/// AVX-512 register of `f64` (half of one of `f32`).
+pub const LANES: usize = 8;
+
+/// [`LANES`] consecutive partners of one fluid particle, field by field (structure of
+/// arrays), so that a pair term evaluated for every lane in a `for l in 0..LANES` loop
+/// compiles to vector instructions.
+///
+/// Lane `l` is entry `l` of a block of the particle's rows (fluid row, then boundary
+/// row). A lane is inactive where [`Interactions::for_each_pair`] would skip the entry
+/// (`i` itself, a partner beyond the cutoff) and past the end of the rows; its fields are
+/// finite but meaningless, and a sum must add `+0` for it (a select, not a product with
+/// a mask: an inactive lane's term may be infinite or NaN).
+#[derive(Clone, Copy, Debug)]
+pub struct PairLanes<R: Real, const D: usize> {
+    /// Whether the lane holds a partner.
+    pub active: [bool; LANES],
+    /// Who each partner is.
+    pub partner: [Partner; LANES],
+    /// `r_ij`, component by component.
+    pub r_ij: [[R; LANES]; D],
+    /// `|r_ij|`.
+    pub r: [R; LANES],
+    /// The pairs' smoothing lengths.
+    pub h: [R; LANES],
+    /// `W_ij`.
+    pub w: [R; LANES],
+    /// `grad_i W_ij`, component by component.
+    pub grad_w: [[R; LANES]; D],
+    /// `V_j`.
+    pub weight: [R; LANES],
+    /// `m_j`.
+    pub mass: [R; LANES],
+    /// The partners' velocities.
+    pub v: [[R; LANES]; D],
+    /// The partners' velocities in viscous terms.
+    pub v_viscous: [[R; LANES]; D],
+    /// The partners' densities.
+    pub rho: [R; LANES],
+    /// The partners' pressures (after the wall contact rule).
+    pub p: [R; LANES],
+    /// The partners' sound speeds.
+    pub c: [R; LANES],
+}
+
+impl<R: Real, const D: usize> PairLanes<R, D> {
+    /// Lane `l` as the [`Pair`] that [`Interactions::for_each_pair`] hands over for the
+    /// same entry (the same bits), so that a lane loop can call the scalar pair terms.
+    #[inline(always)]
+    pub fn pair(&self, l: usize) -> Pair<R, D> {
+        let column = |a: &[[R; LANES]; D]| Vector::<R, D>::from_fn(|k, _| a[k][l]);
+        Pair {
+            partner: self.partner[l],
+            kind: ContributorKind::Volume,
+            r_ij: column(&self.r_ij),
+            r: self.r[l],
+            h: self.h[l],
+            w: self.w[l],
+            grad_w: column(&self.grad_w),
+            weight: self.weight[l],
+            mass: self.mass[l],
+            v: column(&self.v),
+            v_viscous: column(&self.v_viscous),
+            rho: self.rho[l],
+            p: self.p[l],
+            c: self.c[l],
+        }
+    }
+
+    /// Every lane set from `pair`, inactive.
+    #[inline(always)]
+    fn filled_with(pair: &Pair<R, D>) -> Self {
+        let mut lanes = PairLanes {
+            active: [false; LANES],
+            partner: [pair.partner; LANES],
+            r_ij: [[R::zero(); LANES]; D],
+            r: [pair.r; LANES],
+            h: [pair.h; LANES],
+            w: [pair.w; LANES],
+            grad_w: [[R::zero(); LANES]; D],
+            weight: [pair.weight; LANES],
+            mass: [pair.mass; LANES],
+            v: [[R::zero(); LANES]; D],
+            v_viscous: [[R::zero(); LANES]; D],
+            rho: [pair.rho; LANES],
+            p: [pair.p; LANES],
+            c: [pair.c; LANES],
+        };
+        for l in 0..LANES {
+            lanes.set(l, pair, false);
+        }
+        lanes
+    }
+
+    /// Lane `l` set from `pair`, all but the kernel terms (`r`, `w`, `grad_w`), which
+    /// [`PairLaneBlocks::next_block`] evaluates for all lanes afterwards.
+    #[inline(always)]
+    fn set(&mut self, l: usize, pair: &Pair<R, D>, active: bool) {
+        self.active[l] = active;
+        self.partner[l] = pair.partner;
+        for k in 0..D {
+            self.r_ij[k][l] = pair.r_ij[k];
+            self.v[k][l] = pair.v[k];
+            self.v_viscous[k][l] = pair.v_viscous[k];
+        }
+        self.h[l] = pair.h;
+        self.weight[l] = pair.weight;
+        self.mass[l] = pair.mass;
+        self.rho[l] = pair.rho;
+        self.p[l] = pair.p;
+        self.c[l] = pair.c;
+    }
+}
+
+/// The partners of one fluid particle in blocks of [`LANES`]
+/// ([`Interactions::pair_lanes`]).
+///
+/// [`PairLaneBlocks::next_block`] hands over the entries of the particle's rows (fluid
+/// row, then boundary row) block by block, in row order, with the values
+/// [`Interactions::for_each_pair`] gives, and with the entries that method skips marked
+/// inactive. A sum that adds, in lane order, each active lane's term and `+0` for each
+/// inactive one is the same sum to the bit (it starts at `+0`, so it is never `-0`, and
+/// `x + 0 = x` otherwise).
+///
+/// A loop, not a visitor closure: a closure called once per block was compiled out of
+/// line, without the vector instruction set of the function that called it.
+#[derive(Debug)]
+pub struct PairLaneBlocks<'s, 'a, R: Real, const D: usize, K> {
+    it: &'s Interactions<'a, R, D, K>,
+    i: usize,
+    xi: Vector<R, D>,
+    fluid: &'s [u32],
+    walls: &'s [u32],
+    wall: WallPairSetup<R>,
+    own: Pair<R, D>,
+    start: usize,
+    lanes: PairLanes<R, D>,
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
+    /// The next block, or `None` past the end of the rows.
+    ///
+    /// The partners are gathered lane by lane (indexed loads); what depends on the
+    /// distance alone (`r`, `W`, `grad W`) is then evaluated for all lanes at once, in a
+    /// loop the compiler vectorises.
+    #[inline(always)]
+    #[allow(clippy::should_implement_trait)] // the block borrows from `self`
+    pub fn next_block(&mut self) -> Option<&PairLanes<R, D>> {
+        let (it, fluid, walls) = (self.it, self.fluid, self.walls);
+        let total = fluid.len() + walls.len();
+        if self.start >= total {
+            return None;
+        }
+        let hi = self.own.h;
+        let lanes = &mut self.lanes;
+        for l in 0..LANES {
+            let k = self.start + l;
+            if k < fluid.len() {
+                let j = fluid[k];
+                let r_ij = it.domain.separation(&self.xi, &it.fluid.x[j as usize]);
+                let active = j as usize != self.i && squared_norm(&r_ij) <= it.cutoff_squared;
+                lanes.set(l, &it.fluid_partner(r_ij, hi, j), active);
+            } else if k < total {
+                let b = walls[k - fluid.len()];
+                let r_ij = it.domain.separation(&self.xi, &it.boundary.x[b as usize]);
+                let active = squared_norm(&r_ij) <= it.cutoff_squared;
+                lanes.set(l, &it.boundary_partner(r_ij, hi, &self.wall, b), active);
+            } else {
+                lanes.set(l, &self.own, false);
+            }
+        }
+        for l in 0..LANES {
+            let r_ij = Vector::<R, D>::from_fn(|k, _| lanes.r_ij[k][l]);
+            let r = squared_norm(&r_ij).sqrt();
+            let (w, grad_w) = it.kernel.w_and_grad_branchless(&r_ij, r, lanes.h[l]);
+            lanes.r[l] = r;
+            lanes.w[l] = w;
+            for k in 0..D {
+                lanes.grad_w[k][l] = grad_w[k];
+            }
+        }
+        self.start += LANES;
+        Some(&self.lanes)
+    }
+}
+
 /// What the boundary pairs of one fluid particle share.
 #[derive(Clone, Copy, Debug)]
 struct WallPairSetup<R> {
@@ -176,7 +362,7 @@ pub struct Interactions<'a, R: Real, const D: usize, K> {
     pub boundary_c: &'a [R],
 }
 
-impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
+impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
     /// The number of fluid particles.
     #[inline]
     pub fn len(&self) -> usize {
@@ -279,6 +465,43 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
         }
     }
 
+    /// Whether [`Interactions::pair_lanes`] applies: particle partners only (no
+    /// surface contributors).
+    #[inline]
+    pub fn has_pair_lanes(&self) -> bool {
+        self.boundary.is_empty() || self.boundary.kind == ContributorKind::Volume
+    }
+
+    /// The partners of [`Interactions::for_each_pair`], [`LANES`] at a time
+    /// ([`PairLaneBlocks::next_block`]).
+    ///
+    /// # Panics
+    ///
+    /// If the partners include surface contributors ([`Interactions::has_pair_lanes`]).
+    #[inline(always)]
+    pub fn pair_lanes(&self, i: usize) -> PairLaneBlocks<'_, 'a, R, D, K> {
+        assert!(self.has_pair_lanes(), "lanes hold particle partners only");
+        let hi = self.h(i);
+        // Particle i itself, at distance 0: the filler of inactive lanes, finite in every
+        // pair term.
+        let own = self.fluid_partner(Vector::<R, D>::zeros(), hi, i as u32);
+        PairLaneBlocks {
+            it: self,
+            i,
+            xi: self.fluid.x[i],
+            fluid: self.fluid_pairs.neighbors(i),
+            walls: if self.boundary.is_empty() {
+                &[][..]
+            } else {
+                self.boundary_pairs.neighbors(i)
+            },
+            wall: self.wall_pair_setup(i),
+            own,
+            start: 0,
+            lanes: PairLanes::filled_with(&own),
+        }
+    }
+
     /// Writes `grad_i W_ij` of every entry `j` of fluid particle `i`'s fluid row into
     /// `out` (one per entry, in row order), with the bits [`Interactions::for_each_pair`]
     /// hands over, and zero for the entries it skips (`i` itself, partners beyond the
@@ -321,30 +544,38 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
     /// `None` for `i` itself and for entries beyond the cutoff.
     #[inline(always)]
     fn fluid_pair(&self, i: usize, xi: &Vector<R, D>, hi: R, j: u32) -> Option<Pair<R, D>> {
-        let f = &self.fluid;
-        let ju = j as usize;
-        if ju == i {
+        if j as usize == i {
             return None;
         }
-        let h = match f.h {
-            SmoothingLength::Uniform(h) => *h,
-            SmoothingLength::PerParticle(hs) => (hi + hs[ju]) * R::of(0.5),
-        };
-        let r_ij = self.domain.separation(xi, &f.x[ju]);
+        let r_ij = self.domain.separation(xi, &self.fluid.x[j as usize]);
         let r2 = squared_norm(&r_ij);
         if r2 > self.cutoff_squared {
             return None;
         }
-        let r = r2.sqrt();
-        let (w, grad_w) = self.kernel.w_and_grad(&r_ij, r, h);
-        Some(Pair {
+        let mut pair = self.fluid_partner(r_ij, hi, j);
+        pair.r = r2.sqrt();
+        (pair.w, pair.grad_w) = self.kernel.w_and_grad(&r_ij, pair.r, pair.h);
+        Some(pair)
+    }
+
+    /// Fluid partner `j` at separation `r_ij` with its fields but not the kernel terms
+    /// (`r`, `w`, `grad_w` zero).
+    #[inline(always)]
+    fn fluid_partner(&self, r_ij: Vector<R, D>, hi: R, j: u32) -> Pair<R, D> {
+        let f = &self.fluid;
+        let ju = j as usize;
+        let h = match f.h {
+            SmoothingLength::Uniform(h) => *h,
+            SmoothingLength::PerParticle(hs) => (hi + hs[ju]) * R::of(0.5),
+        };
+        Pair {
             partner: Partner::Fluid(j),
             kind: ContributorKind::Volume,
             r_ij,
-            r,
+            r: R::zero(),
             h,
-            w,
-            grad_w,
+            w: R::zero(),
+            grad_w: Vector::<R, D>::zeros(),
             weight: f.volume[ju],
             mass: f.m[ju],
             v: f.v[ju],
@@ -352,7 +583,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
             rho: f.rho[ju],
             p: f.p[ju],
             c: f.c[ju],
-        })
+        }
     }
 
     /// What every boundary pair of particle `i` shares: its pressure (for the contact
@@ -386,8 +617,9 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
             return None;
         }
         let r = r2.sqrt();
-        let rho = b.rho[ku];
-        let (w, grad_w) = match b.kind {
+        let mut pair = self.boundary_partner(r_ij, hi, wall, k);
+        pair.r = r;
+        (pair.w, pair.grad_w) = match b.kind {
             ContributorKind::Volume => self.kernel.w_and_grad(&r_ij, r, hi),
             ContributorKind::Surface => {
                 let n = b.normal[ku];
@@ -398,14 +630,30 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
                 (R::zero(), g)
             }
         };
-        Some(Pair {
+        Some(pair)
+    }
+
+    /// Boundary contributor `k` at separation `r_ij` with its fields but not the kernel
+    /// terms (`r`, `w`, `grad_w` zero).
+    #[inline(always)]
+    fn boundary_partner(
+        &self,
+        r_ij: Vector<R, D>,
+        hi: R,
+        wall: &WallPairSetup<R>,
+        k: u32,
+    ) -> Pair<R, D> {
+        let b = &self.boundary;
+        let ku = k as usize;
+        let rho = b.rho[ku];
+        Pair {
             partner: Partner::Boundary(k),
             kind: b.kind,
             r_ij,
-            r,
+            r: R::zero(),
             h: hi,
-            w,
-            grad_w,
+            w: R::zero(),
+            grad_w: Vector::<R, D>::zeros(),
             weight: b.measure[ku],
             mass: rho * b.measure[ku],
             v: b.v[ku],
@@ -421,7 +669,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Interactions<'_, R, D, K> {
             } else {
                 self.boundary_c[ku]
             },
-        })
+        }
     }
 
     /// Summation density `rho_i = (m_i W_ii + sum_j m_j W_ij) / gamma_i`.

@@ -79,13 +79,93 @@ impl<R: Real> Viscosity<R> {
         rho_i: R,
         c_i: R,
     ) -> Vector<R, D> {
-        match self {
-            Viscosity::None => Vector::<R, D>::zeros(),
-            Viscosity::Artificial(av) => -pair.mass_gradient() * av.pi(pair, v_i, rho_i, c_i),
+        match *self {
+            Viscosity::None => Inviscid.pair_acceleration(pair, v_i, rho_i, c_i),
+            Viscosity::Artificial(av) => av.pair_acceleration(pair, v_i, rho_i, c_i),
             Viscosity::Morris { mu, regularisation } => {
-                sph_core::operators::morris_term(pair, v_i, rho_i, *mu, *regularisation)
+                MorrisTerm { mu, regularisation }.pair_acceleration(pair, v_i, rho_i, c_i)
             }
         }
+    }
+
+    /// Calls `op` with this term as its own type, so that a loop over pairs inside `op`
+    /// chooses the term once, not per pair (a choice per pair kept a lane loop from
+    /// being vectorised).
+    #[inline(always)]
+    pub(crate) fn dispatch<const D: usize, Op: WithPairViscosity<R, D>>(
+        &self,
+        op: Op,
+    ) -> Op::Output {
+        match *self {
+            Viscosity::None => op.with(Inviscid),
+            Viscosity::Artificial(av) => op.with(av),
+            Viscosity::Morris { mu, regularisation } => op.with(MorrisTerm { mu, regularisation }),
+        }
+    }
+}
+
+/// One of [`Viscosity`]'s terms as a type of its own (see [`Viscosity::dispatch`]).
+pub(crate) trait PairViscosity<R: Real, const D: usize>: Copy {
+    /// The viscous acceleration of one pair, as [`Viscosity::pair_acceleration`].
+    fn pair_acceleration(
+        &self,
+        pair: &Pair<R, D>,
+        v_i: &Vector<R, D>,
+        rho_i: R,
+        c_i: R,
+    ) -> Vector<R, D>;
+}
+
+/// An operation generic over the viscous term ([`Viscosity::dispatch`]).
+pub(crate) trait WithPairViscosity<R: Real, const D: usize> {
+    /// What the operation returns.
+    type Output;
+    /// Runs it with the term `viscosity`.
+    fn with<V: PairViscosity<R, D>>(self, viscosity: V) -> Self::Output;
+}
+
+/// [`Viscosity::None`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Inviscid;
+
+impl<R: Real, const D: usize> PairViscosity<R, D> for Inviscid {
+    #[inline(always)]
+    fn pair_acceleration(&self, _: &Pair<R, D>, _: &Vector<R, D>, _: R, _: R) -> Vector<R, D> {
+        Vector::<R, D>::zeros()
+    }
+}
+
+/// [`Viscosity::Artificial`]: `-m_j Pi_ij grad W_ij`.
+impl<R: Real, const D: usize> PairViscosity<R, D> for ArtificialViscosity<R> {
+    #[inline(always)]
+    fn pair_acceleration(
+        &self,
+        pair: &Pair<R, D>,
+        v_i: &Vector<R, D>,
+        rho_i: R,
+        c_i: R,
+    ) -> Vector<R, D> {
+        -pair.mass_gradient() * self.pi(pair, v_i, rho_i, c_i)
+    }
+}
+
+/// [`Viscosity::Morris`]: [`sph_core::operators::morris_term`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MorrisTerm<R> {
+    mu: R,
+    regularisation: R,
+}
+
+impl<R: Real, const D: usize> PairViscosity<R, D> for MorrisTerm<R> {
+    #[inline(always)]
+    fn pair_acceleration(
+        &self,
+        pair: &Pair<R, D>,
+        v_i: &Vector<R, D>,
+        rho_i: R,
+        _: R,
+    ) -> Vector<R, D> {
+        sph_core::operators::morris_term(pair, v_i, rho_i, self.mu, self.regularisation)
     }
 }
 
@@ -137,6 +217,17 @@ impl<R: Real, const D: usize> ViscousSum<R, D> {
             None => Vector::<R, D>::zeros(),
         }
     }
+}
+
+/// Runs `op` compiled for the widest vector instruction set this CPU has (AVX-512, AVX2
+/// or the baseline, chosen at run time by `pulp`), so that the lane loops of
+/// [`Interactions::pair_lanes`](sph_core::operators::Interactions::pair_lanes)
+/// inlined into it use full-width registers. Every path does the same IEEE operations in
+/// the same order (Rust never contracts `a * b + c` into a fused multiply-add), so the
+/// results are the same bits on every path.
+#[inline]
+pub(crate) fn on_widest_simd<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+    pulp::Arch::new().dispatch(op)
 }
 
 /// A weakly compressible formulation: the pair sums that give each particle's rates.

@@ -13,10 +13,13 @@
 //! The pressure term is the symmetric gradient, antisymmetric in `i, j`, so linear and
 //! angular momentum are conserved by the pair forces.
 
-use sph_core::operators::{Interactions, continuity_term, symmetric_term};
+use sph_core::operators::{Interactions, LANES, continuity_term, symmetric_term};
 use sph_core::{Kernel, Real, Vector};
 
-use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
+use crate::formulation::{
+    DensityEvolution, Formulation, PairViscosity, Rates, Viscosity, ViscousSum, WithPairViscosity,
+    on_widest_simd,
+};
 
 /// Monaghan's (1994) WCSPH.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,6 +64,13 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
 
     #[inline]
     fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
+        if it.has_pair_lanes() {
+            return on_widest_simd(LaneRates {
+                it,
+                i,
+                viscosity: self.viscosity,
+            });
+        }
         let f = &it.fluid;
         let (vi, rho_i, ci) = (f.v[i], f.rho[i], f.c[i]);
         let pi_over_rho2 = f.p[i] / (rho_i * rho_i);
@@ -74,6 +84,71 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
         });
         Rates {
             acceleration: it.renormalise(i, a + viscous.finish()),
+            density_rate: drho / it.gamma(i),
+        }
+    }
+}
+
+/// The rates of particle `i` from its partners in lanes: the same terms as the pair loop
+/// of [`Wcsph::rates`], evaluated for [`LANES`] partners at once, then summed in row
+/// order, so the same bits. Particle partners only (no surface contributors, hence no
+/// closed wall shear).
+struct LaneRates<'a, 'b, R: Real, const D: usize, K> {
+    it: &'a Interactions<'b, R, D, K>,
+    i: usize,
+    viscosity: Viscosity<R>,
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd for LaneRates<'_, '_, R, D, K> {
+    type Output = Rates<R, D>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Rates<R, D> {
+        let viscosity = self.viscosity;
+        viscosity.dispatch(self)
+    }
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> WithPairViscosity<R, D>
+    for LaneRates<'_, '_, R, D, K>
+{
+    type Output = Rates<R, D>;
+
+    #[inline(always)]
+    fn with<V: PairViscosity<R, D>>(self, viscosity: V) -> Rates<R, D> {
+        let (it, i) = (self.it, self.i);
+        let f = &it.fluid;
+        let (vi, rho_i, ci) = (f.v[i], f.rho[i], f.c[i]);
+        let pi_over_rho2 = f.p[i] / (rho_i * rho_i);
+        let mut drho = R::zero();
+        let mut a = Vector::<R, D>::zeros();
+        let mut blocks = it.pair_lanes(i);
+        while let Some(lanes) = blocks.next_block() {
+            let mut continuity = [R::zero(); LANES];
+            let mut pressure = [[R::zero(); LANES]; D];
+            let mut viscous = [[R::zero(); LANES]; D];
+            for l in 0..LANES {
+                let pair = lanes.pair(l);
+                let active = lanes.active[l];
+                let c = continuity_term(&pair, &vi);
+                let p = symmetric_term(&pair, pi_over_rho2, pair.p);
+                let v = viscosity.pair_acceleration(&pair, &vi, rho_i, ci);
+                continuity[l] = if active { c } else { R::zero() };
+                for k in 0..D {
+                    pressure[k][l] = if active { p[k] } else { R::zero() };
+                    viscous[k][l] = if active { v[k] } else { R::zero() };
+                }
+            }
+            for l in 0..LANES {
+                drho += continuity[l];
+                for k in 0..D {
+                    a[k] -= pressure[k][l];
+                    a[k] += viscous[k][l];
+                }
+            }
+        }
+        Rates {
+            acceleration: it.renormalise(i, a),
             density_rate: drho / it.gamma(i),
         }
     }
