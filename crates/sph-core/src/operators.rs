@@ -268,6 +268,7 @@ pub struct PairLaneBlocks<'s, 'a, R: Real, const D: usize, K> {
     it: &'s Interactions<'a, R, D, K>,
     i: usize,
     xi: Vector<R, D>,
+    periodic: bool,
     fluid: &'s [u32],
     walls: &'s [u32],
     wall: WallPairSetup<R>,
@@ -291,17 +292,44 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
             return None;
         }
         let hi = self.own.h;
+        let (f, xi, periodic) = (&it.fluid, self.xi, self.periodic);
+        // `Domain::separation`'s bits: without a periodic axis it is the plain difference.
+        let separation = |xj: &Vector<R, D>| {
+            if periodic {
+                it.domain.separation(&xi, xj)
+            } else {
+                xi - xj
+            }
+        };
         let lanes = &mut self.lanes;
         for l in 0..LANES {
             let k = self.start + l;
             if k < fluid.len() {
+                // `Interactions::fluid_partner`'s fields, written lane by lane (a `Pair`
+                // built and copied per entry cost a fifth of the loop).
                 let j = fluid[k];
-                let r_ij = it.domain.separation(&self.xi, &it.fluid.x[j as usize]);
-                let active = j as usize != self.i && squared_norm(&r_ij) <= it.cutoff_squared;
-                lanes.set(l, &it.fluid_partner(r_ij, hi, j), active);
+                let ju = j as usize;
+                let r_ij = separation(&f.x[ju]);
+                lanes.active[l] = ju != self.i && squared_norm(&r_ij) <= it.cutoff_squared;
+                lanes.partner[l] = Partner::Fluid(j);
+                let v = f.v[ju];
+                for d in 0..D {
+                    lanes.r_ij[d][l] = r_ij[d];
+                    lanes.v[d][l] = v[d];
+                    lanes.v_viscous[d][l] = v[d];
+                }
+                // Filled with the uniform h once, in `Interactions::pair_lanes`.
+                if let SmoothingLength::PerParticle(hs) = f.h {
+                    lanes.h[l] = (hi + hs[ju]) * R::of(0.5);
+                }
+                lanes.weight[l] = f.volume[ju];
+                lanes.mass[l] = f.m[ju];
+                lanes.rho[l] = f.rho[ju];
+                lanes.p[l] = f.p[ju];
+                lanes.c[l] = f.c[ju];
             } else if k < total {
                 let b = walls[k - fluid.len()];
-                let r_ij = it.domain.separation(&self.xi, &it.boundary.x[b as usize]);
+                let r_ij = separation(&it.boundary.x[b as usize]);
                 let active = squared_norm(&r_ij) <= it.cutoff_squared;
                 lanes.set(l, &it.boundary_partner(r_ij, hi, &self.wall, b), active);
             } else {
@@ -489,6 +517,7 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
             it: self,
             i,
             xi: self.fluid.x[i],
+            periodic: self.domain.has_periodic_axis(),
             fluid: self.fluid_pairs.neighbors(i),
             walls: if self.boundary.is_empty() {
                 &[][..]
