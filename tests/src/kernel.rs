@@ -151,7 +151,8 @@ fn unit_vector<const D: usize>(angles: &[f64]) -> [f64; D] {
 /// `normalisation` (quadrature of `W` over its support is 1), `non-negative`,
 /// `compact support` (`W = dW/dr = 0` for `r >= SUPPORT h`), `non-increasing`,
 /// `derivative` (`dW/dr` against a central difference of `W`), `gradient`
-/// (antisymmetric to the bit, along `r_ij`, magnitude `|dW/dr|`), `Shepard sum`,
+/// (antisymmetric to the bit, along `r_ij`, magnitude `|dW/dr|`), `branchless`
+/// (`w_and_grad_branchless` has the bits of `w_and_grad`), `Shepard sum`,
 /// `lattice gradient sum` and `node gradient sum` on regular lattices.
 pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
     kernel: K,
@@ -306,6 +307,40 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
                 "grad W . r_ij / r = {along:e}, |grad W| = {:e}, dW/dr = {dw:e}",
                 g.norm().to_f64()
             );
+            Ok(())
+        },
+    )?;
+
+    run_property(
+        name,
+        "branchless",
+        config.cases,
+        (
+            h_range.clone(),
+            0.0..1.5 * support,
+            -1.0..1.0f64,
+            -1.0..1.0f64,
+        ),
+        |(h, q, a, b)| {
+            let u = unit_vector::<D>(&[a, b]);
+            let hr = R::of(h);
+            // The sampled distance, and the edges where `w_and_grad` returns early: r = 0,
+            // the r -> 0 guard, the support radius.
+            for r in [
+                R::of(q * h),
+                R::zero(),
+                R::EPSILON * hr,
+                R::of(support) * hr,
+            ] {
+                let r_ij = Vector::<R, D>::from_fn(|k, _| R::of(u[k]) * r);
+                let r = r_ij.norm();
+                let (w, g) = kernel.w_and_grad(&r_ij, r, hr);
+                let (wb, gb) = kernel.w_and_grad_branchless(&r_ij, r, hr);
+                prop_assert!(
+                    w.bits() == wb.bits() && (0..D).all(|k| g[k].bits() == gb[k].bits()),
+                    "at r = {r}: w_and_grad gives ({w}, {g:?}), w_and_grad_branchless ({wb}, {gb:?})"
+                );
+            }
             Ok(())
         },
     )?;

@@ -859,3 +859,142 @@ fn single_precision_runs_match_double_precision() {
         );
     }
 }
+
+/// The WCSPH rates of every particle of a cloud, through the lanes (`rates`) and pair by
+/// pair (`pairwise_rates`), compared bit for bit. The cloud's outer rows along the first
+/// axis are fixed-ghost contributors with pressures of their own, under the unilateral
+/// contact rule; the lists are built at 1.25 times the support (as a Verlet skin leaves
+/// them: entries beyond the cutoff), so lanes go inactive inside blocks and rows end
+/// mid-block. Returns the number of pairs compared.
+fn lanes_against_pairs<const D: usize>(seed: u64, h_over_dx: f64, periodic: bool) -> usize {
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let spec = CloudSpec {
+        n_side: if D == 2 { 12 } else { 9 },
+        dx: 0.1,
+        jitter: 0.3,
+        h_over_dx,
+        speed: 1.0,
+        density_noise: 0.02,
+    };
+    let cloud = spec.generate::<D>(seed, &eos);
+    let kernel = WendlandC2;
+    let support = Kernel::<f64, D>::support_radius(&kernel, h_over_dx * spec.dx);
+    let is_wall = |x: &Vector<f64, D>| x[0] < 1.5 * spec.dx;
+    let (mut fluid, mut wall) = (Vec::new(), Vec::new());
+    for k in 0..cloud.len() {
+        if is_wall(&cloud.x()[k]) {
+            wall.push(k);
+        } else {
+            fluid.push(k);
+        }
+    }
+    let pick = |v: &[f64], rows: &[usize]| rows.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    let pick_x = |v: &[Vector<f64, D>], rows: &[usize]| {
+        rows.iter().map(|&k| v[k]).collect::<Vec<Vector<f64, D>>>()
+    };
+    let particles = Particles::new(
+        pick_x(cloud.x(), &fluid),
+        pick_x(cloud.v(), &fluid),
+        pick(cloud.m(), &fluid),
+        pick(cloud.rho(), &fluid),
+        SmoothingLength::Uniform(h_over_dx * spec.dx),
+    )
+    .and_then(|p| p.with_pressure(pick(cloud.p(), &fluid)))
+    .unwrap();
+    let fixture = OperatorFixture::new(particles, kernel, eos);
+    let domain = if periodic {
+        // Periodic along the last axis, with a period the cloud fills.
+        let mut axes = [sph_core::Axis::Unbounded; D];
+        axes[D - 1] = sph_core::Axis::Periodic {
+            lower: -0.5 * spec.dx,
+            upper: (spec.n_side as f64 - 0.5) * spec.dx,
+        };
+        sph_core::Domain::new(axes).unwrap()
+    } else {
+        sph_core::Domain::unbounded()
+    };
+    let list_of = |points: &[Vector<f64, D>], queries: &[Vector<f64, D>]| {
+        let mut grid = sph_neighbors::CellGrid::new(domain);
+        sph_neighbors::NeighborSearch::build(&mut grid, points, 1.25 * support).unwrap();
+        let mut list = sph_core::NeighborList::new();
+        sph_neighbors::NeighborSearch::fill(&grid, queries, &mut list).unwrap();
+        list
+    };
+    let fluid_x = fixture.particles.x();
+    let fluid_list = list_of(fluid_x, fluid_x);
+    let wall_x = pick_x(cloud.x(), &wall);
+    let wall_list = list_of(&wall_x, fluid_x);
+    let (wall_v, wall_rho) = (pick_x(cloud.v(), &wall), pick(cloud.rho(), &wall));
+    // Walls in tension and compression, against fluid pressures of both signs.
+    let wall_p: Vec<f64> = wall_rho.iter().map(|&r| eos.pressure(r)).collect();
+    let wall_volume: Vec<f64> = wall
+        .iter()
+        .map(|&k| cloud.m()[k] / cloud.rho()[k])
+        .collect();
+    let wall_c: Vec<f64> = wall_rho.iter().map(|&r| eos.sound_speed(r)).collect();
+    let no_slip: Vec<Vector<f64, D>> = wall_v.iter().map(|v| -v).collect();
+    let mut it = fixture.interactions(kernel);
+    it.domain = &domain;
+    it.fluid_pairs = &fluid_list;
+    it.boundary_pairs = &wall_list;
+    it.boundary = Contributors {
+        kind: ContributorKind::Volume,
+        x: &wall_x,
+        v: &wall_v,
+        v_viscous: &no_slip,
+        rho: &wall_rho,
+        p: &wall_p,
+        measure: &wall_volume,
+        normal: &[],
+        closure: sph_core::SurfaceClosure::Exact,
+        wall_shear: sph_core::WallShear::Continuous,
+        contact: sph_core::WallContact::Unilateral,
+        tangential: sph_core::TangentialRenormalisation::Geometric,
+    };
+    it.boundary_c = &wall_c;
+    assert!(it.has_pair_lanes());
+    let h = h_over_dx * spec.dx;
+    let viscosities = [
+        Viscosity::None,
+        Viscosity::Artificial(ArtificialViscosity::new(0.1, 0.2)),
+        Viscosity::Artificial(ArtificialViscosity::from_kinematic_viscosity::<D>(
+            1e-3, h, 20.0,
+        )),
+        Viscosity::morris(1.0),
+    ];
+    let mut pairs = 0;
+    for viscosity in viscosities {
+        let wcsph = Wcsph::new(viscosity);
+        for i in 0..it.len() {
+            let lanes = Formulation::<f64, D>::rates(&wcsph, &it, i);
+            let pairwise = wcsph.pairwise_rates(&it, i);
+            let bits = |r: &Rates<f64, D>| {
+                let mut b: Vec<u64> = r.acceleration.iter().map(|a| a.to_bits()).collect();
+                b.push(r.density_rate.to_bits());
+                b
+            };
+            assert_eq!(
+                bits(&lanes),
+                bits(&pairwise),
+                "{D}D, seed {seed}, h = {h_over_dx} dx, periodic {periodic}, {viscosity:?}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
+            );
+            pairs += fluid_list.neighbors(i).len() + wall_list.neighbors(i).len();
+        }
+    }
+    pairs
+}
+
+#[test]
+fn wcsph_lanes_give_the_pairwise_sums_to_the_bit() {
+    let mut pairs = 0;
+    for seed in 0..3 {
+        for h_over_dx in [1.0, 1.3, 1.7] {
+            for periodic in [false, true] {
+                pairs += lanes_against_pairs::<2>(seed, h_over_dx, periodic);
+                pairs += lanes_against_pairs::<3>(seed, h_over_dx, periodic);
+            }
+        }
+    }
+    println!("{pairs} list entries compared");
+    assert!(pairs > 100_000, "too few pairs to mean anything: {pairs}");
+}

@@ -62,6 +62,8 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
         self.viscosity.kinematic::<D>(rho0, h, c0)
     }
 
+    /// The rates from the pair loop in lanes ([`Interactions::pair_lanes`]) where the
+    /// partners are particles, else from [`Wcsph::pairwise_rates`]; the same bits either way.
     #[inline]
     fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
         if it.has_pair_lanes() {
@@ -71,6 +73,20 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
                 viscosity: self.viscosity,
             });
         }
+        self.pairwise_rates(it, i)
+    }
+}
+
+impl<R: Real> Wcsph<R> {
+    /// The rates of particle `i` from its partners one pair at a time
+    /// ([`Interactions::for_each_pair`]): the reference that the lanes of
+    /// [`Formulation::rates`] reproduce to the bit, and the path for surface contributors.
+    #[inline]
+    pub fn pairwise_rates<K: Kernel<R, D>, const D: usize>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        i: usize,
+    ) -> Rates<R, D> {
         let f = &it.fluid;
         let (vi, rho_i, ci) = (f.v[i], f.rho[i], f.c[i]);
         let pi_over_rho2 = f.p[i] / (rho_i * rho_i);
@@ -79,8 +95,9 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
         let mut viscous = ViscousSum::new(&self.viscosity, it);
         it.for_each_pair(i, |pair| {
             drho += continuity_term(pair, &vi);
-            a -= symmetric_term(pair, pi_over_rho2, pair.p);
-            a += viscous.add(pair, &vi, rho_i, ci);
+            // One sum of the pair's whole force: a sum for each of its two parts doubled
+            // the dependent additions per pair, a tenth of the loop in lanes.
+            a += viscous.add(pair, &vi, rho_i, ci) - symmetric_term(pair, pi_over_rho2, pair.p);
         });
         Rates {
             acceleration: it.renormalise(i, a + viscous.finish()),
@@ -125,25 +142,22 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> WithPairViscosity<R, D>
         let mut blocks = it.pair_lanes(i);
         while let Some(lanes) = blocks.next_block() {
             let mut continuity = [R::zero(); LANES];
-            let mut pressure = [[R::zero(); LANES]; D];
-            let mut viscous = [[R::zero(); LANES]; D];
+            let mut force = [[R::zero(); LANES]; D];
             for l in 0..LANES {
                 let pair = lanes.pair(l);
                 let active = lanes.active[l];
                 let c = continuity_term(&pair, &vi);
-                let p = symmetric_term(&pair, pi_over_rho2, pair.p);
-                let v = viscosity.pair_acceleration(&pair, &vi, rho_i, ci);
+                let da = viscosity.pair_acceleration(&pair, &vi, rho_i, ci)
+                    - symmetric_term(&pair, pi_over_rho2, pair.p);
                 continuity[l] = if active { c } else { R::zero() };
                 for k in 0..D {
-                    pressure[k][l] = if active { p[k] } else { R::zero() };
-                    viscous[k][l] = if active { v[k] } else { R::zero() };
+                    force[k][l] = if active { da[k] } else { R::zero() };
                 }
             }
             for l in 0..LANES {
                 drho += continuity[l];
                 for k in 0..D {
-                    a[k] -= pressure[k][l];
-                    a[k] += viscous[k][l];
+                    a[k] += force[k][l];
                 }
             }
         }
