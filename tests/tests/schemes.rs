@@ -860,13 +860,18 @@ fn single_precision_runs_match_double_precision() {
     }
 }
 
-/// The WCSPH rates of every particle of a cloud, through the lanes (`rates`) and pair by
-/// pair (`pairwise_rates`), compared bit for bit. The cloud's outer rows along the first
-/// axis are fixed-ghost contributors with pressures of their own, under the unilateral
-/// contact rule; the lists are built at 1.25 times the support (as a Verlet skin leaves
-/// them: entries beyond the cutoff), so lanes go inactive inside blocks and rows end
-/// mid-block. Returns the number of pairs compared.
-fn lanes_against_pairs<const D: usize>(seed: u64, h_over_dx: f64, periodic: bool) -> usize {
+/// The rates of every particle of a cloud through the lanes (`rates`) and pair by pair
+/// (`pairwise_rates`), compared bit for bit by `compare` (given the interactions and
+/// `h`). The cloud's outer rows along the first axis are fixed-ghost contributors with
+/// pressures of their own, under the unilateral contact rule; the lists are built at 1.25
+/// times the support (as a Verlet skin leaves them: entries beyond the cutoff), so lanes
+/// go inactive inside blocks and rows end mid-block. Returns the number of list entries.
+fn lanes_against_pairs<const D: usize>(
+    seed: u64,
+    h_over_dx: f64,
+    periodic: bool,
+    compare: impl Fn(&Interactions<'_, f64, D, WendlandC2>, f64),
+) -> usize {
     let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
     let spec = CloudSpec {
         n_side: if D == 2 { 12 } else { 9 },
@@ -953,7 +958,41 @@ fn lanes_against_pairs<const D: usize>(seed: u64, h_over_dx: f64, periodic: bool
     };
     it.boundary_c = &wall_c;
     assert!(it.has_pair_lanes());
-    let h = h_over_dx * spec.dx;
+    compare(&it, h_over_dx * spec.dx);
+    (0..it.len())
+        .map(|i| fluid_list.neighbors(i).len() + wall_list.neighbors(i).len())
+        .sum()
+}
+
+/// The rates' bits: acceleration components, then the density rate.
+fn rate_bits<const D: usize>(r: &Rates<f64, D>) -> Vec<u64> {
+    let mut b: Vec<u64> = r.acceleration.iter().map(|a| a.to_bits()).collect();
+    b.push(r.density_rate.to_bits());
+    b
+}
+
+/// Calls `run` for every cloud of the lane tests: 3 seeds, `h / dx` of 1, 1.3 and 1.7,
+/// with and without a periodic axis, in 2D and 3D; returns the list entries compared.
+fn for_lane_clouds(
+    run2: impl Fn(&Interactions<'_, f64, 2, WendlandC2>, f64),
+    run3: impl Fn(&Interactions<'_, f64, 3, WendlandC2>, f64),
+) -> usize {
+    let mut entries = 0;
+    for seed in 0..3 {
+        for h_over_dx in [1.0, 1.3, 1.7] {
+            for periodic in [false, true] {
+                entries += lanes_against_pairs::<2>(seed, h_over_dx, periodic, &run2);
+                entries += lanes_against_pairs::<3>(seed, h_over_dx, periodic, &run3);
+            }
+        }
+    }
+    entries
+}
+
+fn wcsph_lanes_against_pairs<const D: usize>(it: &Interactions<'_, f64, D, WendlandC2>, h: f64)
+where
+    Wcsph<f64>: Formulation<f64, D>,
+{
     let viscosities = [
         Viscosity::None,
         Viscosity::Artificial(ArtificialViscosity::new(0.1, 0.2)),
@@ -962,39 +1001,61 @@ fn lanes_against_pairs<const D: usize>(seed: u64, h_over_dx: f64, periodic: bool
         )),
         Viscosity::morris(1.0),
     ];
-    let mut pairs = 0;
     for viscosity in viscosities {
         let wcsph = Wcsph::new(viscosity);
         for i in 0..it.len() {
-            let lanes = Formulation::<f64, D>::rates(&wcsph, &it, i);
-            let pairwise = wcsph.pairwise_rates(&it, i);
-            let bits = |r: &Rates<f64, D>| {
-                let mut b: Vec<u64> = r.acceleration.iter().map(|a| a.to_bits()).collect();
-                b.push(r.density_rate.to_bits());
-                b
-            };
+            let lanes = Formulation::<f64, D>::rates(&wcsph, it, i);
+            let pairwise = wcsph.pairwise_rates(it, i);
             assert_eq!(
-                bits(&lanes),
-                bits(&pairwise),
-                "{D}D, seed {seed}, h = {h_over_dx} dx, periodic {periodic}, {viscosity:?}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
+                rate_bits(&lanes),
+                rate_bits(&pairwise),
+                "{D}D, h = {h}, {viscosity:?}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
             );
-            pairs += fluid_list.neighbors(i).len() + wall_list.neighbors(i).len();
         }
     }
-    pairs
+}
+
+fn delta_sph_lanes_against_pairs<const D: usize>(it: &Interactions<'_, f64, D, WendlandC2>, h: f64)
+where
+    DeltaSph<f64, D>: Formulation<f64, D>,
+{
+    for alpha in [0.0, 0.02] {
+        let mut delta_sph = DeltaSph::<f64, D>::new(alpha).unwrap();
+        delta_sph.pre_pass(it);
+        for i in 0..it.len() {
+            let lanes = delta_sph.rates(it, i);
+            let pairwise = delta_sph.pairwise_rates(it, i);
+            assert_eq!(
+                rate_bits(&lanes),
+                rate_bits(&pairwise),
+                "{D}D, h = {h}, alpha {alpha}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
+            );
+        }
+    }
 }
 
 #[test]
 fn wcsph_lanes_give_the_pairwise_sums_to_the_bit() {
-    let mut pairs = 0;
-    for seed in 0..3 {
-        for h_over_dx in [1.0, 1.3, 1.7] {
-            for periodic in [false, true] {
-                pairs += lanes_against_pairs::<2>(seed, h_over_dx, periodic);
-                pairs += lanes_against_pairs::<3>(seed, h_over_dx, periodic);
-            }
-        }
-    }
-    println!("{pairs} list entries compared");
-    assert!(pairs > 100_000, "too few pairs to mean anything: {pairs}");
+    let entries = for_lane_clouds(
+        wcsph_lanes_against_pairs::<2>,
+        wcsph_lanes_against_pairs::<3>,
+    );
+    println!("{entries} list entries compared, 4 viscous terms each");
+    assert!(
+        entries > 100_000,
+        "too few entries to mean anything: {entries}"
+    );
+}
+
+#[test]
+fn delta_sph_lanes_give_the_pairwise_sums_to_the_bit() {
+    let entries = for_lane_clouds(
+        delta_sph_lanes_against_pairs::<2>,
+        delta_sph_lanes_against_pairs::<3>,
+    );
+    println!("{entries} list entries compared, 2 viscosities each");
+    assert!(
+        entries > 100_000,
+        "too few entries to mean anything: {entries}"
+    );
 }

@@ -22,12 +22,12 @@
 //! does not exist (a particle with too few neighbours) the uncorrected gradient is used.
 
 use rayon::prelude::*;
-use sph_core::operators::Interactions;
+use sph_core::operators::{Interactions, LANES, Partner};
 use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
-use crate::formulation::{DensityEvolution, Formulation, Rates};
+use crate::formulation::{DensityEvolution, Formulation, Rates, on_widest_simd};
 
 /// The delta-SPH scheme of Antuono et al. (2010) with the momentum equation of Marrone et
 /// al. (2011).
@@ -101,12 +101,36 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
             });
     }
 
+    /// The rates from the pair loop in lanes ([`Interactions::pair_lanes`]) where the
+    /// partners are particles, else from [`DeltaSph::pairwise_rates`]; the same bits
+    /// either way.
     #[inline]
     fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
+        if it.has_pair_lanes() {
+            return on_widest_simd(LaneRates {
+                delta_sph: self,
+                it,
+                i,
+            });
+        }
+        self.pairwise_rates(it, i)
+    }
+}
+
+impl<R: Real, const D: usize> DeltaSph<R, D> {
+    /// The rates of particle `i` from its partners one pair at a time
+    /// ([`Interactions::for_each_pair`]): the reference that the lanes of
+    /// [`Formulation::rates`] reproduce to the bit, and the path for surface contributors.
+    /// Needs the density gradients of this evaluation's [`Formulation::pre_pass`].
+    #[inline]
+    pub fn pairwise_rates<K: Kernel<R, D>>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        i: usize,
+    ) -> Rates<R, D> {
         let f = &it.fluid;
         let (vi, rho_i, pi) = (f.v[i], f.rho[i], f.p[i]);
         let gi = self.density_gradient[i];
-        let c0 = it.eos.c0();
         let two = R::of(2.0);
         let mut div = R::zero();
         let mut diffusion = R::zero();
@@ -134,14 +158,129 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
                 viscous += vg * (pair.h * v_ji_viscous.dot(&-pair.r_ij) / r2);
             }
         });
-        let rho0 = it.eos.rho0();
+        self.combine(
+            it,
+            i,
+            PairSums {
+                div,
+                diffusion,
+                pressure,
+                viscous,
+            },
+        )
+    }
+
+    /// The rates of particle `i` from its four pair sums.
+    #[inline(always)]
+    fn combine<K: Kernel<R, D>>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        i: usize,
+        sums: PairSums<R, D>,
+    ) -> Rates<R, D> {
+        let (rho_i, c0, rho0) = (it.fluid.rho[i], it.eos.c0(), it.eos.rho0());
         let acceleration = it.renormalise(
             i,
-            -pressure / rho_i + viscous * (self.alpha * c0 * rho0 / rho_i),
+            -sums.pressure / rho_i + sums.viscous * (self.alpha * c0 * rho0 / rho_i),
         );
         Rates {
             acceleration,
-            density_rate: (-rho_i * div + self.delta * c0 * diffusion) / it.gamma(i),
+            density_rate: (-rho_i * sums.div + self.delta * c0 * sums.diffusion) / it.gamma(i),
         }
+    }
+}
+
+/// The four pair sums of one particle's delta-SPH rates.
+#[derive(Clone, Copy, Debug)]
+struct PairSums<R: Real, const D: usize> {
+    /// `sum_j (v_j - v_i) . grad_i W_ij V_j`.
+    div: R,
+    /// `sum_j h_ij psi_ij . grad_i W_ij V_j`.
+    diffusion: R,
+    /// `sum_j (p_i + p_j) grad_i W_ij V_j`.
+    pressure: Vector<R, D>,
+    /// `sum_j h_ij pi_ij grad_i W_ij V_j`.
+    viscous: Vector<R, D>,
+}
+
+/// The rates of particle `i` from its partners in lanes: the terms of
+/// [`DeltaSph::pairwise_rates`] for [`LANES`] partners at once, summed in row order, so
+/// the same bits.
+struct LaneRates<'a, 'b, R: Real, const D: usize, K> {
+    delta_sph: &'a DeltaSph<R, D>,
+    it: &'a Interactions<'b, R, D, K>,
+    i: usize,
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd for LaneRates<'_, '_, R, D, K> {
+    type Output = Rates<R, D>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Rates<R, D> {
+        let (it, i, gradients) = (self.it, self.i, &self.delta_sph.density_gradient);
+        let f = &it.fluid;
+        let (vi, rho_i, pi) = (f.v[i], f.rho[i], f.p[i]);
+        let gi = gradients[i];
+        let two = R::of(2.0);
+        let mut div = R::zero();
+        let mut diffusion = R::zero();
+        let mut pressure = Vector::<R, D>::zeros();
+        let mut viscous = Vector::<R, D>::zeros();
+        let mut blocks = it.pair_lanes(i);
+        while let Some(lanes) = blocks.next_block() {
+            // The partners' density gradients: indexed loads, kept out of the vector loop.
+            let mut gj = [[R::zero(); LANES]; D];
+            for l in 0..LANES {
+                let g = match lanes.partner[l] {
+                    Partner::Fluid(j) => gradients[j as usize],
+                    Partner::Boundary(_) => gi,
+                };
+                for k in 0..D {
+                    gj[k][l] = g[k];
+                }
+            }
+            let mut t_div = [R::zero(); LANES];
+            let mut t_diffusion = [R::zero(); LANES];
+            let mut t_pressure = [[R::zero(); LANES]; D];
+            let mut t_viscous = [[R::zero(); LANES]; D];
+            for l in 0..LANES {
+                let pair = lanes.pair(l);
+                let active = lanes.active[l];
+                // As in `pairwise_rates`, where the comments are.
+                let vg = pair.volume_gradient();
+                let d = (pair.v - vi).dot(&vg);
+                let p = vg * (pi + pair.p);
+                let r2 = pair.r * pair.r;
+                let g_j = Vector::<R, D>::from_fn(|k, _| gj[k][l]);
+                let psi = -pair.r_ij * (two * (pair.rho - rho_i) / r2) - (gi + g_j);
+                let diff = psi.dot(&vg) * pair.h;
+                let visc = vg * (pair.h * (pair.v_viscous - vi).dot(&-pair.r_ij) / r2);
+                let apart = active && r2 > R::zero();
+                t_div[l] = if active { d } else { R::zero() };
+                t_diffusion[l] = if apart { diff } else { R::zero() };
+                for k in 0..D {
+                    t_pressure[k][l] = if active { p[k] } else { R::zero() };
+                    t_viscous[k][l] = if apart { visc[k] } else { R::zero() };
+                }
+            }
+            for l in 0..LANES {
+                div += t_div[l];
+                diffusion += t_diffusion[l];
+                for k in 0..D {
+                    pressure[k] += t_pressure[k][l];
+                    viscous[k] += t_viscous[k][l];
+                }
+            }
+        }
+        self.delta_sph.combine(
+            it,
+            i,
+            PairSums {
+                div,
+                diffusion,
+                pressure,
+                viscous,
+            },
+        )
     }
 }
