@@ -1023,6 +1023,16 @@ where
         let mut delta_sph = DeltaSph::<f64, D>::new(alpha).unwrap();
         delta_sph.pre_pass(it);
         for i in 0..it.len() {
+            // The pre-pass's one pass in lanes against the two operator passes.
+            let correction = it.correction_matrix(i);
+            let two_passes = it.renormalised_gradient(i, &correction, it.fluid.rho[i], |p| p.rho);
+            let lanes = delta_sph.density_gradients()[i];
+            assert!(
+                (0..D).all(|k| lanes[k].to_bits() == two_passes[k].to_bits()),
+                "{D}D, h = {h}, particle {i}: density gradient {lanes:?} in lanes, {two_passes:?} in two passes"
+            );
+        }
+        for i in 0..it.len() {
             let lanes = delta_sph.rates(it, i);
             let pairwise = delta_sph.pairwise_rates(it, i);
             assert_eq!(

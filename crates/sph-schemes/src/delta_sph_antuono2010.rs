@@ -22,9 +22,9 @@
 //! does not exist (a particle with too few neighbours) the uncorrected gradient is used.
 
 use rayon::prelude::*;
-use sph_core::operators::{Interactions, LANES, Partner};
+use sph_core::operators::{Interactions, LANES, Partner, correction_from_moments};
 use sph_core::parallel::PARTICLES_PER_TASK;
-use sph_core::{Kernel, Real, Vector};
+use sph_core::{Kernel, Matrix, Real, Vector};
 
 use crate::Error;
 use crate::formulation::{DensityEvolution, Formulation, Rates, on_widest_simd};
@@ -95,9 +95,11 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
             .enumerate()
             .with_min_len(PARTICLES_PER_TASK)
             .for_each(|(i, g)| {
-                let rho_i = it.fluid.rho[i];
-                let correction = it.correction_matrix(i);
-                *g = it.renormalised_gradient(i, &correction, rho_i, |pair| pair.rho);
+                *g = if it.has_pair_lanes() {
+                    on_widest_simd(LaneDensityGradient { it, i })
+                } else {
+                    pairwise_density_gradient(it, i)
+                };
             });
     }
 
@@ -187,6 +189,68 @@ impl<R: Real, const D: usize> DeltaSph<R, D> {
             acceleration,
             density_rate: (-rho_i * sums.div + self.delta * c0 * sums.diffusion) / it.gamma(i),
         }
+    }
+}
+
+/// `<grad rho>^L_i` from [`Interactions::correction_matrix`] and
+/// [`Interactions::renormalised_gradient`], two passes over the pairs: the reference that
+/// [`LaneDensityGradient`] reproduces to the bit in one pass, and the path for surface
+/// contributors.
+fn pairwise_density_gradient<R: Real, const D: usize, K: Kernel<R, D>>(
+    it: &Interactions<'_, R, D, K>,
+    i: usize,
+) -> Vector<R, D> {
+    let rho_i = it.fluid.rho[i];
+    let correction = it.correction_matrix(i);
+    it.renormalised_gradient(i, &correction, rho_i, |pair| pair.rho)
+}
+
+/// `<grad rho>^L_i` with the moment matrix and the gradient sum of
+/// [`pairwise_density_gradient`] summed in one pass over the pairs in lanes: the same
+/// terms, each sum in row order, so the same bits.
+struct LaneDensityGradient<'a, 'b, R: Real, const D: usize, K> {
+    it: &'a Interactions<'b, R, D, K>,
+    i: usize,
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
+    for LaneDensityGradient<'_, '_, R, D, K>
+{
+    type Output = Vector<R, D>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vector<R, D> {
+        let (it, i) = (self.it, self.i);
+        let rho_i = it.fluid.rho[i];
+        let mut moment = Matrix::<R, D>::zeros();
+        let mut sum = Vector::<R, D>::zeros();
+        let mut blocks = it.pair_lanes(i);
+        while let Some(lanes) = blocks.next_block() {
+            let mut t_moment = [[[R::zero(); LANES]; D]; D];
+            let mut t_sum = [[R::zero(); LANES]; D];
+            for l in 0..LANES {
+                let pair = lanes.pair(l);
+                let active = lanes.active[l];
+                // The terms of `moment_matrix` and `renormalised_gradient`.
+                let m = pair.r_ij * pair.volume_gradient().transpose();
+                let g = pair.volume_gradient() * (pair.rho - rho_i);
+                for r in 0..D {
+                    for c in 0..D {
+                        t_moment[r][c][l] = if active { m[(r, c)] } else { R::zero() };
+                    }
+                    t_sum[r][l] = if active { g[r] } else { R::zero() };
+                }
+            }
+            for l in 0..LANES {
+                for r in 0..D {
+                    for c in 0..D {
+                        moment[(r, c)] -= t_moment[r][c][l];
+                    }
+                    sum[r] += t_sum[r][l];
+                }
+            }
+        }
+        correction_from_moments(&moment).tr_mul(&sum)
     }
 }
 
