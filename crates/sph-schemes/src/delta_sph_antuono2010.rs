@@ -294,8 +294,8 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd for LaneRates<'_, 
         while let Some(lanes) = blocks.next_block() {
             // The partners' density gradients: indexed loads, kept out of the vector loop.
             let mut gj = [[R::zero(); LANES]; D];
-            for l in 0..LANES {
-                let g = match lanes.partner[l] {
+            for (l, partner) in lanes.partner.iter().enumerate() {
+                let g = match *partner {
                     Partner::Fluid(j) => gradients[j as usize],
                     Partner::Boundary(_) => gi,
                 };
