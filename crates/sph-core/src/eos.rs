@@ -111,7 +111,7 @@ impl<R: Real> EquationOfState<R> {
                 c0,
                 gamma,
                 p0,
-            } => rho0 * c0 * c0 / gamma * (power(rho / rho0, gamma) - R::one()) + p0,
+            } => rho0 * c0 * c0 / gamma * ((rho / rho0).powf(gamma) - R::one()) + p0,
             EquationOfState::Linear { rho0, c0, p0 } => c0 * c0 * (rho - rho0) + p0,
         }
     }
@@ -137,7 +137,7 @@ impl<R: Real> EquationOfState<R> {
         match *self {
             EquationOfState::Cole {
                 rho0, c0, gamma, ..
-            } => c0 * power(rho / rho0, (gamma - R::one()) / R::of(2.0)),
+            } => c0 * (rho / rho0).powf((gamma - R::one()) / R::of(2.0)),
             EquationOfState::Linear { c0, .. } => c0,
         }
     }
@@ -169,20 +169,6 @@ impl<R: Real> EquationOfState<R> {
     }
 }
 
-/// `x^e`, by multiplications for Cole's usual integer exponents (`gamma = 7`, and the
-/// sound speed's `(gamma - 1) / 2 = 3`): `powf` was 5.5 % of a 3D WCSPH step (perf), called
-/// once per particle and wall particle per evaluation. Within a few ulp of `powf`.
-#[inline(always)]
-fn power<R: Real>(x: R, e: R) -> R {
-    if e == R::of(7.0) {
-        x.powi(7)
-    } else if e == R::of(3.0) {
-        x.powi(3)
-    } else {
-        x.powf(e)
-    }
-}
-
 /// The usual weakly compressible choice of sound speed, `c0 = 10 v_max`, which keeps
 /// density variations near `(v_max / c0)^2 = 1 %` (Monaghan 1994).
 pub fn sound_speed_for_max_velocity<R: Real>(v_max: R) -> R {
@@ -192,32 +178,6 @@ pub fn sound_speed_for_max_velocity<R: Real>(v_max: R) -> R {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn integer_powers_stay_within_a_few_ulp_of_powf() {
-        // Densities 0.5 to 2 rho0, beyond any weakly compressible flow.
-        let mut worst = [0.0_f64; 2];
-        for k in 0..=10_000 {
-            let x = 0.5 + 1.5 * k as f64 / 10_000.0;
-            for (slot, e) in [(0, 7.0), (1, 3.0)] {
-                let exact = x.powf(e);
-                let ulps = (power(x, e) - exact).abs() / (exact * f64::EPSILON);
-                worst[slot] = worst[slot].max(ulps);
-                let xf = x as f32;
-                let exact_f = xf.powf(e as f32);
-                let ulps_f = (power(xf, e as f32) - exact_f).abs() / (exact_f * f32::EPSILON);
-                worst[slot] = worst[slot].max(f64::from(ulps_f));
-            }
-        }
-        assert!(
-            worst[0] <= 4.0 && worst[1] <= 2.0,
-            "x^7 {:.2} ulp, x^3 {:.2} ulp from powf",
-            worst[0],
-            worst[1]
-        );
-        // Any other exponent is powf itself.
-        assert_eq!(power(1.3_f64, 7.5).to_bits(), 1.3_f64.powf(7.5).to_bits());
-    }
 
     #[test]
     fn cole_and_linear_agree_to_first_order_and_invert() {
