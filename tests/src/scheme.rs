@@ -139,6 +139,7 @@ impl<const D: usize> OperatorFixture<D> {
             gamma: None,
             cutoff_squared: kernel.support_radius(self.particles.h_max()).powi(2),
             boundary_c: &[],
+            clusters: None,
         }
     }
 }

@@ -3,7 +3,7 @@
 //! errors and the elliptical-drop validation.
 
 use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
-use sph_core::operators::{ArtificialViscosity, Interactions};
+use sph_core::operators::{ArtificialViscosity, ClusterLists, Interactions, LANES};
 use sph_core::{EquationOfState, Error as CoreError, Kernel, Particles, SmoothingLength, Vector};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
@@ -957,11 +957,27 @@ fn lanes_against_pairs<const D: usize>(
         tangential: sph_core::TangentialRenormalisation::Geometric,
     };
     it.boundary_c = &wall_c;
-    assert!(it.has_pair_lanes());
+    let (mut fluid_clusters, mut wall_clusters) =
+        (sph_core::NeighborList::new(), sph_core::NeighborList::new());
+    fluid_list.block_unions_into::<LANES>(&mut fluid_clusters);
+    wall_list.block_unions_into::<LANES>(&mut wall_clusters);
+    it.clusters = Some(ClusterLists {
+        fluid: &fluid_clusters,
+        boundary: &wall_clusters,
+    });
+    assert!(it.has_pair_lanes() && it.has_clusters());
     compare(&it, h_over_dx * spec.dx);
     (0..it.len())
         .map(|i| fluid_list.neighbors(i).len() + wall_list.neighbors(i).len())
         .sum()
+}
+
+/// Rates to be overwritten: NaN, so that a lane a cluster leaves unwritten fails.
+fn unwritten_rates<const D: usize>() -> Rates<f64, D> {
+    Rates {
+        acceleration: Vector::<f64, D>::repeat(f64::NAN),
+        density_rate: f64::NAN,
+    }
 }
 
 /// The rates' bits: acceleration components, then the density rate.
@@ -1011,6 +1027,20 @@ where
                 rate_bits(&pairwise),
                 "{D}D, h = {h}, {viscosity:?}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
             );
+        }
+        for c in 0..it.cluster_count() {
+            let first = c * LANES;
+            let mut clusters = vec![unwritten_rates::<D>(); (it.len() - first).min(LANES)];
+            wcsph.cluster_rates(it, c, &mut clusters);
+            for (l, lane) in clusters.iter().enumerate() {
+                let pairwise = wcsph.pairwise_rates(it, first + l);
+                assert_eq!(
+                    rate_bits(lane),
+                    rate_bits(&pairwise),
+                    "{D}D, h = {h}, {viscosity:?}, particle {} (cluster {c}, lane {l}): cluster lanes {lane:?}, pair by pair {pairwise:?}",
+                    first + l
+                );
+            }
         }
     }
 }

@@ -154,6 +154,54 @@ impl NeighborList {
         offsets[0] = 0;
     }
 
+    /// Writes into `out` the lists of blocks of `N` consecutive queries: row `c` of `out`
+    /// is the ascending union of rows `c N .. (c + 1) N` of `self` (the last block may be
+    /// shorter), each source once. A pair loop that takes a block's queries as the lanes
+    /// of a vector and its union row as the partners (the cluster pair lists of Páll &
+    /// Hess 2013) sees each query's own partners in its own ascending order, with the
+    /// others in between as entries to skip. `out`'s storage is reused.
+    pub fn block_unions_into<const N: usize>(&self, out: &mut NeighborList) {
+        let blocks = self.len().div_ceil(N);
+        let (offsets, indices) = out.raw_parts_mut();
+        offsets.clear();
+        offsets.reserve(blocks + 1);
+        offsets.push(0);
+        indices.clear();
+        for c in 0..blocks {
+            self.append_block_union::<N>(c * N, indices);
+            offsets.push(indices.len() as u32);
+        }
+    }
+
+    /// Appends to `out` the ascending union of rows `first .. first + N` (those that
+    /// exist): a merge of up to `N` ascending rows, taking the smallest head each time.
+    pub fn append_block_union<const N: usize>(&self, first: usize, out: &mut Vec<u32>) {
+        let mut head = [0usize; N];
+        let mut end = [0usize; N];
+        for l in 0..N {
+            if first + l < self.len() {
+                head[l] = self.offsets[first + l] as usize;
+                end[l] = self.offsets[first + l + 1] as usize;
+            }
+        }
+        loop {
+            let mut next = None::<u32>;
+            for l in 0..N {
+                if head[l] < end[l] {
+                    let j = self.indices[head[l]];
+                    next = Some(next.map_or(j, |m: u32| m.min(j)));
+                }
+            }
+            let Some(j) = next else { break };
+            out.push(j);
+            for l in 0..N {
+                if head[l] < end[l] && self.indices[head[l]] == j {
+                    head[l] += 1;
+                }
+            }
+        }
+    }
+
     /// Iterates over the rows.
     pub fn rows(&self) -> impl ExactSizeIterator<Item = &[u32]> + '_ {
         self.offsets
@@ -176,6 +224,22 @@ mod tests {
         let mut back = NeighborList::new();
         t.transpose_into(3, &mut back);
         assert_eq!(back, l);
+    }
+
+    #[test]
+    fn block_unions_merge_consecutive_rows() {
+        let l = NeighborList::from_raw(vec![0, 3, 5, 5, 8, 9], vec![0, 2, 7, 2, 9, 1, 7, 8, 3], 10)
+            .unwrap();
+        let mut u = NeighborList::new();
+        l.block_unions_into::<2>(&mut u);
+        let expected =
+            NeighborList::from_raw(vec![0, 4, 7, 8], vec![0, 2, 7, 9, 1, 7, 8, 3], 10).unwrap();
+        assert_eq!(u, expected);
+        l.block_unions_into::<8>(&mut u);
+        let all = NeighborList::from_raw(vec![0, 7], vec![0, 1, 2, 3, 7, 8, 9], 10).unwrap();
+        assert_eq!(u, all);
+        NeighborList::new().block_unions_into::<8>(&mut u);
+        assert_eq!(u, NeighborList::new());
     }
 
     #[test]

@@ -351,6 +351,241 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
     }
 }
 
+/// The lists of [`Interactions::cluster_partners`]: row `c` of each is the ascending union
+/// of the rows of the cluster of fluid particles `c LANES .. (c + 1) LANES`
+/// ([`NeighborList::block_unions_into`]), for the fluid list and the boundary list.
+#[derive(Clone, Copy, Debug)]
+pub struct ClusterLists<'a> {
+    /// The union of the clusters' fluid rows.
+    pub fluid: &'a NeighborList,
+    /// The union of the clusters' boundary rows (may be empty when there are no
+    /// contributors).
+    pub boundary: &'a NeighborList,
+}
+
+/// One partner against the [`LANES`] fluid particles of a cluster (the cluster pair
+/// scheme of Páll & Hess 2013): lane `l` is the pair of particle `c LANES + l` and the
+/// partner, so the partner's own fields are one value each and the pair's geometry is one
+/// value per lane.
+///
+/// A lane is inactive where [`Interactions::for_each_pair`] would not visit the pair
+/// (the partner is not in that particle's row, is the particle itself, or lies beyond the
+/// cutoff) and past the last particle; its fields are finite but meaningless, and a sum
+/// must add `+0` for it (a select, not a product with a mask).
+#[derive(Clone, Copy, Debug)]
+pub struct ClusterLanes<R: Real, const D: usize> {
+    /// Whether the lane holds a pair.
+    pub active: [bool; LANES],
+    /// Who the partner is.
+    pub partner: Partner,
+    /// `r_ij`, component by component.
+    pub r_ij: [[R; LANES]; D],
+    /// `|r_ij|`.
+    pub r: [R; LANES],
+    /// The pairs' smoothing lengths.
+    pub h: [R; LANES],
+    /// `W_ij`.
+    pub w: [R; LANES],
+    /// `grad_i W_ij`, component by component.
+    pub grad_w: [[R; LANES]; D],
+    /// The partner's pressure in each pair (after the wall contact rule, which depends on
+    /// `p_i`).
+    pub p: [R; LANES],
+    /// `V_j`.
+    pub weight: R,
+    /// `m_j`.
+    pub mass: R,
+    /// The partner's velocity.
+    pub v: Vector<R, D>,
+    /// The partner's velocity in viscous terms.
+    pub v_viscous: Vector<R, D>,
+    /// The partner's density.
+    pub rho: R,
+    /// The partner's sound speed.
+    pub c: R,
+}
+
+impl<R: Real, const D: usize> ClusterLanes<R, D> {
+    /// Lane `l` as the [`Pair`] that [`Interactions::for_each_pair`] hands over to particle
+    /// `c LANES + l` for the same partner (the same bits).
+    #[inline(always)]
+    pub fn pair(&self, l: usize) -> Pair<R, D> {
+        let column = |a: &[[R; LANES]; D]| Vector::<R, D>::from_fn(|k, _| a[k][l]);
+        Pair {
+            partner: self.partner,
+            kind: ContributorKind::Volume,
+            r_ij: column(&self.r_ij),
+            r: self.r[l],
+            h: self.h[l],
+            w: self.w[l],
+            grad_w: column(&self.grad_w),
+            weight: self.weight,
+            mass: self.mass,
+            v: self.v,
+            v_viscous: self.v_viscous,
+            rho: self.rho,
+            p: self.p[l],
+            c: self.c,
+        }
+    }
+}
+
+/// The fluid particles of one cluster, lane by lane ([`Interactions::cluster_partners`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ClusterParticles<R: Real, const D: usize> {
+    /// The first particle, `c LANES`.
+    pub first: usize,
+    /// How many lanes hold a particle (`LANES`, or fewer in the last cluster).
+    pub count: usize,
+    /// Positions, component by component (the first particle's past `count`).
+    pub x: [[R; LANES]; D],
+    /// Velocities, component by component (likewise).
+    pub v: [[R; LANES]; D],
+    /// Smoothing lengths.
+    pub h: [R; LANES],
+    /// Densities.
+    pub rho: [R; LANES],
+    /// Pressures.
+    pub p: [R; LANES],
+    /// Sound speeds.
+    pub c: [R; LANES],
+}
+
+impl<R: Real, const D: usize> ClusterParticles<R, D> {
+    /// The velocity of lane `l`.
+    #[inline(always)]
+    pub fn v(&self, l: usize) -> Vector<R, D> {
+        Vector::<R, D>::from_fn(|k, _| self.v[k][l])
+    }
+}
+
+/// The partners of one cluster of fluid particles, one at a time, each against all
+/// [`LANES`] particles ([`Interactions::cluster_partners`]).
+///
+/// [`ClusterPartners::next_partner`] walks the cluster's fluid union row, then its
+/// boundary union row, in ascending order. For each particle of the cluster the active
+/// lanes are then its own row's entries that [`Interactions::for_each_pair`] visits, in
+/// the same order and with the same bits, so a sum per lane that adds each active lane's
+/// term and `+0` for an inactive one is that particle's pair sum to the bit (it starts at
+/// `+0`, so it is never `-0`, and `x + 0 = x` otherwise). The sums of a lane stay in its
+/// own register: no sum runs across lanes.
+#[derive(Debug)]
+pub struct ClusterPartners<'s, 'a, R: Real, const D: usize, K> {
+    it: &'s Interactions<'a, R, D, K>,
+    own: ClusterParticles<R, D>,
+    valid: [bool; LANES],
+    periodic: bool,
+    fluid: &'s [u32],
+    walls: &'s [u32],
+    next: usize,
+    lanes: ClusterLanes<R, D>,
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> {
+    /// The cluster's particles.
+    #[inline(always)]
+    pub fn particles(&self) -> &ClusterParticles<R, D> {
+        &self.own
+    }
+
+    /// The next partner, or `None` past the end of the union rows.
+    #[inline(always)]
+    pub fn next_partner(&mut self) -> Option<&ClusterLanes<R, D>> {
+        let (it, fluid, walls) = (self.it, self.fluid, self.walls);
+        let k = self.next;
+        let xj = if k < fluid.len() {
+            let j = fluid[k];
+            let ju = j as usize;
+            let f = &it.fluid;
+            let lanes = &mut self.lanes;
+            lanes.partner = Partner::Fluid(j);
+            if let SmoothingLength::PerParticle(hs) = f.h {
+                for l in 0..LANES {
+                    lanes.h[l] = (self.own.h[l] + hs[ju]) * R::of(0.5);
+                }
+            }
+            lanes.p = [f.p[ju]; LANES];
+            lanes.weight = f.volume[ju];
+            lanes.mass = f.m[ju];
+            lanes.v = f.v[ju];
+            lanes.v_viscous = f.v[ju];
+            lanes.rho = f.rho[ju];
+            lanes.c = f.c[ju];
+            f.x[ju]
+        } else if k < fluid.len() + walls.len() {
+            let b = walls[k - fluid.len()];
+            let bu = b as usize;
+            let setup = WallPairSetup {
+                p_i: self.own.p[0],
+                lattice_dx2: None,
+            };
+            let partner = it.boundary_partner(Vector::<R, D>::zeros(), self.own.h[0], &setup, b);
+            let lanes = &mut self.lanes;
+            lanes.partner = partner.partner;
+            // A boundary pair takes h_i.
+            lanes.h = self.own.h;
+            let contact = it.boundary.contact;
+            let p_b = it.boundary.p[bu];
+            for l in 0..LANES {
+                lanes.p[l] = contact.pair_pressure(self.own.p[l], p_b);
+            }
+            lanes.weight = partner.weight;
+            lanes.mass = partner.mass;
+            lanes.v = partner.v;
+            lanes.v_viscous = partner.v_viscous;
+            lanes.rho = partner.rho;
+            lanes.c = partner.c;
+            it.boundary.x[bu]
+        } else {
+            return None;
+        };
+        self.next += 1;
+        let own = &self.own;
+        let lanes = &mut self.lanes;
+        if self.periodic {
+            for l in 0..LANES {
+                let xi = Vector::<R, D>::from_fn(|d, _| own.x[d][l]);
+                let r_ij = it.domain.separation(&xi, &xj);
+                for d in 0..D {
+                    lanes.r_ij[d][l] = r_ij[d];
+                }
+            }
+        } else {
+            // `Domain::separation`'s bits: without a periodic axis it is the plain
+            // difference.
+            for d in 0..D {
+                for l in 0..LANES {
+                    lanes.r_ij[d][l] = own.x[d][l] - xj[d];
+                }
+            }
+        }
+        // The lane of the partner itself, if it is one of the cluster's particles (else
+        // past the lanes).
+        let own_lane = match lanes.partner {
+            Partner::Fluid(j) => (j as usize).wrapping_sub(own.first),
+            Partner::Boundary(_) => LANES,
+        };
+        // The kernel terms in a loop of their own, as in `PairLaneBlocks::next_block`:
+        // with the lane flags written in it, it was compiled as a scalar loop.
+        let mut r2 = [R::zero(); LANES];
+        for l in 0..LANES {
+            let r_ij = Vector::<R, D>::from_fn(|d, _| lanes.r_ij[d][l]);
+            r2[l] = squared_norm(&r_ij);
+            let r = r2[l].sqrt();
+            let (w, grad_w) = it.kernel.w_and_grad_branchless(&r_ij, r, lanes.h[l]);
+            lanes.r[l] = r;
+            lanes.w[l] = w;
+            for d in 0..D {
+                lanes.grad_w[d][l] = grad_w[d];
+            }
+        }
+        for l in 0..LANES {
+            lanes.active[l] = self.valid[l] & (l != own_lane) & (r2[l] <= it.cutoff_squared);
+        }
+        Some(&self.lanes)
+    }
+}
+
 /// What the boundary pairs of one fluid particle share.
 #[derive(Clone, Copy, Debug)]
 struct WallPairSetup<R> {
@@ -388,6 +623,9 @@ pub struct Interactions<'a, R: Real, const D: usize, K> {
     /// The contributors' sound speeds `c(rho_b)`, one per contributor, or empty to have
     /// each pair evaluate the equation of state.
     pub boundary_c: &'a [R],
+    /// The cluster lists of [`Interactions::cluster_partners`], built from
+    /// `fluid_pairs` and `boundary_pairs`, or `None`.
+    pub clusters: Option<ClusterLists<'a>>,
 }
 
 impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
@@ -528,6 +766,84 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
             own,
             start: 0,
             lanes: PairLanes::filled_with(&own),
+        }
+    }
+
+    /// Whether [`Interactions::cluster_partners`] applies: cluster lists are given and the
+    /// partners are particles ([`Interactions::has_pair_lanes`]).
+    #[inline]
+    pub fn has_clusters(&self) -> bool {
+        self.clusters.is_some() && self.has_pair_lanes()
+    }
+
+    /// The number of clusters, `ceil(len / LANES)`.
+    #[inline]
+    pub fn cluster_count(&self) -> usize {
+        self.len().div_ceil(LANES)
+    }
+
+    /// The partners of the cluster of fluid particles `c LANES .. (c + 1) LANES`, each
+    /// against every particle of the cluster ([`ClusterPartners::next_partner`]).
+    ///
+    /// # Panics
+    ///
+    /// Without cluster lists or with surface contributors ([`Interactions::has_clusters`]),
+    /// or if `c` is not a cluster.
+    #[inline(always)]
+    pub fn cluster_partners(&self, c: usize) -> ClusterPartners<'_, 'a, R, D, K> {
+        assert!(self.has_clusters(), "cluster lists of particle partners");
+        let lists = self.clusters.expect("checked above");
+        let first = c * LANES;
+        assert!(
+            first < self.len(),
+            "cluster {c} of {}",
+            self.cluster_count()
+        );
+        let count = (self.len() - first).min(LANES);
+        // Lanes past the last particle repeat the first: finite in every pair term.
+        let at = |l: usize| if l < count { first + l } else { first };
+        let f = &self.fluid;
+        let own = ClusterParticles {
+            first,
+            count,
+            x: core::array::from_fn(|d| core::array::from_fn(|l| f.x[at(l)][d])),
+            v: core::array::from_fn(|d| core::array::from_fn(|l| f.v[at(l)][d])),
+            h: core::array::from_fn(|l| self.h(at(l))),
+            rho: core::array::from_fn(|l| f.rho[at(l)]),
+            p: core::array::from_fn(|l| f.p[at(l)]),
+            c: core::array::from_fn(|l| f.c[at(l)]),
+        };
+        let filler = self.fluid_partner(Vector::<R, D>::zeros(), own.h[0], first as u32);
+        ClusterPartners {
+            it: self,
+            own,
+            valid: core::array::from_fn(|l| l < count),
+            periodic: self.domain.has_periodic_axis(),
+            fluid: lists.fluid.neighbors(c),
+            walls: if self.boundary.is_empty() {
+                &[][..]
+            } else {
+                lists.boundary.neighbors(c)
+            },
+            next: 0,
+            lanes: ClusterLanes {
+                active: [false; LANES],
+                partner: filler.partner,
+                r_ij: [[R::zero(); LANES]; D],
+                r: [R::zero(); LANES],
+                // The pair's h with a uniform smoothing length, for fluid and boundary
+                // partners alike; per-particle lengths are set per partner.
+                h: own.h,
+                w: [R::zero(); LANES],
+                grad_w: [[R::zero(); LANES]; D],
+                p: [filler.p; LANES],
+                weight: filler.weight,
+                mass: filler.mass,
+                v: filler.v,
+                v_viscous: filler.v_viscous,
+                rho: filler.rho,
+                c: filler.c,
+            },
         }
     }
 

@@ -263,6 +263,31 @@ pub trait Formulation<R: Real, const D: usize>: Send + Sync {
         i: usize,
     ) -> Rates<R, D>;
 
+    /// The rates of the cluster of particles `c LANES .. c LANES + out.len()`, into `out`
+    /// (`out.len()` is [`LANES`](sph_core::operators::LANES), or fewer for the last
+    /// cluster). The same bits as [`Formulation::rates`] for each particle, which is what
+    /// the default does; a formulation that reads cluster lists
+    /// ([`Formulation::uses_cluster_lists`],
+    /// [`Interactions::cluster_partners`]) evaluates the cluster's particles as the lanes
+    /// of a vector.
+    fn cluster_rates<K: Kernel<R, D>>(
+        &self,
+        interactions: &Interactions<'_, R, D, K>,
+        c: usize,
+        out: &mut [Rates<R, D>],
+    ) {
+        let first = c * sph_core::operators::LANES;
+        for (l, rates) in out.iter_mut().enumerate() {
+            *rates = self.rates(interactions, first + l);
+        }
+    }
+
+    /// Whether [`Formulation::cluster_rates`] reads cluster lists, so that the driver
+    /// builds them with the neighbour lists (default: no).
+    fn uses_cluster_lists(&self) -> bool {
+        false
+    }
+
     /// How the formulation advances a step (default [`StepKind::Explicit`]).
     fn step_kind(&self) -> StepKind {
         StepKind::Explicit

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
-use sph_core::operators::{FluidFields, Interactions};
+use sph_core::operators::{ClusterLists, FluidFields, Interactions, LANES};
 use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
     Axis, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList, Particles, Permutation,
@@ -14,7 +14,7 @@ use sph_kernels::WendlandC2;
 use sph_neighbors::{CellGrid, NeighborSearch};
 
 use crate::filters_colagrossi2003::{DensityFilter, FilterSchedule};
-use crate::formulation::{DensityEvolution, Formulation};
+use crate::formulation::{DensityEvolution, Formulation, Rates};
 use crate::integrator::{BodyForce, Integrator, StepLimits, TimeStep};
 use crate::projection::{
     PressureProblem, ProjectionOutput, SolveReport, StepKind, displacement_step,
@@ -367,6 +367,11 @@ struct OperatorInputs<R: Real, const D: usize> {
     fluid_pairs: NeighborList,
     fluid_near_contributor: NeighborList,
     contributors_near_fluid: NeighborList,
+    /// The unions of `fluid_pairs` and `contributors_near_fluid` over clusters of
+    /// [`LANES`] particles, when the formulation reads them (`clusters_built`).
+    fluid_clusters: NeighborList,
+    boundary_clusters: NeighborList,
+    clusters_built: bool,
     volume: Vec<R>,
     c: Vec<R>,
     /// `r_c^2` at the last refresh (the lists may reach farther, see [`VerletSkin`]).
@@ -423,6 +428,10 @@ impl<R: Real, const D: usize> OperatorInputs<R, D> {
             gamma: boundary.renormalisation(),
             cutoff_squared: self.cutoff_squared,
             boundary_c: &self.boundary_c,
+            clusters: self.clusters_built.then_some(ClusterLists {
+                fluid: &self.fluid_clusters,
+                boundary: &self.boundary_clusters,
+            }),
         }
     }
 }
@@ -448,6 +457,9 @@ impl<R: Real, const D: usize> Buffers<R, D> {
                 fluid_pairs: NeighborList::new(),
                 fluid_near_contributor: NeighborList::new(),
                 contributors_near_fluid: NeighborList::new(),
+                fluid_clusters: NeighborList::new(),
+                boundary_clusters: NeighborList::new(),
+                clusters_built: false,
                 volume: vec![R::zero(); n],
                 c: vec![R::zero(); n],
                 cutoff_squared: R::zero(),
@@ -769,6 +781,18 @@ where
                 .fluid_near_contributor
                 .transpose_into(self.particles.len(), &mut b.inputs.contributors_near_fluid);
         }
+        b.inputs.clusters_built = self.formulation.uses_cluster_lists();
+        if b.inputs.clusters_built {
+            cluster_unions_into(&b.inputs.fluid_pairs, &mut b.inputs.fluid_clusters);
+            if positions.is_empty() {
+                b.inputs.boundary_clusters = NeighborList::new();
+            } else {
+                cluster_unions_into(
+                    &b.inputs.contributors_near_fluid,
+                    &mut b.inputs.boundary_clusters,
+                );
+            }
+        }
         if reuse {
             self.verlet
                 .record(self.particles.x(), positions, list_radius);
@@ -883,14 +907,21 @@ where
         self.formulation.pre_pass(&it);
         let formulation = &self.formulation;
         b.acceleration
-            .par_iter_mut()
-            .zip(b.density_rate.par_iter_mut())
+            .par_chunks_mut(LANES)
+            .zip(b.density_rate.par_chunks_mut(LANES))
             .enumerate()
-            .with_min_len(PARTICLES_PER_TASK)
-            .for_each(|(i, (a, drho))| {
-                let r = formulation.rates(&it, i);
-                *a = r.acceleration + g;
-                *drho = r.density_rate;
+            .with_min_len(PARTICLES_PER_TASK / LANES)
+            .for_each(|(c, (a, drho))| {
+                let mut rates = [Rates {
+                    acceleration: Vector::<R, D>::zeros(),
+                    density_rate: R::zero(),
+                }; LANES];
+                let rates = &mut rates[..a.len()];
+                formulation.cluster_rates(&it, c, rates);
+                for ((a, drho), r) in a.iter_mut().zip(drho.iter_mut()).zip(rates.iter()) {
+                    *a = r.acceleration + g;
+                    *drho = r.density_rate;
+                }
             });
         self.rates_valid = true;
         Ok(())
@@ -1371,5 +1402,41 @@ fn confine_particle<R: Real, const D: usize, B: BoundaryModel<R, D>>(
             1
         }
         None => 0,
+    }
+}
+
+/// Writes into `out` the union of `list`'s rows over each cluster of [`LANES`] consecutive
+/// particles ([`NeighborList::block_unions_into`]), clusters in parallel and concatenated
+/// in order, so the same lists for any thread count.
+fn cluster_unions_into(list: &NeighborList, out: &mut NeighborList) {
+    const CLUSTERS_PER_TASK: usize = 64;
+    let clusters = list.len().div_ceil(LANES);
+    let (offsets, indices, scratch) = out.raw_parts_with_scratch_mut();
+    let tasks = clusters.div_ceil(CLUSTERS_PER_TASK);
+    scratch.resize_with(2 * tasks, Vec::new);
+    // Each task writes its clusters' row lengths into one buffer, their entries into
+    // the next.
+    scratch.par_chunks_mut(2).enumerate().for_each(|(t, pair)| {
+        let (lengths, entries) = pair.split_at_mut(1);
+        let (lengths, entries) = (&mut lengths[0], &mut entries[0]);
+        lengths.clear();
+        entries.clear();
+        let end = ((t + 1) * CLUSTERS_PER_TASK).min(clusters);
+        for c in t * CLUSTERS_PER_TASK..end {
+            let before = entries.len();
+            list.append_block_union::<LANES>(c * LANES, entries);
+            lengths.push((entries.len() - before) as u32);
+        }
+    });
+    offsets.clear();
+    offsets.push(0);
+    indices.clear();
+    let mut end = 0u32;
+    for pair in scratch.chunks(2) {
+        for &length in &pair[0] {
+            end += length;
+            offsets.push(end);
+        }
+        indices.extend_from_slice(&pair[1]);
     }
 }

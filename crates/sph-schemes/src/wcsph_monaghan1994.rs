@@ -75,6 +75,35 @@ impl<R: Real, const D: usize> Formulation<R, D> for Wcsph<R> {
         }
         self.pairwise_rates(it, i)
     }
+
+    /// The rates of a cluster in lanes, one lane per particle
+    /// ([`Interactions::cluster_partners`]) where cluster lists are given, else particle
+    /// by particle; the same bits either way.
+    #[inline]
+    fn cluster_rates<K: Kernel<R, D>>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        c: usize,
+        out: &mut [Rates<R, D>],
+    ) {
+        if it.has_clusters() {
+            on_widest_simd(ClusterRates {
+                it,
+                c,
+                viscosity: self.viscosity,
+                out,
+            });
+            return;
+        }
+        let first = c * LANES;
+        for (l, rates) in out.iter_mut().enumerate() {
+            *rates = Formulation::<R, D>::rates(self, it, first + l);
+        }
+    }
+
+    fn uses_cluster_lists(&self) -> bool {
+        true
+    }
 }
 
 impl<R: Real> Wcsph<R> {
@@ -164,6 +193,77 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> WithPairViscosity<R, D>
         Rates {
             acceleration: it.renormalise(i, a),
             density_rate: drho / it.gamma(i),
+        }
+    }
+}
+
+/// The rates of the [`LANES`] particles of cluster `c`, one per lane, against each partner
+/// of the cluster in turn: the terms of [`Wcsph::pairwise_rates`], each lane's sum in its
+/// own row order, so the same bits.
+struct ClusterRates<'a, 'b, 'o, R: Real, const D: usize, K> {
+    it: &'a Interactions<'b, R, D, K>,
+    c: usize,
+    viscosity: Viscosity<R>,
+    out: &'o mut [Rates<R, D>],
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
+    for ClusterRates<'_, '_, '_, R, D, K>
+{
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let viscosity = self.viscosity;
+        viscosity.dispatch(self)
+    }
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> WithPairViscosity<R, D>
+    for ClusterRates<'_, '_, '_, R, D, K>
+{
+    type Output = ();
+
+    #[inline(always)]
+    fn with<V: PairViscosity<R, D>>(self, viscosity: V) {
+        let it = self.it;
+        let mut partners = it.cluster_partners(self.c);
+        let own = *partners.particles();
+        let pi_over_rho2: [R; LANES] =
+            core::array::from_fn(|l| own.p[l] / (own.rho[l] * own.rho[l]));
+        let mut drho = [R::zero(); LANES];
+        let mut a = [[R::zero(); LANES]; D];
+        while let Some(lanes) = partners.next_partner() {
+            let mut continuity = [R::zero(); LANES];
+            let mut force = [[R::zero(); LANES]; D];
+            for l in 0..LANES {
+                let pair = lanes.pair(l);
+                let vi = own.v(l);
+                let c = continuity_term(&pair, &vi);
+                let da = viscosity.pair_acceleration(&pair, &vi, own.rho[l], own.c[l])
+                    - symmetric_term(&pair, pi_over_rho2[l], pair.p);
+                let active = lanes.active[l];
+                continuity[l] = if active { c } else { R::zero() };
+                for k in 0..D {
+                    force[k][l] = if active { da[k] } else { R::zero() };
+                }
+            }
+            // The sums in a loop of their own: with the selects in the same loop, the
+            // sums were kept in memory behind masked stores.
+            for l in 0..LANES {
+                drho[l] += continuity[l];
+                for k in 0..D {
+                    a[k][l] += force[k][l];
+                }
+            }
+        }
+        for (l, rates) in self.out.iter_mut().enumerate().take(own.count) {
+            let i = own.first + l;
+            let acceleration = Vector::<R, D>::from_fn(|k, _| a[k][l]);
+            *rates = Rates {
+                acceleration: it.renormalise(i, acceleration),
+                density_rate: drho[l] / it.gamma(i),
+            };
         }
     }
 }
