@@ -391,6 +391,8 @@ pub struct ClusterLanes<R: Real, const D: usize> {
     /// The partner's pressure in each pair (after the wall contact rule, which depends on
     /// `p_i`).
     pub p: [R; LANES],
+    /// `p / rho_j^2` of `p` above: one division per fluid partner, not one per lane.
+    pub p_over_rho2: [R; LANES],
     /// `V_j`.
     pub weight: R,
     /// `m_j`.
@@ -505,6 +507,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
                 }
             }
             lanes.p = [f.p[ju]; LANES];
+            lanes.p_over_rho2 = [f.p[ju] / (f.rho[ju] * f.rho[ju]); LANES];
             lanes.weight = f.volume[ju];
             lanes.mass = f.m[ju];
             lanes.v = f.v[ju];
@@ -526,8 +529,10 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
             lanes.h = self.own.h;
             let contact = it.boundary.contact;
             let p_b = it.boundary.p[bu];
+            let rho2 = partner.rho * partner.rho;
             for l in 0..LANES {
                 lanes.p[l] = contact.pair_pressure(self.own.p[l], p_b);
+                lanes.p_over_rho2[l] = lanes.p[l] / rho2;
             }
             lanes.weight = partner.weight;
             lanes.mass = partner.mass;
@@ -837,6 +842,7 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
                 w: [R::zero(); LANES],
                 grad_w: [[R::zero(); LANES]; D],
                 p: [filler.p; LANES],
+                p_over_rho2: [R::zero(); LANES],
                 weight: filler.weight,
                 mass: filler.mass,
                 v: filler.v,
@@ -1185,7 +1191,18 @@ pub fn symmetric_term<R: Real, const D: usize>(
     a_i_over_rho2: R,
     a_j: R,
 ) -> Vector<R, D> {
-    pair.mass_gradient() * (a_i_over_rho2 + a_j / (pair.rho * pair.rho))
+    symmetric_term_of_ratios(pair, a_i_over_rho2, a_j / (pair.rho * pair.rho))
+}
+
+/// [`symmetric_term`] given `a_j_over_rho2 = A_j / rho_j^2` as well (computed as
+/// `a_j / (rho_j * rho_j)`, the same bits).
+#[inline(always)]
+pub fn symmetric_term_of_ratios<R: Real, const D: usize>(
+    pair: &Pair<R, D>,
+    a_i_over_rho2: R,
+    a_j_over_rho2: R,
+) -> Vector<R, D> {
+    pair.mass_gradient() * (a_i_over_rho2 + a_j_over_rho2)
 }
 
 /// `eta^2 = 0.01 h^2`, the regularisation that keeps `1 / r^2` finite in the viscous

@@ -781,17 +781,37 @@ where
                 .fluid_near_contributor
                 .transpose_into(self.particles.len(), &mut b.inputs.contributors_near_fluid);
         }
-        b.inputs.clusters_built = self.formulation.uses_cluster_lists();
-        if b.inputs.clusters_built {
+        b.inputs.clusters_built = false;
+        if self.formulation.uses_cluster_lists() {
+            let walls = !positions.is_empty();
             cluster_unions_into(&b.inputs.fluid_pairs, &mut b.inputs.fluid_clusters);
-            if positions.is_empty() {
-                b.inputs.boundary_clusters = NeighborList::new();
-            } else {
+            if walls {
                 cluster_unions_into(
                     &b.inputs.contributors_near_fluid,
                     &mut b.inputs.boundary_clusters,
                 );
             }
+            // A cluster lane costs about 0.4 of a block of per-particle lanes (BENCHMARKS.md,
+            // stop 32). Clusters of particles far apart (no locality order) have unions far
+            // longer than their rows, and the per-particle lanes are then cheaper.
+            let rows = |list: &NeighborList, i: usize| list.neighbors(i).len();
+            let blocks: usize = (0..self.particles.len())
+                .map(|i| {
+                    let wall_row = if walls {
+                        rows(&b.inputs.contributors_near_fluid, i)
+                    } else {
+                        0
+                    };
+                    (rows(&b.inputs.fluid_pairs, i) + wall_row).div_ceil(LANES)
+                })
+                .sum();
+            let partners = b.inputs.fluid_clusters.num_pairs()
+                + if walls {
+                    b.inputs.boundary_clusters.num_pairs()
+                } else {
+                    0
+                };
+            b.inputs.clusters_built = 2 * partners <= 5 * blocks;
         }
         if reuse {
             self.verlet
@@ -1427,10 +1447,14 @@ fn cluster_unions_into(list: &NeighborList, out: &mut NeighborList) {
             list.append_block_union::<LANES>(c * LANES, entries);
             lengths.push((entries.len() - before) as u32);
         }
+        // Room to grow: the next builds of a moving flow need not allocate.
+        entries.reserve(entries.len() / 4);
     });
+    let total: usize = scratch.chunks(2).map(|pair| pair[1].len()).sum();
+    indices.clear();
+    indices.reserve(total + total / 4);
     offsets.clear();
     offsets.push(0);
-    indices.clear();
     let mut end = 0u32;
     for pair in scratch.chunks(2) {
         for &length in &pair[0] {

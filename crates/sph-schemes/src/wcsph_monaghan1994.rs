@@ -13,7 +13,9 @@
 //! The pressure term is the symmetric gradient, antisymmetric in `i, j`, so linear and
 //! angular momentum are conserved by the pair forces.
 
-use sph_core::operators::{Interactions, LANES, continuity_term, symmetric_term};
+use sph_core::operators::{
+    Interactions, LANES, continuity_term, symmetric_term, symmetric_term_of_ratios,
+};
 use sph_core::{Kernel, Real, Vector};
 
 use crate::formulation::{
@@ -241,7 +243,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> WithPairViscosity<R, D>
                 let vi = own.v(l);
                 let c = continuity_term(&pair, &vi);
                 let da = viscosity.pair_acceleration(&pair, &vi, own.rho[l], own.c[l])
-                    - symmetric_term(&pair, pi_over_rho2[l], pair.p);
+                    - symmetric_term_of_ratios(&pair, pi_over_rho2[l], lanes.p_over_rho2[l]);
                 let active = lanes.active[l];
                 continuity[l] = if active { c } else { R::zero() };
                 for k in 0..D {
