@@ -492,6 +492,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
 
     /// The next partner, or `None` past the end of the union rows.
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lane loops index several arrays by lane
     pub fn next_partner(&mut self) -> Option<&ClusterLanes<R, D>> {
         let (it, fluid, walls) = (self.it, self.fluid, self.walls);
         let k = self.next;
