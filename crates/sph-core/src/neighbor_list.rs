@@ -176,6 +176,32 @@ impl NeighborList {
     /// Appends to `out` the ascending union of rows `first .. first + N` (those that
     /// exist): a merge of up to `N` ascending rows, taking the smallest head each time.
     pub fn append_block_union<const N: usize>(&self, first: usize, out: &mut Vec<u32>) {
+        self.merge_block::<N>(first, |j| out.push(j));
+    }
+
+    /// The length of the union [`NeighborList::append_block_union`] appends.
+    pub fn block_union_len<const N: usize>(&self, first: usize) -> usize {
+        let mut length = 0;
+        self.merge_block::<N>(first, |_| length += 1);
+        length
+    }
+
+    /// Writes the union [`NeighborList::append_block_union`] appends into `out`, which
+    /// must be [`NeighborList::block_union_len`] long.
+    ///
+    /// # Panics
+    ///
+    /// If `out` is shorter than the union.
+    pub fn write_block_union<const N: usize>(&self, first: usize, out: &mut [u32]) {
+        let mut slots = out.iter_mut();
+        self.merge_block::<N>(first, |j| {
+            *slots.next().expect("out holds the union") = j;
+        });
+    }
+
+    /// Calls `emit` with the ascending union of rows `first .. first + N`.
+    #[inline]
+    fn merge_block<const N: usize>(&self, first: usize, mut emit: impl FnMut(u32)) {
         let mut head = [0usize; N];
         let mut end = [0usize; N];
         for l in 0..N {
@@ -193,7 +219,7 @@ impl NeighborList {
                 }
             }
             let Some(j) = next else { break };
-            out.push(j);
+            emit(j);
             for l in 0..N {
                 if head[l] < end[l] && self.indices[head[l]] == j {
                     head[l] += 1;
@@ -240,6 +266,10 @@ mod tests {
         assert_eq!(u, all);
         NeighborList::new().block_unions_into::<8>(&mut u);
         assert_eq!(u, NeighborList::new());
+        assert_eq!(l.block_union_len::<2>(2), 3);
+        let mut out = [0; 3];
+        l.write_block_union::<2>(2, &mut out);
+        assert_eq!(out, [1, 7, 8]);
     }
 
     #[test]

@@ -1426,41 +1426,54 @@ fn confine_particle<R: Real, const D: usize, B: BoundaryModel<R, D>>(
 }
 
 /// Writes into `out` the union of `list`'s rows over each cluster of [`LANES`] consecutive
-/// particles ([`NeighborList::block_unions_into`]), clusters in parallel and concatenated
-/// in order, so the same lists for any thread count.
+/// particles ([`NeighborList::block_unions_into`]), clusters in parallel: the unions'
+/// lengths first, then each union written in place, so no copy of the lists is kept and
+/// the same lists come out for any thread count.
 fn cluster_unions_into(list: &NeighborList, out: &mut NeighborList) {
-    const CLUSTERS_PER_TASK: usize = 64;
     let clusters = list.len().div_ceil(LANES);
-    let (offsets, indices, scratch) = out.raw_parts_with_scratch_mut();
-    let tasks = clusters.div_ceil(CLUSTERS_PER_TASK);
-    scratch.resize_with(2 * tasks, Vec::new);
-    // Each task writes its clusters' row lengths into one buffer, their entries into
-    // the next.
-    scratch.par_chunks_mut(2).enumerate().for_each(|(t, pair)| {
-        let (lengths, entries) = pair.split_at_mut(1);
-        let (lengths, entries) = (&mut lengths[0], &mut entries[0]);
-        lengths.clear();
-        entries.clear();
-        let end = ((t + 1) * CLUSTERS_PER_TASK).min(clusters);
-        for c in t * CLUSTERS_PER_TASK..end {
-            let before = entries.len();
-            list.append_block_union::<LANES>(c * LANES, entries);
-            lengths.push((entries.len() - before) as u32);
-        }
-        // Room to grow: the next builds of a moving flow need not allocate.
-        entries.reserve(entries.len() / 4);
-    });
-    let total: usize = scratch.chunks(2).map(|pair| pair[1].len()).sum();
-    indices.clear();
-    indices.reserve(total + total / 4);
+    let (offsets, indices) = out.raw_parts_mut();
     offsets.clear();
-    offsets.push(0);
-    let mut end = 0u32;
-    for pair in scratch.chunks(2) {
-        for &length in &pair[0] {
-            end += length;
-            offsets.push(end);
-        }
-        indices.extend_from_slice(&pair[1]);
+    offsets.resize(clusters + 1, 0);
+    offsets[1..]
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(CLUSTERS_PER_TASK)
+        .for_each(|(c, length)| *length = list.block_union_len::<LANES>(c * LANES) as u32);
+    for c in 0..clusters {
+        offsets[c + 1] += offsets[c];
     }
+    let total = offsets[clusters] as usize;
+    if indices.capacity() < total {
+        // Room to grow: the next builds of a moving flow need not allocate.
+        indices.reserve(total + total / 4 - indices.len());
+    }
+    indices.resize(total, 0);
+    write_cluster_unions(list, offsets, 0..clusters, indices);
+}
+
+/// How many clusters a task of [`cluster_unions_into`] takes at least.
+const CLUSTERS_PER_TASK: usize = 64;
+
+/// Writes the unions of `clusters` into `indices`, which starts at `offsets[clusters.start]`,
+/// halving the range between two tasks until it is small.
+fn write_cluster_unions(
+    list: &NeighborList,
+    offsets: &[u32],
+    clusters: std::ops::Range<usize>,
+    indices: &mut [u32],
+) {
+    if clusters.len() <= CLUSTERS_PER_TASK {
+        let base = offsets[clusters.start] as usize;
+        for c in clusters {
+            let row = offsets[c] as usize - base..offsets[c + 1] as usize - base;
+            list.write_block_union::<LANES>(c * LANES, &mut indices[row]);
+        }
+        return;
+    }
+    let mid = clusters.start + clusters.len() / 2;
+    let (low, high) = indices.split_at_mut((offsets[mid] - offsets[clusters.start]) as usize);
+    rayon::join(
+        || write_cluster_unions(list, offsets, clusters.start..mid, low),
+        || write_cluster_unions(list, offsets, mid..clusters.end, high),
+    );
 }
