@@ -22,7 +22,7 @@
 //! does not exist (a particle with too few neighbours) the uncorrected gradient is used.
 
 use rayon::prelude::*;
-use sph_core::operators::{Interactions, LANES, Partner, correction_from_moments};
+use sph_core::operators::{Interactions, LANES, Pair, Partner, correction_from_moments};
 use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Kernel, Matrix, Real, Vector};
 
@@ -302,6 +302,42 @@ struct PairSums<R: Real, const D: usize> {
     viscous: Vector<R, D>,
 }
 
+/// What a lane's pair terms read of particle `i`.
+#[derive(Clone, Copy, Debug)]
+struct Own<R: Real, const D: usize> {
+    v: Vector<R, D>,
+    rho: R,
+    p: R,
+    density_gradient: Vector<R, D>,
+}
+
+/// One lane's terms of the four sums of [`DeltaSph::pairwise_rates`] (where the comments
+/// are), partner density gradient `g_j`: `+0` where the lane is inactive, and for the
+/// diffusive and viscous terms also where `r = 0`.
+#[inline(always)]
+fn lane_terms<R: Real, const D: usize>(
+    pair: &Pair<R, D>,
+    active: bool,
+    own: &Own<R, D>,
+    g_j: &Vector<R, D>,
+) -> PairSums<R, D> {
+    let two = R::of(2.0);
+    let vg = pair.volume_gradient();
+    let d = (pair.v - own.v).dot(&vg);
+    let p = vg * (own.p + pair.p);
+    let r2 = pair.r * pair.r;
+    let psi = -pair.r_ij * (two * (pair.rho - own.rho) / r2) - (own.density_gradient + g_j);
+    let diff = psi.dot(&vg) * pair.h;
+    let visc = vg * (pair.h * (pair.v_viscous - own.v).dot(&-pair.r_ij) / r2);
+    let apart = active && r2 > R::zero();
+    PairSums {
+        div: if active { d } else { R::zero() },
+        diffusion: if apart { diff } else { R::zero() },
+        pressure: Vector::<R, D>::from_fn(|k, _| if active { p[k] } else { R::zero() }),
+        viscous: Vector::<R, D>::from_fn(|k, _| if apart { visc[k] } else { R::zero() }),
+    }
+}
+
 /// The rates of particle `i` from its partners in lanes: the terms of
 /// [`DeltaSph::pairwise_rates`] for [`LANES`] partners at once, summed in row order, so
 /// the same bits.
@@ -320,7 +356,6 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd for LaneRates<'_, 
         let f = &it.fluid;
         let (vi, rho_i, pi) = (f.v[i], f.rho[i], f.p[i]);
         let gi = gradients[i];
-        let two = R::of(2.0);
         let mut div = R::zero();
         let mut diffusion = R::zero();
         let mut pressure = Vector::<R, D>::zeros();
@@ -343,23 +378,19 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd for LaneRates<'_, 
             let mut t_pressure = [[R::zero(); LANES]; D];
             let mut t_viscous = [[R::zero(); LANES]; D];
             for l in 0..LANES {
-                let pair = lanes.pair(l);
-                let active = lanes.active[l];
-                // As in `pairwise_rates`, where the comments are.
-                let vg = pair.volume_gradient();
-                let d = (pair.v - vi).dot(&vg);
-                let p = vg * (pi + pair.p);
-                let r2 = pair.r * pair.r;
                 let g_j = Vector::<R, D>::from_fn(|k, _| gj[k][l]);
-                let psi = -pair.r_ij * (two * (pair.rho - rho_i) / r2) - (gi + g_j);
-                let diff = psi.dot(&vg) * pair.h;
-                let visc = vg * (pair.h * (pair.v_viscous - vi).dot(&-pair.r_ij) / r2);
-                let apart = active && r2 > R::zero();
-                t_div[l] = if active { d } else { R::zero() };
-                t_diffusion[l] = if apart { diff } else { R::zero() };
+                let own = Own {
+                    v: vi,
+                    rho: rho_i,
+                    p: pi,
+                    density_gradient: gi,
+                };
+                let t = lane_terms(&lanes.pair(l), lanes.active[l], &own, &g_j);
+                t_div[l] = t.div;
+                t_diffusion[l] = t.diffusion;
                 for k in 0..D {
-                    t_pressure[k][l] = if active { p[k] } else { R::zero() };
-                    t_viscous[k][l] = if apart { visc[k] } else { R::zero() };
+                    t_pressure[k][l] = t.pressure[k];
+                    t_viscous[k][l] = t.viscous[k];
                 }
             }
             for l in 0..LANES {
@@ -461,7 +492,6 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
         let at = |l: usize| if l < own.count { first + l } else { first };
         let gi: [[R; LANES]; D] =
             core::array::from_fn(|k| core::array::from_fn(|l| gradients[at(l)][k]));
-        let two = R::of(2.0);
         let mut div = [R::zero(); LANES];
         let mut diffusion = [R::zero(); LANES];
         let mut pressure = [[R::zero(); LANES]; D];
@@ -481,25 +511,19 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
             let mut t_pressure = [[R::zero(); LANES]; D];
             let mut t_viscous = [[R::zero(); LANES]; D];
             for l in 0..LANES {
-                let pair = lanes.pair(l);
-                let active = lanes.active[l];
-                let (vi, rho_i) = (own.v(l), own.rho[l]);
-                // As in `pairwise_rates`, where the comments are.
-                let vg = pair.volume_gradient();
-                let d = (pair.v - vi).dot(&vg);
-                let p = vg * (own.p[l] + pair.p);
-                let r2 = pair.r * pair.r;
-                let g_i = Vector::<R, D>::from_fn(|k, _| gi[k][l]);
                 let g_j = Vector::<R, D>::from_fn(|k, _| gj[k][l]);
-                let psi = -pair.r_ij * (two * (pair.rho - rho_i) / r2) - (g_i + g_j);
-                let diff = psi.dot(&vg) * pair.h;
-                let visc = vg * (pair.h * (pair.v_viscous - vi).dot(&-pair.r_ij) / r2);
-                let apart = active && r2 > R::zero();
-                t_div[l] = if active { d } else { R::zero() };
-                t_diffusion[l] = if apart { diff } else { R::zero() };
+                let lane = Own {
+                    v: own.v(l),
+                    rho: own.rho[l],
+                    p: own.p[l],
+                    density_gradient: Vector::<R, D>::from_fn(|k, _| gi[k][l]),
+                };
+                let t = lane_terms(&lanes.pair(l), lanes.active[l], &lane, &g_j);
+                t_div[l] = t.div;
+                t_diffusion[l] = t.diffusion;
                 for k in 0..D {
-                    t_pressure[k][l] = if active { p[k] } else { R::zero() };
-                    t_viscous[k][l] = if apart { visc[k] } else { R::zero() };
+                    t_pressure[k][l] = t.pressure[k];
+                    t_viscous[k][l] = t.viscous[k];
                 }
             }
             for l in 0..LANES {
