@@ -134,8 +134,12 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
         }
     }
 
+    /// No: on PySPH's 3D dam break a delta-SPH step in cluster lanes took 1.12-1.18x the
+    /// per-particle lanes' time (paired runs, BENCHMARKS.md, stop 32), so the driver
+    /// keeps the per-particle lanes; [`Formulation::cluster_rates`] still runs in cluster
+    /// lanes where a caller gives cluster lists.
     fn uses_cluster_lists(&self) -> bool {
-        true
+        false
     }
 
     /// The rates from the pair loop in lanes ([`Interactions::pair_lanes`]) where the
