@@ -782,7 +782,12 @@ where
                 .transpose_into(self.particles.len(), &mut b.inputs.contributors_near_fluid);
         }
         b.inputs.clusters_built = false;
-        if self.formulation.uses_cluster_lists() {
+        // Surface contributors keep the pair-by-pair loop (`Interactions::has_clusters`):
+        // lists for them would go unread.
+        let contributors = self.boundary.contributors();
+        let particle_partners = contributors.is_empty()
+            || contributors.kind == sph_core::boundary::ContributorKind::Volume;
+        if self.formulation.uses_cluster_lists() && particle_partners {
             let walls = !positions.is_empty();
             cluster_unions_into(&b.inputs.fluid_pairs, &mut b.inputs.fluid_clusters);
             if walls {
