@@ -101,9 +101,24 @@ pub trait Kernel<R: Real, const D: usize>:
     // `w_and_grad`, not zero.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn w_and_grad_branchless(&self, r_ij: &Vector<R, D>, r: R, h: R) -> (R, Vector<R, D>) {
+        self.w_and_grad_branchless_scaled(r_ij, r, h, R::one() / h)
+    }
+
+    /// [`Kernel::w_and_grad_branchless`] with `inv_h = 1 / h` passed in, the same bits
+    /// when it is `R::one() / h`: for lanes of pairs that share `h`, which then pay one
+    /// division for all of them instead of one per pair (a division is as slow as the
+    /// square root on the divider that both use).
+    #[inline(always)]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    fn w_and_grad_branchless_scaled(
+        &self,
+        r_ij: &Vector<R, D>,
+        r: R,
+        h: R,
+        inv_h: R,
+    ) -> (R, Vector<R, D>) {
         let inside = !(r >= R::of(Self::SUPPORT) * h);
         let directed = inside && !(r <= R::EPSILON * h);
-        let inv_h = R::one() / h;
         let q = if inside { r * inv_h } else { R::zero() };
         let norm = R::of(Self::sigma()) * inv_h.powi(D as i32);
         let w = norm * Self::f(q);

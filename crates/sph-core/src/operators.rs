@@ -162,6 +162,8 @@ pub struct PairLanes<R: Real, const D: usize> {
     pub r: [R; LANES],
     /// The pairs' smoothing lengths.
     pub h: [R; LANES],
+    /// `1 / h`.
+    pub inv_h: [R; LANES],
     /// `W_ij`.
     pub w: [R; LANES],
     /// `grad_i W_ij`, component by component.
@@ -215,6 +217,7 @@ impl<R: Real, const D: usize> PairLanes<R, D> {
             r_ij: [[R::zero(); LANES]; D],
             r: [pair.r; LANES],
             h: [pair.h; LANES],
+            inv_h: [R::one() / pair.h; LANES],
             w: [pair.w; LANES],
             grad_w: [[R::zero(); LANES]; D],
             weight: [pair.weight; LANES],
@@ -336,10 +339,18 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
                 lanes.set(l, &self.own, false);
             }
         }
+        // With a uniform h, `inv_h` was filled once, in `Interactions::pair_lanes`.
+        if let SmoothingLength::PerParticle(_) = f.h {
+            for l in 0..LANES {
+                lanes.inv_h[l] = R::one() / lanes.h[l];
+            }
+        }
         for l in 0..LANES {
             let r_ij = Vector::<R, D>::from_fn(|k, _| lanes.r_ij[k][l]);
             let r = squared_norm(&r_ij).sqrt();
-            let (w, grad_w) = it.kernel.w_and_grad_branchless(&r_ij, r, lanes.h[l]);
+            let (w, grad_w) =
+                it.kernel
+                    .w_and_grad_branchless_scaled(&r_ij, r, lanes.h[l], lanes.inv_h[l]);
             lanes.r[l] = r;
             lanes.w[l] = w;
             for k in 0..D {
@@ -384,6 +395,8 @@ pub struct ClusterLanes<R: Real, const D: usize> {
     pub r: [R; LANES],
     /// The pairs' smoothing lengths.
     pub h: [R; LANES],
+    /// `1 / h`.
+    pub inv_h: [R; LANES],
     /// `W_ij`.
     pub w: [R; LANES],
     /// `grad_i W_ij`, component by component.
@@ -475,6 +488,9 @@ impl<R: Real, const D: usize> ClusterParticles<R, D> {
 pub struct ClusterPartners<'s, 'a, R: Real, const D: usize, K> {
     it: &'s Interactions<'a, R, D, K>,
     own: ClusterParticles<R, D>,
+    /// `1 / h` of the cluster's particles, the scale of their boundary pairs (and of
+    /// every pair with a uniform h).
+    own_inv_h: [R; LANES],
     valid: [bool; LANES],
     periodic: bool,
     fluid: &'s [u32],
@@ -506,6 +522,9 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
                 for l in 0..LANES {
                     lanes.h[l] = (self.own.h[l] + hs[ju]) * R::of(0.5);
                 }
+                for l in 0..LANES {
+                    lanes.inv_h[l] = R::one() / lanes.h[l];
+                }
             }
             lanes.p = [f.p[ju]; LANES];
             lanes.p_over_rho2 = [f.p[ju] / (f.rho[ju] * f.rho[ju]); LANES];
@@ -528,6 +547,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
             lanes.partner = partner.partner;
             // A boundary pair takes h_i.
             lanes.h = self.own.h;
+            lanes.inv_h = self.own_inv_h;
             let contact = it.boundary.contact;
             let p_b = it.boundary.p[bu];
             let rho2 = partner.rho * partner.rho;
@@ -548,12 +568,15 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
         self.next += 1;
         let own = &self.own;
         let lanes = &mut self.lanes;
+        // Kept in a local until the kernel terms are done: written to the lanes and read
+        // back at once, its loads waited on the stores.
+        let mut separations = [[R::zero(); LANES]; D];
         if self.periodic {
             for l in 0..LANES {
                 let xi = Vector::<R, D>::from_fn(|d, _| own.x[d][l]);
                 let r_ij = it.domain.separation(&xi, &xj);
                 for d in 0..D {
-                    lanes.r_ij[d][l] = r_ij[d];
+                    separations[d][l] = r_ij[d];
                 }
             }
         } else {
@@ -561,7 +584,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
             // difference.
             for d in 0..D {
                 for l in 0..LANES {
-                    lanes.r_ij[d][l] = own.x[d][l] - xj[d];
+                    separations[d][l] = own.x[d][l] - xj[d];
                 }
             }
         }
@@ -575,16 +598,19 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
         // with the lane flags written in it, it was compiled as a scalar loop.
         let mut r2 = [R::zero(); LANES];
         for l in 0..LANES {
-            let r_ij = Vector::<R, D>::from_fn(|d, _| lanes.r_ij[d][l]);
+            let r_ij = Vector::<R, D>::from_fn(|d, _| separations[d][l]);
             r2[l] = squared_norm(&r_ij);
             let r = r2[l].sqrt();
-            let (w, grad_w) = it.kernel.w_and_grad_branchless(&r_ij, r, lanes.h[l]);
+            let (w, grad_w) =
+                it.kernel
+                    .w_and_grad_branchless_scaled(&r_ij, r, lanes.h[l], lanes.inv_h[l]);
             lanes.r[l] = r;
             lanes.w[l] = w;
             for d in 0..D {
                 lanes.grad_w[d][l] = grad_w[d];
             }
         }
+        lanes.r_ij = separations;
         for l in 0..LANES {
             lanes.active[l] = self.valid[l] & (l != own_lane) & (r2[l] <= it.cutoff_squared);
         }
@@ -820,9 +846,11 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
             c: core::array::from_fn(|l| f.c[at(l)]),
         };
         let filler = self.fluid_partner(Vector::<R, D>::zeros(), own.h[0], first as u32);
+        let own_inv_h = own.h.map(|h| R::one() / h);
         ClusterPartners {
             it: self,
             own,
+            own_inv_h,
             valid: core::array::from_fn(|l| l < count),
             periodic: self.domain.has_periodic_axis(),
             fluid: lists.fluid.neighbors(c),
@@ -840,6 +868,7 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
                 // The pair's h with a uniform smoothing length, for fluid and boundary
                 // partners alike; per-particle lengths are set per partner.
                 h: own.h,
+                inv_h: own_inv_h,
                 w: [R::zero(); LANES],
                 grad_w: [[R::zero(); LANES]; D],
                 p: [filler.p; LANES],
