@@ -151,7 +151,8 @@ fn unit_vector<const D: usize>(angles: &[f64]) -> [f64; D] {
 /// `normalisation` (quadrature of `W` over its support is 1), `non-negative`,
 /// `compact support` (`W = dW/dr = 0` for `r >= SUPPORT h`), `non-increasing`,
 /// `derivative` (`dW/dr` against a central difference of `W`), `gradient`
-/// (antisymmetric to the bit, along `r_ij`, magnitude `|dW/dr|`), `branchless`
+/// (antisymmetric to the bit, along `r_ij`, magnitude `|dW/dr|`), `gradient factor`
+/// (`df_dq_over_q` is `df_dq / q` to 16 ulp), `branchless`
 /// (`w_and_grad_branchless` has the bits of `w_and_grad`), `Shepard sum`,
 /// `lattice gradient sum` and `node gradient sum` on regular lattices.
 pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
@@ -306,6 +307,25 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
                 (along - dw).abs() <= tol && (g.norm().to_f64() - dw.abs()).abs() <= tol,
                 "grad W . r_ij / r = {along:e}, |grad W| = {:e}, dW/dr = {dw:e}",
                 g.norm().to_f64()
+            );
+            Ok(())
+        },
+    )?;
+
+    run_property(
+        name,
+        "gradient factor",
+        config.cases,
+        1e-3 * support..=support,
+        |q| {
+            let qr = R::of(q);
+            let (closed, divided) = (K::df_dq_over_q(qr), K::df_dq(qr) / qr);
+            let scale = closed.abs().max(divided.abs()).to_f64();
+            let err = (closed - divided).abs().to_f64();
+            prop_assert!(
+                err <= 16.0 * R::EPSILON.to_f64() * scale,
+                "f'(q) / q = {closed:e} but f'(q) divided by q = {divided:e} at q = {q}: {:.1} ulp",
+                err / (R::EPSILON.to_f64() * scale.max(f64::MIN_POSITIVE))
             );
             Ok(())
         },

@@ -495,13 +495,19 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
 }
 
 /// The cavity study's run at the resolution the suite can afford: 20 x 20 particles,
-/// Wendland C2 at h = 2 dx, to t = 20 (about 11 s in release). Measured 2026-12-14:
-/// u_max 0.236, u_rms 0.098, v_max 0.055, v_rms 0.027, drift 0.0043; at 50 x 50 the study
-/// gives 0.045, 0.015, 0.011, 0.006, and at 100 x 100 0.0077, 0.0048, 0.0044, 0.0024
-/// (inside issue 7's 0.01, VALIDATION.md). Most of the coarse error is at the lid's boundary
-/// layer, which 20 rows (a support of 0.2 L) cannot resolve. The bounds are those figures
-/// with a quarter of margin: the run is deterministic, so they catch a change of the
-/// scheme, the sliding lid or the metric, not noise.
+/// Wendland C2 at h = 2 dx, to t = 20 (about 4 s in release). At 50 x 50 the study gives
+/// u_max 0.045, u_rms 0.015, v_max 0.011, v_rms 0.006, and at 100 x 100 0.0077, 0.0048,
+/// 0.0044, 0.0024 (inside issue 7's 0.01, VALIDATION.md). Most of the coarse error is at
+/// the lid's boundary layer, which 20 rows (a support of 0.2 L) cannot resolve.
+///
+/// The run is deterministic, but at 20 x 20 its end is chaotic in the last bits: measured
+/// 2026-12-20 (`sph study` in release), the run as bundled and seven runs with one input
+/// moved by one ulp (density, c0 through `max_velocity` and h / dx, each up and down, and
+/// dx up) gave u_max 0.225-0.245, u_rms 0.092-0.102,
+/// v_max 0.054-0.063, v_rms 0.027-0.030 and drift 0.0039-0.0150: a last-bit change moves
+/// the drift by up to 3.8x. The bounds are the largest of those eight runs with a quarter
+/// of margin, so a change in the arithmetic's round-off passes and a change of the scheme,
+/// the sliding lid or the metric that moves the profile by more than that fails.
 #[test]
 fn the_lid_driven_cavity_follows_ghia_at_20_x_20() {
     let dir = scratch("cavity-20");
@@ -531,11 +537,11 @@ fn the_lid_driven_cavity_follows_ghia_at_20_x_20() {
     let summary = summary_of(&study, &dir.join("out"));
     let value = |name: &str| first_row_value(&summary, name);
     for (name, bound) in [
-        ("u_max", 0.3),
-        ("u_rms", 0.12),
-        ("v_max", 0.07),
-        ("v_rms", 0.035),
-        ("drift", 0.006),
+        ("u_max", 0.31),
+        ("u_rms", 0.13),
+        ("v_max", 0.08),
+        ("v_rms", 0.038),
+        ("drift", 0.019),
     ] {
         assert!(
             value(name) <= bound,

@@ -38,6 +38,35 @@ pub enum EquationOfState<R> {
     },
 }
 
+/// `x^e`, by repeated squaring where `e` is a whole number from 1 to 16 (Cole's `gamma = 7`
+/// and its sound speed's `(gamma - 1) / 2 = 3`), by `powf` otherwise. The products are
+/// within a few ulp of `powf` for these exponents, and `powf` was a twentieth of a WCSPH
+/// step, called for every particle and wall particle at every evaluation.
+#[inline]
+fn power<R: Real>(x: R, e: R) -> R {
+    let whole = e.to_f64();
+    if whole == whole.trunc() && (1.0..=16.0).contains(&whole) {
+        let mut n = whole as u32;
+        let mut base = x;
+        while n & 1 == 0 {
+            base = base * base;
+            n >>= 1;
+        }
+        let mut result = base;
+        n >>= 1;
+        while n > 0 {
+            base = base * base;
+            if n & 1 == 1 {
+                result = result * base;
+            }
+            n >>= 1;
+        }
+        result
+    } else {
+        x.powf(e)
+    }
+}
+
 fn positive<R: Real>(name: &'static str, value: R) -> Result<R, Error> {
     if value.finite() && value > R::zero() {
         Ok(value)
@@ -111,7 +140,7 @@ impl<R: Real> EquationOfState<R> {
                 c0,
                 gamma,
                 p0,
-            } => rho0 * c0 * c0 / gamma * ((rho / rho0).powf(gamma) - R::one()) + p0,
+            } => rho0 * c0 * c0 / gamma * (power(rho / rho0, gamma) - R::one()) + p0,
             EquationOfState::Linear { rho0, c0, p0 } => c0 * c0 * (rho - rho0) + p0,
         }
     }
@@ -137,7 +166,7 @@ impl<R: Real> EquationOfState<R> {
         match *self {
             EquationOfState::Cole {
                 rho0, c0, gamma, ..
-            } => c0 * (rho / rho0).powf((gamma - R::one()) / R::of(2.0)),
+            } => c0 * power(rho / rho0, (gamma - R::one()) / R::of(2.0)),
             EquationOfState::Linear { c0, .. } => c0,
         }
     }
@@ -209,6 +238,25 @@ mod tests {
                 "{de} vs {expected}"
             );
             assert_eq!(eos.internal_energy(1.0), 0.0);
+        }
+    }
+
+    #[test]
+    fn whole_powers_are_powf_to_a_few_ulp() {
+        for e in 1..=16 {
+            for k in 0..=200 {
+                let x = 0.9 + 0.001 * k as f64;
+                let (got, want) = (power(x, e as f64), x.powf(e as f64));
+                let ulps = ((got - want) / (want * f64::EPSILON)).abs();
+                assert!(
+                    ulps <= 8.0,
+                    "{x}^{e}: {got} against powf's {want}, {ulps} ulp"
+                );
+            }
+        }
+        // Not whole, or out of the range: powf itself.
+        for e in [0.5, 7.000001, 17.0, 0.0] {
+            assert_eq!(power(1.05f64, e), 1.05f64.powf(e), "1.05^{e}");
         }
     }
 

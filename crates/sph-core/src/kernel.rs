@@ -28,6 +28,15 @@ pub trait Kernel<R: Real, const D: usize>:
     /// Its derivative `df/dq`, for `0 <= q <= SUPPORT`.
     fn df_dq(q: R) -> R;
 
+    /// `f'(q) / q`, for `0 < q <= SUPPORT`: the radial factor of the gradient,
+    /// `grad_i W = sigma_D / h^(D+2) f'(q) / q r_ij`. The default divides; a kernel whose
+    /// `f'` carries a factor `q` (the Wendland kernels, the Gaussian) gives it in closed
+    /// form, and the pair loops lose their division by `r`.
+    #[inline(always)]
+    fn df_dq_over_q(q: R) -> R {
+        Self::df_dq(q) / q
+    }
+
     /// The support radius in units of `h`, as a value of `R`.
     #[inline(always)]
     fn support(&self) -> R {
@@ -90,7 +99,7 @@ pub trait Kernel<R: Real, const D: usize>:
         if r <= R::EPSILON * h {
             return (w, Vector::<R, D>::zeros());
         }
-        (w, r_ij * (norm * inv_h * Self::df_dq(q) / r))
+        (w, r_ij * (norm * inv_h * inv_h * Self::df_dq_over_q(q)))
     }
 
     /// [`Kernel::w_and_grad`] to the bit, written with selects instead of early returns,
@@ -122,7 +131,7 @@ pub trait Kernel<R: Real, const D: usize>:
         let q = if inside { r * inv_h } else { R::zero() };
         let norm = R::of(Self::sigma()) * inv_h.powi(D as i32);
         let w = norm * Self::f(q);
-        let slope = norm * inv_h * Self::df_dq(q) / r;
+        let slope = norm * inv_h * inv_h * Self::df_dq_over_q(q);
         (
             if inside { w } else { R::zero() },
             Vector::<R, D>::from_fn(|k, _| if directed { r_ij[k] * slope } else { R::zero() }),

@@ -45,4 +45,9 @@ impl<R: Real, const D: usize> Kernel<R, D> for TruncatedGaussian {
     fn df_dq(q: R) -> R {
         R::of(-2.0) * q * (-q * q).exp()
     }
+
+    #[inline(always)]
+    fn df_dq_over_q(q: R) -> R {
+        R::of(-2.0) * (-q * q).exp()
+    }
 }

@@ -61,6 +61,16 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC2 {
             R::of(-10.0) * u * one_minus_pow(u, 3)
         }
     }
+
+    #[inline(always)]
+    fn df_dq_over_q(q: R) -> R {
+        let u = q * R::of(0.5);
+        if D == 1 {
+            R::of(-3.0) * one_minus_pow(u, 2)
+        } else {
+            R::of(-5.0) * one_minus_pow(u, 3)
+        }
+    }
 }
 
 /// Wendland C4, support `2h` (Wendland 1995; Dehnen & Aly 2012), `u = q / 2`:
@@ -101,6 +111,16 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC4 {
         } else {
             // 1/2 * (-56/3 u (1 - u)^5 (1 + 5u))
             R::of(-28.0 / 3.0) * u * one_minus_pow(u, 5) * (R::one() + R::of(5.0) * u)
+        }
+    }
+
+    #[inline(always)]
+    fn df_dq_over_q(q: R) -> R {
+        let u = q * R::of(0.5);
+        if D == 1 {
+            R::of(-3.5) * one_minus_pow(u, 4) * (R::one() + R::of(4.0) * u)
+        } else {
+            R::of(-14.0 / 3.0) * one_minus_pow(u, 5) * (R::one() + R::of(5.0) * u)
         }
     }
 }
@@ -148,6 +168,16 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC6 {
         } else {
             // 1/2 * (-22 u (1 - u)^7 (1 + 7u + 16u^2))
             R::of(-11.0) * u * one_minus_pow(u, 7) * (R::one() + u * (R::of(7.0) + R::of(16.0) * u))
+        }
+    }
+
+    #[inline(always)]
+    fn df_dq_over_q(q: R) -> R {
+        let u = q * R::of(0.5);
+        if D == 1 {
+            R::of(-1.5) * one_minus_pow(u, 6) * (R::of(3.0) + u * (R::of(18.0) + R::of(35.0) * u))
+        } else {
+            R::of(-5.5) * one_minus_pow(u, 7) * (R::one() + u * (R::of(7.0) + R::of(16.0) * u))
         }
     }
 }
