@@ -319,9 +319,9 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
         1e-3 * support..=support,
         |q| {
             let qr = R::of(q);
-            let (closed, divided) = (K::df_dq_over_q(qr), K::df_dq(qr) / qr);
-            let scale = closed.abs().max(divided.abs()).to_f64();
-            let err = (closed - divided).abs().to_f64();
+            let (closed, divided) = (K::df_dq_over_q(qr).to_f64(), (K::df_dq(qr) / qr).to_f64());
+            let scale = closed.abs().max(divided.abs());
+            let err = (closed - divided).abs();
             prop_assert!(
                 err <= 16.0 * R::EPSILON.to_f64() * scale,
                 "f'(q) / q = {closed:e} but f'(q) divided by q = {divided:e} at q = {q}: {:.1} ulp",

@@ -1447,11 +1447,14 @@ impl<R: Real> ArtificialViscosity<R> {
     #[inline(always)]
     pub fn pi<const D: usize>(&self, pair: &Pair<R, D>, v_i: &Vector<R, D>, rho_i: R, c_i: R) -> R {
         let vr = (v_i - pair.v_viscous).dot(&pair.r_ij);
-        let mu = pair.h * vr / (pair.r * pair.r + eta_squared(pair.h));
+        let hv = pair.h * vr;
+        let d = pair.r * pair.r + eta_squared(pair.h);
         let half = R::of(0.5);
         let c = (c_i + pair.c) * half;
         let rho = (rho_i + pair.rho) * half;
-        let pi = (-self.alpha * c * mu + self.beta * mu * mu) / rho;
+        // `(-alpha c mu + beta mu^2) / rho` with `mu = h v_ij . r_ij / d`, over one
+        // division: the two were the pair loop's slowest instructions after the square root.
+        let pi = hv * (self.beta * hv - self.alpha * c * d) / (d * d * rho);
         // Computed for receding pairs too, then dropped: an early return branched on the
         // sign of v_ij . r_ij, which in a disordered flow is random from pair to pair. The
         // select made WCSPH's step 1.29x faster on the vortical block of
