@@ -1051,7 +1051,10 @@ where
 {
     for alpha in [0.0, 0.02] {
         let mut delta_sph = DeltaSph::<f64, D>::new(alpha).unwrap();
-        delta_sph.pre_pass(it);
+        // The per-particle lanes first: without cluster lists.
+        let mut per_particle_it = *it;
+        per_particle_it.clusters = None;
+        delta_sph.pre_pass(&per_particle_it);
         for i in 0..it.len() {
             // The pre-pass's one pass in lanes against the two operator passes.
             let correction = it.correction_matrix(i);
@@ -1070,6 +1073,36 @@ where
                 rate_bits(&pairwise),
                 "{D}D, h = {h}, alpha {alpha}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
             );
+        }
+        // The cluster lanes: the pre-pass over clusters against the per-particle lanes'
+        // gradients just checked, then the rates.
+        let per_particle = delta_sph.density_gradients().to_vec();
+        let mut in_clusters = delta_sph.clone();
+        in_clusters.pre_pass(it);
+        for (i, (a, b)) in in_clusters
+            .density_gradients()
+            .iter()
+            .zip(&per_particle)
+            .enumerate()
+        {
+            assert!(
+                (0..D).all(|k| a[k].to_bits() == b[k].to_bits()),
+                "{D}D, h = {h}, particle {i}: density gradient {a:?} in clusters, {b:?} per particle"
+            );
+        }
+        for c in 0..it.cluster_count() {
+            let first = c * LANES;
+            let mut clusters = vec![unwritten_rates::<D>(); (it.len() - first).min(LANES)];
+            in_clusters.cluster_rates(it, c, &mut clusters);
+            for (l, lane) in clusters.iter().enumerate() {
+                let pairwise = delta_sph.pairwise_rates(it, first + l);
+                assert_eq!(
+                    rate_bits(lane),
+                    rate_bits(&pairwise),
+                    "{D}D, h = {h}, alpha {alpha}, particle {} (cluster {c}, lane {l}): cluster lanes {lane:?}, pair by pair {pairwise:?}",
+                    first + l
+                );
+            }
         }
     }
 }

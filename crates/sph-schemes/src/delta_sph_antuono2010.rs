@@ -91,16 +91,52 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
         self.density_gradient
             .resize(it.len(), Vector::<R, D>::zeros());
         self.density_gradient
-            .par_iter_mut()
+            .par_chunks_mut(LANES)
             .enumerate()
-            .with_min_len(PARTICLES_PER_TASK)
-            .for_each(|(i, g)| {
-                *g = if it.has_pair_lanes() {
-                    on_widest_simd(LaneDensityGradient { it, i })
-                } else {
-                    pairwise_density_gradient(it, i)
-                };
+            .with_min_len(PARTICLES_PER_TASK / LANES)
+            .for_each(|(c, out)| {
+                if it.has_clusters() {
+                    on_widest_simd(ClusterDensityGradient { it, c, out });
+                    return;
+                }
+                for (l, g) in out.iter_mut().enumerate() {
+                    let i = c * LANES + l;
+                    *g = if it.has_pair_lanes() {
+                        on_widest_simd(LaneDensityGradient { it, i })
+                    } else {
+                        pairwise_density_gradient(it, i)
+                    };
+                }
             });
+    }
+
+    /// The rates of a cluster in lanes, one lane per particle
+    /// ([`Interactions::cluster_partners`]) where cluster lists are given, else particle
+    /// by particle; the same bits either way.
+    #[inline]
+    fn cluster_rates<K: Kernel<R, D>>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        c: usize,
+        out: &mut [Rates<R, D>],
+    ) {
+        if it.has_clusters() {
+            on_widest_simd(ClusterRates {
+                delta_sph: self,
+                it,
+                c,
+                out,
+            });
+            return;
+        }
+        for (l, rates) in out.iter_mut().enumerate() {
+            *rates = Formulation::<R, D>::rates(self, it, c * LANES + l);
+        }
+    }
+
+    /// Yes: the pre-pass and the rates run in cluster lanes.
+    fn uses_cluster_lists(&self) -> bool {
+        true
     }
 
     /// The rates from the pair loop in lanes ([`Interactions::pair_lanes`]) where the
@@ -377,5 +413,140 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd for LaneRates<'_, 
                 viscous,
             },
         )
+    }
+}
+
+/// `<grad rho>^L_i` of the [`LANES`] particles of cluster `c`, one per lane
+/// ([`Interactions::cluster_partners`]): the terms of [`LaneDensityGradient`], each lane's
+/// sums in its own row order, so the same bits.
+struct ClusterDensityGradient<'a, 'b, 'o, R: Real, const D: usize, K> {
+    it: &'a Interactions<'b, R, D, K>,
+    c: usize,
+    out: &'o mut [Vector<R, D>],
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
+    for ClusterDensityGradient<'_, '_, '_, R, D, K>
+{
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let it = self.it;
+        let mut partners = it.cluster_partners(self.c);
+        let own = *partners.particles();
+        let mut moment = [[[R::zero(); LANES]; D]; D];
+        let mut sum = [[R::zero(); LANES]; D];
+        while let Some(lanes) = partners.next_partner() {
+            let mut t_moment = [[[R::zero(); LANES]; D]; D];
+            let mut t_sum = [[R::zero(); LANES]; D];
+            for l in 0..LANES {
+                let pair = lanes.pair(l);
+                let active = lanes.active[l];
+                let m = pair.r_ij * pair.volume_gradient().transpose();
+                let g = pair.volume_gradient() * (pair.rho - own.rho[l]);
+                for r in 0..D {
+                    for c in 0..D {
+                        t_moment[r][c][l] = if active { m[(r, c)] } else { R::zero() };
+                    }
+                    t_sum[r][l] = if active { g[r] } else { R::zero() };
+                }
+            }
+            for l in 0..LANES {
+                for r in 0..D {
+                    for c in 0..D {
+                        moment[r][c][l] -= t_moment[r][c][l];
+                    }
+                    sum[r][l] += t_sum[r][l];
+                }
+            }
+        }
+        for (l, g) in self.out.iter_mut().enumerate().take(own.count) {
+            let m = Matrix::<R, D>::from_fn(|r, c| moment[r][c][l]);
+            let s = Vector::<R, D>::from_fn(|r, _| sum[r][l]);
+            *g = correction_from_moments(&m).tr_mul(&s);
+        }
+    }
+}
+
+/// The rates of the [`LANES`] particles of cluster `c`, one per lane
+/// ([`Interactions::cluster_partners`]): the terms of [`DeltaSph::pairwise_rates`], each
+/// lane's sums in its own row order, so the same bits.
+struct ClusterRates<'a, 'b, 'o, R: Real, const D: usize, K> {
+    delta_sph: &'a DeltaSph<R, D>,
+    it: &'a Interactions<'b, R, D, K>,
+    c: usize,
+    out: &'o mut [Rates<R, D>],
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
+    for ClusterRates<'_, '_, '_, R, D, K>
+{
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let (it, gradients) = (self.it, &self.delta_sph.density_gradient);
+        let mut partners = it.cluster_partners(self.c);
+        let own = *partners.particles();
+        let first = own.first;
+        let at = |l: usize| if l < own.count { first + l } else { first };
+        let gi: [[R; LANES]; D] =
+            core::array::from_fn(|k| core::array::from_fn(|l| gradients[at(l)][k]));
+        let mut div = [R::zero(); LANES];
+        let mut diffusion = [R::zero(); LANES];
+        let mut pressure = [[R::zero(); LANES]; D];
+        let mut viscous = [[R::zero(); LANES]; D];
+        while let Some(lanes) = partners.next_partner() {
+            // The partner's density gradient: its own, or, for a boundary contributor,
+            // each particle's.
+            let gj = match lanes.partner {
+                Partner::Fluid(j) => {
+                    let g = gradients[j as usize];
+                    core::array::from_fn(|k| [g[k]; LANES])
+                }
+                Partner::Boundary(_) => gi,
+            };
+            let mut t_div = [R::zero(); LANES];
+            let mut t_diffusion = [R::zero(); LANES];
+            let mut t_pressure = [[R::zero(); LANES]; D];
+            let mut t_viscous = [[R::zero(); LANES]; D];
+            for l in 0..LANES {
+                let g_j = Vector::<R, D>::from_fn(|k, _| gj[k][l]);
+                let lane = Own {
+                    v: own.v(l),
+                    rho: own.rho[l],
+                    p: own.p[l],
+                    density_gradient: Vector::<R, D>::from_fn(|k, _| gi[k][l]),
+                };
+                let t = lane_terms(&lanes.pair(l), lanes.active[l], &lane, &g_j);
+                t_div[l] = t.div;
+                t_diffusion[l] = t.diffusion;
+                for k in 0..D {
+                    t_pressure[k][l] = t.pressure[k];
+                    t_viscous[k][l] = t.viscous[k];
+                }
+            }
+            for l in 0..LANES {
+                div[l] += t_div[l];
+                diffusion[l] += t_diffusion[l];
+                for k in 0..D {
+                    pressure[k][l] += t_pressure[k][l];
+                    viscous[k][l] += t_viscous[k][l];
+                }
+            }
+        }
+        for (l, rates) in self.out.iter_mut().enumerate().take(own.count) {
+            *rates = self.delta_sph.combine(
+                it,
+                first + l,
+                PairSums {
+                    div: div[l],
+                    diffusion: diffusion[l],
+                    pressure: Vector::<R, D>::from_fn(|k, _| pressure[k][l]),
+                    viscous: Vector::<R, D>::from_fn(|k, _| viscous[k][l]),
+                },
+            );
+        }
     }
 }
