@@ -57,7 +57,7 @@ fn power<R: Real>(x: R, e: R) -> R {
         while n > 0 {
             base = base * base;
             if n & 1 == 1 {
-                result = result * base;
+                result *= base;
             }
             n >>= 1;
         }
@@ -186,7 +186,7 @@ impl<R: Real> EquationOfState<R> {
                     let (rho0, c0, gamma, p0) =
                         (rho0.to_f64(), c0.to_f64(), gamma.to_f64(), p0.to_f64());
                     let b = rho0 * c0 * c0 / gamma;
-                    b / (gamma - 1.0) * (s / rho0).powf(gamma - 1.0) / rho0 + (b - p0) / s
+                    b / (gamma - 1.0) * power(s / rho0, gamma - 1.0) / rho0 + (b - p0) / s
                 }
                 EquationOfState::Linear { rho0, c0, p0 } => {
                     let (rho0, c0, p0) = (rho0.to_f64(), c0.to_f64(), p0.to_f64());

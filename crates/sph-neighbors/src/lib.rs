@@ -225,7 +225,7 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
                 let start = buffer.len();
                 finder.append_within_radius(q, radius_of(c * CHUNK + k), buffer);
                 if !presorted {
-                    buffer[start..].sort_unstable();
+                    sort_row(&mut buffer[start..]);
                 }
                 *count = (buffer.len() - start) as u32;
                 if k == 0 && buffer.capacity() < (buffer.len() + 1) * chunk.len() {
@@ -257,6 +257,30 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
 
 /// Copies the chunk buffers one after another into `dst`, in parallel by recursive halving
 /// (no allocation, unlike collecting the destination slices first).
+/// Sorts a row ascending. A simulation's rows are nearly sorted: its particles are
+/// reordered by cell now and then and move a little in between, so a query visits them
+/// almost in index order. Insertion sort takes such a row in a few shifts per entry, where
+/// `sort_unstable` (3 % of a WCSPH step) partitioned it; past four shifts per entry on
+/// average it hands the rest to `sort_unstable`. The result is the same either way.
+fn sort_row(row: &mut [u32]) {
+    let budget = 4 * row.len();
+    let mut shifts = 0usize;
+    for k in 1..row.len() {
+        let x = row[k];
+        let mut j = k;
+        while j > 0 && row[j - 1] > x {
+            row[j] = row[j - 1];
+            j -= 1;
+        }
+        row[j] = x;
+        shifts += k - j;
+        if shifts > budget {
+            row.sort_unstable();
+            return;
+        }
+    }
+}
+
 fn copy_chunks(dst: &mut [u32], src: &[Vec<u32>]) {
     match src {
         [] => {}
@@ -306,4 +330,42 @@ pub(crate) fn permutation_by_key(keys: &[u64]) -> Permutation {
     let mut order: Vec<u32> = (0..keys.len() as u32).collect();
     order.par_sort_unstable_by_key(|&i| (keys[i as usize], i));
     Permutation::new(order).expect("a sorted index range is a permutation")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sort_row;
+
+    #[test]
+    fn rows_are_sorted_nearly_sorted_or_not() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for len in [0usize, 1, 2, 7, 74, 300] {
+            // In order but for a few swaps of neighbours (insertion sort's case), then
+            // shuffled (past its budget: sort_unstable's).
+            for swaps in [0, 3, len * len] {
+                let mut row: Vec<u32> = (0..len as u32).map(|k| 3 * k + 1).collect();
+                for _ in 0..swaps.min(10_000) {
+                    if len > 1 {
+                        let a = (next() % len as u64) as usize;
+                        let b = if swaps > len {
+                            (next() % len as u64) as usize
+                        } else {
+                            (a + 1) % len
+                        };
+                        row.swap(a, b);
+                    }
+                }
+                let mut expected = row.clone();
+                expected.sort_unstable();
+                sort_row(&mut row);
+                assert_eq!(row, expected, "length {len}, {swaps} swaps");
+            }
+        }
+    }
 }

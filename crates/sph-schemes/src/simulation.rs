@@ -50,11 +50,41 @@ pub struct StepStats<const D: usize> {
     pub angular_momentum: [f64; 3],
 }
 
-/// The global quantities of a particle set (sums in particle order, so deterministic).
+/// The global quantities of a particle set. The sums run over fixed blocks of
+/// [`ELEMENTS_PER_TASK`] particles, in parallel, and the blocks' sums are added pairwise in
+/// a tree fixed by the particle count alone: the same bits for any number of threads (this
+/// ran after every step, serially, a tenth of the serial time of a 2-thread step).
 pub fn global_quantities<R: Real, const D: usize>(
     particles: &Particles<R, D>,
     eos: &EquationOfState<R>,
 ) -> StepStats<D> {
+    let blocks = particles.len().div_ceil(ELEMENTS_PER_TASK).max(1);
+    block_quantities(particles, eos, 0..blocks)
+}
+
+/// [`global_quantities`] of the particles of `blocks`, halving the range between tasks.
+fn block_quantities<R: Real, const D: usize>(
+    particles: &Particles<R, D>,
+    eos: &EquationOfState<R>,
+    blocks: std::ops::Range<usize>,
+) -> StepStats<D> {
+    if blocks.len() > 1 {
+        let middle = blocks.start + blocks.len() / 2;
+        let (a, b) = rayon::join(
+            || block_quantities(particles, eos, blocks.start..middle),
+            || block_quantities(particles, eos, middle..blocks.end),
+        );
+        return StepStats {
+            max_density_error: a.max_density_error.max(b.max_density_error),
+            kinetic_energy: a.kinetic_energy + b.kinetic_energy,
+            internal_energy: a.internal_energy + b.internal_energy,
+            linear_momentum: a.linear_momentum + b.linear_momentum,
+            angular_momentum: std::array::from_fn(|k| {
+                a.angular_momentum[k] + b.angular_momentum[k]
+            }),
+            ..a
+        };
+    }
     let rho0 = eos.rho0().to_f64();
     let mut stats = StepStats {
         step: 0,
@@ -66,7 +96,8 @@ pub fn global_quantities<R: Real, const D: usize>(
         linear_momentum: Vector::<f64, D>::zeros(),
         angular_momentum: [0.0; 3],
     };
-    for i in 0..particles.len() {
+    let first = blocks.start * ELEMENTS_PER_TASK;
+    for i in first..(first + ELEMENTS_PER_TASK).min(particles.len()) {
         let m = particles.m()[i].to_f64();
         let v = particles.v()[i].map(|c| c.to_f64());
         let x = particles.x()[i].map(|c| c.to_f64());
