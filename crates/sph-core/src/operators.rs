@@ -305,6 +305,9 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
             }
         };
         let lanes = &mut self.lanes;
+        // As in `ClusterPartners::next_partner`: the kernel loop reads the separations
+        // from this local, not from the lanes just written.
+        let mut separations = [[R::zero(); LANES]; D];
         for l in 0..LANES {
             let k = self.start + l;
             if k < fluid.len() {
@@ -317,7 +320,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
                 lanes.partner[l] = Partner::Fluid(j);
                 let v = f.v[ju];
                 for d in 0..D {
-                    lanes.r_ij[d][l] = r_ij[d];
+                    separations[d][l] = r_ij[d];
                     lanes.v[d][l] = v[d];
                     lanes.v_viscous[d][l] = v[d];
                 }
@@ -335,8 +338,14 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
                 let r_ij = separation(&it.boundary.x[b as usize]);
                 let active = squared_norm(&r_ij) <= it.cutoff_squared;
                 lanes.set(l, &it.boundary_partner(r_ij, hi, &self.wall, b), active);
+                for d in 0..D {
+                    separations[d][l] = r_ij[d];
+                }
             } else {
                 lanes.set(l, &self.own, false);
+                for d in 0..D {
+                    separations[d][l] = self.own.r_ij[d];
+                }
             }
         }
         // With a uniform h, `inv_h` was filled once, in `Interactions::pair_lanes`.
@@ -345,8 +354,9 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
                 lanes.inv_h[l] = R::one() / lanes.h[l];
             }
         }
+        lanes.r_ij = separations;
         for l in 0..LANES {
-            let r_ij = Vector::<R, D>::from_fn(|k, _| lanes.r_ij[k][l]);
+            let r_ij = Vector::<R, D>::from_fn(|k, _| separations[k][l]);
             let r = squared_norm(&r_ij).sqrt();
             let (w, grad_w) =
                 it.kernel

@@ -827,8 +827,9 @@ where
                     &mut b.inputs.boundary_clusters,
                 );
             }
-            // A cluster lane costs about 0.4 of a block of per-particle lanes (BENCHMARKS.md,
-            // stop 32). Clusters of particles far apart (no locality order) have unions far
+            // A cluster lane costs about a quarter of a block of per-particle lanes: at
+            // unions 3.07 times the blocks (SPlisHSPlasH's scene, h = dx) the clusters took
+            // 0.65-0.88x the per-particle lanes' step (BENCHMARKS.md, stop 33). Clusters of particles far apart (no locality order) have unions far
             // longer than their rows, and the per-particle lanes are then cheaper.
             let rows = |list: &NeighborList, i: usize| list.neighbors(i).len();
             let blocks: usize = (0..self.particles.len())
@@ -847,7 +848,7 @@ where
                 } else {
                     0
                 };
-            b.inputs.clusters_built = 2 * partners <= 5 * blocks;
+            b.inputs.clusters_built = partners <= 4 * blocks;
         }
         if reuse {
             self.verlet
