@@ -1132,3 +1132,71 @@ fn delta_sph_lanes_give_the_pairwise_sums_to_the_bit() {
         "too few entries to mean anything: {entries}"
     );
 }
+
+/// The step statistics are summed over fixed blocks of particles in a tree fixed by their
+/// count: the same bits in pools of 1, 2 and 3 threads, and the plain sums in particle
+/// order to round-off (so every block is counted once).
+#[test]
+fn global_quantities_do_not_depend_on_the_thread_count() {
+    let n = 5 * 8192 + 123;
+    let wave = |i: usize, k: f64| ((i as f64) * k).sin();
+    let x: Vec<Vector<f64, 3>> = (0..n)
+        .map(|i| Vector::<f64, 3>::new(wave(i, 0.37), wave(i, 0.11), wave(i, 0.053)))
+        .collect();
+    let v: Vec<Vector<f64, 3>> = (0..n)
+        .map(|i| Vector::<f64, 3>::new(wave(i, 0.7), wave(i, 1.3), wave(i, 0.29)))
+        .collect();
+    let m: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * wave(i, 0.9)).collect();
+    let rho: Vec<f64> = (0..n).map(|i| 1000.0 + 10.0 * wave(i, 0.61)).collect();
+    let particles = Particles::new(x, v, m, rho, SmoothingLength::Uniform(0.1)).unwrap();
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let in_pool = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| sph_schemes::global_quantities(&particles, &eos))
+    };
+    let bits = |s: &sph_schemes::StepStats<3>| {
+        let mut b = vec![
+            s.max_density_error.to_bits(),
+            s.kinetic_energy.to_bits(),
+            s.internal_energy.to_bits(),
+        ];
+        b.extend(s.linear_momentum.iter().map(|c| c.to_bits()));
+        b.extend(s.angular_momentum.iter().map(|c| c.to_bits()));
+        b
+    };
+    let one = in_pool(1);
+    for threads in [2, 3] {
+        assert_eq!(
+            bits(&in_pool(threads)),
+            bits(&one),
+            "{threads} threads against 1"
+        );
+    }
+    let (mut kinetic, mut internal, mut momentum, mut error) = (0.0, 0.0, 0.0, 0.0f64);
+    for i in 0..n {
+        let (m, v, rho) = (particles.m()[i], particles.v()[i], particles.rho()[i]);
+        kinetic += 0.5 * m * v.norm_squared();
+        internal += m * eos.internal_energy(rho);
+        momentum += m * v[0];
+        error = error.max((rho / 1000.0 - 1.0).abs());
+    }
+    for (name, tree, plain, scale) in [
+        ("kinetic energy", one.kinetic_energy, kinetic, kinetic.abs()),
+        (
+            "internal energy",
+            one.internal_energy,
+            internal,
+            internal.abs(),
+        ),
+        ("x momentum", one.linear_momentum[0], momentum, n as f64),
+    ] {
+        assert!(
+            (tree - plain).abs() <= 1e-12 * scale,
+            "{name}: {tree} over blocks, {plain} in particle order"
+        );
+    }
+    assert_eq!(one.max_density_error, error);
+}
