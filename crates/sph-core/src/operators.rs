@@ -288,6 +288,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
     /// loop the compiler vectorises.
     #[inline(always)]
     #[allow(clippy::should_implement_trait)] // the block borrows from `self`
+    #[allow(clippy::needless_range_loop)] // lane loops index several arrays by lane
     pub fn next_block(&mut self) -> Option<&PairLanes<R, D>> {
         let (it, fluid, walls) = (self.it, self.fluid, self.walls);
         let total = fluid.len() + walls.len();
