@@ -536,6 +536,36 @@ fn a_blow_up_is_an_error_naming_step_time_and_particle() {
     );
 }
 
+/// The blow-up check runs over the particles in parallel and still names the first bad
+/// particle by index, in a pool of any size: two particles of a patch of 22,500 (three
+/// blocks of the parallel pass) are given 3 rho0, and every pool reports the same one.
+#[test]
+fn a_blow_up_names_the_same_first_particle_on_any_thread_count() {
+    let report = |threads: usize| {
+        let (mut particles, eos) = free_patch(150);
+        particles.rho_mut()[20_000] = 3.0;
+        particles.rho_mut()[9_000] = 3.0;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::None), eos)
+                    .time_step(TimeStep::Fixed(1e-6))
+                    .build()
+                    .unwrap();
+                match sim.step() {
+                    Err(Error::BlowUp { particle, .. }) => particle,
+                    other => panic!("expected a blow-up, got {other:?}"),
+                }
+            })
+    };
+    let one = report(1);
+    for threads in [2, 3] {
+        assert_eq!(report(threads), one, "{threads} threads against 1");
+    }
+}
+
 #[test]
 fn elliptical_drop_semi_axes_match_the_ode_solution() {
     // At 1/dx = 20, the suite's resolution; 1/dx = 40 and 60, across kernels, are the

@@ -53,6 +53,21 @@ pub struct CellGrid<R: Real, const D: usize> {
     in_cell_order: bool,
 }
 
+/// `t.floor() as i64`, without the call to libm's `floor` that the baseline x86-64 target
+/// makes (it has no rounding instruction): 3 % of a fill's samples, and 1 % for `ceil`.
+#[inline(always)]
+fn floor_to_i64(t: f64) -> i64 {
+    let c = t as i64;
+    c.saturating_sub(i64::from((c as f64) > t))
+}
+
+/// `t.ceil() as i64`, likewise.
+#[inline(always)]
+fn ceil_to_i64(t: f64) -> i64 {
+    let c = t as i64;
+    c.saturating_add(i64::from((c as f64) < t))
+}
+
 impl<R: Real, const D: usize> Default for CellGrid<R, D> {
     fn default() -> Self {
         Self::new(Domain::unbounded())
@@ -151,7 +166,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
 
     #[inline(always)]
     fn cell_coord(&self, x: f64, k: usize) -> i64 {
-        ((x - self.origin[k]) * self.inv_width[k]).floor() as i64
+        floor_to_i64((x - self.origin[k]) * self.inv_width[k])
     }
 
     /// Chooses the cell layout for `points` and the radius.
@@ -218,7 +233,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         out.len = 0;
         // How many cells the reach spans on either side (at most `subdivision`, more only
         // where wide cells were forced by the cell cap, which also keeps this small).
-        let span = ((reach * self.inv_width[k]).ceil() as i64).clamp(1, MAX_SUBDIVISION as i64);
+        let span = ceil_to_i64(reach * self.inv_width[k]).clamp(1, MAX_SUBDIVISION as i64);
         if periodic && n < 2 * span as usize + 1 {
             // The stencil would meet a cell twice: take every cell once, unpruned.
             for c in 0..n {
@@ -558,6 +573,29 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
             self.append_runs::<true>(q, radius, out);
         } else {
             self.append_runs::<false>(q, radius, out);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{ceil_to_i64, floor_to_i64};
+
+    #[test]
+    fn floor_and_ceil_are_libms() {
+        let mut values = vec![
+            0.0, -0.0, 1e-300, -1e-300, 2.5, -2.5, 3.0, -3.0, 1e19, -1e19,
+        ];
+        values.extend((-2000..=2000).map(|k| k as f64 * 0.37 + 0.001));
+        values.extend([
+            f64::MAX,
+            f64::MIN,
+            (1u64 << 53) as f64 + 2.0,
+            -((1u64 << 53) as f64),
+        ]);
+        for t in values {
+            assert_eq!(floor_to_i64(t), t.floor() as i64, "floor of {t}");
+            assert_eq!(ceil_to_i64(t), t.ceil() as i64, "ceil of {t}");
         }
     }
 }

@@ -992,14 +992,28 @@ where
                 .copied()
                 .fold(R::max_value().unwrap_or(R::one()), R::min),
         };
-        let fold_max = |it: &mut dyn Iterator<Item = R>| it.fold(R::zero(), R::max);
+        // Maxima in parallel: a maximum is the same whatever the order it is taken in.
         let c_max = if self.projection() {
             R::zero()
         } else {
-            fold_max(&mut self.buffers.inputs.c.iter().copied()).max(self.eos.c0())
+            self.buffers
+                .inputs
+                .c
+                .par_iter()
+                .with_min_len(ELEMENTS_PER_TASK)
+                .copied()
+                .reduce(R::zero, R::max)
+                .max(self.eos.c0())
         };
-        let v_max = fold_max(&mut self.particles.v().iter().map(|v| v.norm()));
-        let a_max = fold_max(&mut self.buffers.acceleration.iter().map(|a| a.norm()));
+        let norm_max = |vectors: &[Vector<R, D>]| {
+            vectors
+                .par_iter()
+                .with_min_len(ELEMENTS_PER_TASK)
+                .map(|u| u.norm())
+                .reduce(R::zero, R::max)
+        };
+        let v_max = norm_max(self.particles.v());
+        let a_max = norm_max(&self.buffers.acceleration);
         StepLimits {
             h_min,
             c_max,
@@ -1382,16 +1396,11 @@ where
     }
 
     fn check_blow_up(&self) -> Result<(), Error> {
-        let blow_up = |particle: usize, cause: BlowUpCause| Error::BlowUp {
-            step: self.step,
-            time: self.time.to_f64(),
-            particle,
-            cause,
-        };
         let rho0 = self.eos.rho0();
         let (lo, hi) = self.density_bounds;
         let axes = self.finder.domain().axes();
-        for i in 0..self.particles.len() {
+        // What is wrong with particle `i`, if anything, in the order of the checks below.
+        let cause_at = |i: usize| -> Option<BlowUpCause> {
             let (x, v, rho) = (
                 self.particles.x()[i],
                 self.particles.v()[i],
@@ -1399,50 +1408,53 @@ where
             );
             for (field, vec) in [(Field::Position, x), (Field::Velocity, v)] {
                 if let Some(c) = vec.iter().find(|c| !c.finite()) {
-                    return Err(blow_up(
-                        i,
-                        BlowUpCause::NonFinite {
-                            field,
-                            value: c.to_f64(),
-                        },
-                    ));
+                    return Some(BlowUpCause::NonFinite {
+                        field,
+                        value: c.to_f64(),
+                    });
                 }
             }
             if !rho.finite() {
-                return Err(blow_up(
-                    i,
-                    BlowUpCause::NonFinite {
-                        field: Field::Density,
-                        value: rho.to_f64(),
-                    },
-                ));
+                return Some(BlowUpCause::NonFinite {
+                    field: Field::Density,
+                    value: rho.to_f64(),
+                });
             }
             let ratio = rho / rho0;
             if ratio < lo || ratio > hi {
-                return Err(blow_up(
-                    i,
-                    BlowUpCause::DensityRatio {
-                        ratio: ratio.to_f64(),
-                        min: lo.to_f64(),
-                        max: hi.to_f64(),
-                    },
-                ));
+                return Some(BlowUpCause::DensityRatio {
+                    ratio: ratio.to_f64(),
+                    min: lo.to_f64(),
+                    max: hi.to_f64(),
+                });
             }
             for (axis, a) in axes.iter().enumerate() {
                 if let Axis::Bounded { lower, upper } = a
                     && (x[axis] < *lower || x[axis] > *upper)
                 {
-                    return Err(blow_up(
-                        i,
-                        BlowUpCause::LeftDomain {
-                            axis,
-                            value: x[axis].to_f64(),
-                        },
-                    ));
+                    return Some(BlowUpCause::LeftDomain {
+                        axis,
+                        value: x[axis].to_f64(),
+                    });
                 }
             }
+            None
+        };
+        // In parallel (it ran after every step on one thread), and still the first bad
+        // particle by index, whatever the threads.
+        match (0..self.particles.len())
+            .into_par_iter()
+            .with_min_len(ELEMENTS_PER_TASK)
+            .find_map_first(|i| cause_at(i).map(|cause| (i, cause)))
+        {
+            Some((particle, cause)) => Err(Error::BlowUp {
+                step: self.step,
+                time: self.time.to_f64(),
+                particle,
+                cause,
+            }),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 
