@@ -258,3 +258,57 @@ fn minimum_image_rounding_on_a_long_periodic_axis() {
     }
     assert_same_as_brute_force(KdTree::new(domain), &points, radius, "k-d tree");
 }
+
+/// Queries around the indexed points' bounding box, as the wall particles of a simulation
+/// query the fluid's grid: queries outside the grid's cells (near enough to have
+/// neighbours, or beyond reach) must find exactly the brute-force rows.
+fn queries_around_the_box<R: Real, const D: usize>() {
+    let mut rng = sph_tests::SplitMix64(23 + D as u64);
+    let points: Vec<Vector<R, D>> = (0..400 * D)
+        .map(|_| Vector::<R, D>::from_fn(|_, _| R::of(rng.unit())))
+        .collect();
+    let queries: Vec<Vector<R, D>> = (0..600 * D)
+        .map(|_| Vector::<R, D>::from_fn(|_, _| R::of(1.6 * rng.unit() - 0.3)))
+        .collect();
+    let radius = R::of(0.06 * D as f64);
+    let radii: Vec<R> = (0..queries.len())
+        .map(|_| radius * R::of(0.2 + 0.8 * rng.unit()))
+        .collect();
+    let mut brute = BruteForce::new(Domain::unbounded());
+    brute.build(&points, radius).unwrap();
+    let (mut expected, mut expected_radii) = (NeighborList::new(), NeighborList::new());
+    brute.fill(&queries, &mut expected).unwrap();
+    brute
+        .fill_with_radii(&queries, &radii, &mut expected_radii)
+        .unwrap();
+    let outside_with_pairs = (0..queries.len())
+        .filter(|&i| {
+            (0..D).any(|k| queries[i][k] < R::zero() || queries[i][k] > R::one())
+                && !expected.neighbors(i).is_empty()
+        })
+        .count();
+    assert!(
+        outside_with_pairs > 10,
+        "{D}D: only {outside_with_pairs} queries outside the box have neighbours"
+    );
+    for k in 1..=4 {
+        let mut grid = CellGrid::with_subdivision(Domain::unbounded(), k);
+        grid.build(&points, radius).unwrap();
+        let mut got = NeighborList::new();
+        grid.fill(&queries, &mut got).unwrap();
+        assert_eq!(got, expected, "{D}D, k = {k}: differs from brute force");
+        grid.fill_with_radii(&queries, &radii, &mut got).unwrap();
+        assert_eq!(
+            got, expected_radii,
+            "{D}D, k = {k}, per-query radii: differs from brute force"
+        );
+    }
+}
+
+#[test]
+fn cell_grid_queries_around_the_points_box() {
+    queries_around_the_box::<f64, 1>();
+    queries_around_the_box::<f64, 2>();
+    queries_around_the_box::<f64, 3>();
+    queries_around_the_box::<f32, 3>();
+}

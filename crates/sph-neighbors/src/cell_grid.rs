@@ -89,6 +89,49 @@ impl AxisCells {
     };
 }
 
+/// Cells on either side of a query's own along one axis that a search may reach.
+const SIDE: usize = MAX_SUBDIVISION;
+
+/// The cells along a bounded (non-periodic) axis that a query may reach: `gaps[SIDE + i]`
+/// is the squared distance from the query to the nearest face of cell `center + i` (`center`
+/// is the query's own cell, clamped into the grid), infinite for a cell outside the grid or
+/// farther than the reach; the finite ones are `first..=last`. The faces lie in ascending
+/// order, so the gaps grow away from `center` on either side and the cells within any
+/// budget are one contiguous range around it. Kept under 128 bytes, which the compiler
+/// copies inline rather than through a `memcpy` call.
+#[derive(Clone, Copy)]
+struct BoundedAxis {
+    center: usize,
+    first: usize,
+    last: usize,
+    gaps: [f64; 2 * SIDE + 1],
+}
+
+impl BoundedAxis {
+    /// Whether the query's own (or nearest) cell is out of reach, and so every cell.
+    #[inline(always)]
+    fn is_empty(&self) -> bool {
+        self.gaps[SIDE].is_infinite()
+    }
+
+    /// The cell `center + i - SIDE` of gap index `i`, times `stride`.
+    #[inline(always)]
+    fn offset(&self, i: usize, stride: usize) -> usize {
+        (self.center + i - SIDE) * stride
+    }
+
+    /// The cells `center - below..=center + above` within `budget2` of the query once
+    /// `gap2` (the row's squared distance along the other axes) is added; the center cell
+    /// must be within it. Counted without a branch per cell.
+    #[inline(always)]
+    fn reach_within(&self, gap2: f64, budget2: f64) -> (usize, usize) {
+        let within = |g: &f64| usize::from(gap2 + g <= budget2);
+        let below = self.gaps[..SIDE].iter().map(within).sum();
+        let above = self.gaps[SIDE + 1..].iter().map(within).sum();
+        (below, above)
+    }
+}
+
 impl<R: Real, const D: usize> CellGrid<R, D> {
     /// An empty grid over `domain` with two cells per search radius.
     pub fn new(domain: Domain<R, D>) -> Self {
@@ -277,6 +320,110 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         }
     }
 
+    /// The cells along bounded axis `k` within `reach` of coordinate `x`.
+    #[inline(always)]
+    fn bounded_axis(&self, x: f64, k: usize, reach: f64) -> BoundedAxis {
+        let n = self.dims[k] as i64;
+        // How many cells the reach spans on either side (at most `subdivision`, more only
+        // where wide cells were forced by the cell cap, which also keeps this small).
+        let span = ceil_to_i64(reach * self.inv_width[k]).clamp(1, SIDE as i64);
+        let center = self.cell_coord(x, k).clamp(0, n - 1);
+        let mut gaps = [f64::INFINITY; 2 * SIDE + 1];
+        let (mut first, mut last) = (SIDE, SIDE);
+        for i in -span..=span {
+            let cell = center + i;
+            if cell < 0 || cell >= n {
+                continue;
+            }
+            // The faces as `axis_cells` places them, so both prune the same cells.
+            let lo = self.origin[k] + cell as f64 * self.width[k];
+            let hi = lo + self.width[k];
+            let gap = (lo - x).max(x - hi).max(0.0);
+            if gap <= reach {
+                let at = (SIDE as i64 + i) as usize;
+                gaps[at] = gap * gap;
+                first = first.min(at);
+                last = last.max(at);
+            }
+        }
+        BoundedAxis {
+            center: center as usize,
+            first,
+            last,
+            gaps,
+        }
+    }
+
+    /// [`CellGrid::for_each_run`] for a domain without periodic axes: one run per row of
+    /// cells along axis 0, its ends found by counting the end cells within reach rather
+    /// than walking the row cell by cell (the walk was half of a fill's samples).
+    #[inline(always)]
+    fn for_each_bounded_run(&self, q: &Vector<R, D>, radius: R, mut run: impl FnMut(usize, usize)) {
+        let reach = radius.to_f64() + self.slack;
+        let reach2 = reach * reach;
+        let x_axis = self.bounded_axis(q[0].to_f64(), 0, reach);
+        if x_axis.is_empty() {
+            return;
+        }
+        // Axes 1 and 2, or a single row at offset 0 where the grid has fewer axes.
+        let single = BoundedAxis {
+            center: 0,
+            first: SIDE,
+            last: SIDE,
+            gaps: [0.0; 2 * SIDE + 1],
+        };
+        let y_axis = if D > 1 {
+            self.bounded_axis(q[1].to_f64(), 1, reach)
+        } else {
+            single
+        };
+        let z_axis = if D > 2 {
+            self.bounded_axis(q[2].to_f64(), 2, reach)
+        } else {
+            single
+        };
+        if y_axis.is_empty() || z_axis.is_empty() {
+            return;
+        }
+        let y_stride = self.dims[0];
+        let z_stride = if D > 2 {
+            self.dims[0] * self.dims[1]
+        } else {
+            0
+        };
+        for iz in z_axis.first..=z_axis.last {
+            let z_offset = z_axis.offset(iz, z_stride) + x_axis.center;
+            for iy in y_axis.first..=y_axis.last {
+                let gap2 = y_axis.gaps[iy] + z_axis.gaps[iz];
+                if gap2 + x_axis.gaps[SIDE] > reach2 {
+                    continue;
+                }
+                let (below, above) = x_axis.reach_within(gap2, reach2);
+                let base = z_offset + y_axis.offset(iy, y_stride);
+                run(
+                    self.cell_start[base - below] as usize,
+                    self.cell_start[base + above + 1] as usize,
+                );
+            }
+        }
+    }
+
+    /// [`CellGrid::for_each_run`], through [`CellGrid::for_each_bounded_run`] where no axis
+    /// is periodic.
+    #[inline(always)]
+    fn runs<const PERIODIC: bool>(
+        &self,
+        q: &Vector<R, D>,
+        radius: R,
+        run: impl FnMut(usize, usize),
+    ) {
+        if PERIODIC {
+            self.for_each_run(q, radius, run);
+        } else {
+            self.for_each_bounded_run(q, radius, run);
+        }
+    }
+
     /// Calls `run(start, end)` for every run of sorted slots a query at `q` must test,
     /// in ascending slot order: rows along axis 0 in ascending linear order, skipping rows
     /// and end cells whose nearest face is beyond the radius.
@@ -374,7 +521,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         mut visit: impl FnMut(u32),
     ) {
         let r2 = radius * radius;
-        self.for_each_run(q, radius, |start, end| {
+        self.runs::<PERIODIC>(q, radius, |start, end| {
             for slot in start..end {
                 if self.squared_distance::<PERIODIC>(q, slot) <= r2 {
                     visit(self.sorted[slot]);
@@ -418,11 +565,18 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         w
     }
 
-    /// Collects the query's runs first, makes room for all their candidates in `out` at
-    /// once, then tests them; a query with more runs than fit the small run buffer (only
-    /// with 3 or 4 cells per radius) makes room run by run instead.
+    /// Collects the query's runs first, makes room for all their candidates in `out` from
+    /// `start` at once (growing it only if it is too short), then tests them; a query with
+    /// more runs than fit the small run buffer (only with 3 or 4 cells per radius) makes
+    /// room run by run instead. Returns the end of the accepted entries.
     #[inline(always)]
-    fn append_runs<const PERIODIC: bool>(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
+    fn write_runs<const PERIODIC: bool>(
+        &self,
+        q: &Vector<R, D>,
+        radius: R,
+        out: &mut Vec<u32>,
+        start: usize,
+    ) -> usize {
         // 25 rows at most with 2 cells per radius in 3D, one run each (two where a
         // periodic axis wraps); more take the second path below. Kept small, in `u32`
         // (slots are counted in `u32`), because the buffer is zeroed per query.
@@ -431,29 +585,30 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         let mut runs = [(0u32, 0u32); MAX_RUNS];
         let mut num_runs = 0usize;
         let mut candidates = 0usize;
-        self.for_each_run(q, radius, |start, end| {
+        self.runs::<PERIODIC>(q, radius, |first, end| {
             if num_runs < MAX_RUNS {
-                runs[num_runs] = (start as u32, end as u32);
+                runs[num_runs] = (first as u32, end as u32);
             }
             num_runs += 1;
-            candidates += end - start;
+            candidates += end - first;
         });
+        let mut w = start;
         if num_runs <= MAX_RUNS {
-            let old = out.len();
-            out.resize(old + candidates, 0);
-            let mut w = old;
-            for &(start, end) in &runs[..num_runs] {
-                w = self.compress_run::<PERIODIC>(q, r2, (start as usize, end as usize), out, w);
+            if out.len() < start + candidates {
+                out.resize(start + candidates, 0);
             }
-            out.truncate(w);
+            for &(first, end) in &runs[..num_runs] {
+                w = self.compress_run::<PERIODIC>(q, r2, (first as usize, end as usize), out, w);
+            }
         } else {
-            self.for_each_run(q, radius, |start, end| {
-                let old = out.len();
-                out.resize(old + (end - start), 0);
-                let w = self.compress_run::<PERIODIC>(q, r2, (start, end), out, old);
-                out.truncate(w);
+            self.runs::<PERIODIC>(q, radius, |first, end| {
+                if out.len() < w + (end - first) {
+                    out.resize(w + (end - first), 0);
+                }
+                w = self.compress_run::<PERIODIC>(q, r2, (first, end), out, w);
             });
         }
+        w
     }
 }
 
@@ -566,13 +721,24 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
 
     #[inline]
     fn append_within_radius(&self, q: &Vector<R, D>, radius: R, out: &mut Vec<u32>) {
+        let end = self.write_within_radius(q, radius, out, out.len());
+        out.truncate(end);
+    }
+
+    #[inline]
+    fn write_within_radius(
+        &self,
+        q: &Vector<R, D>,
+        radius: R,
+        out: &mut Vec<u32>,
+        start: usize,
+    ) -> usize {
         if self.sorted.is_empty() {
-            return;
-        }
-        if self.domain.has_periodic_axis() {
-            self.append_runs::<true>(q, radius, out);
+            start
+        } else if self.domain.has_periodic_axis() {
+            self.write_runs::<true>(q, radius, out, start)
         } else {
-            self.append_runs::<false>(q, radius, out);
+            self.write_runs::<false>(q, radius, out, start)
         }
     }
 }

@@ -94,6 +94,25 @@ pub trait NeighborSearch<R: Real, const D: usize>: Send + Sync {
         self.for_each_within_radius(q, radius, |j| out.push(j));
     }
 
+    /// Writes every indexed point within `radius` of `q` into `out` from index `start` on
+    /// (at most `out.len()`), in the order [`NeighborSearch::for_each_within_radius`]
+    /// visits them, and returns the index past the last one written. `out` may be left
+    /// longer: its entries from the returned index on are scratch for the next call to
+    /// overwrite, so a buffer filled query after query is not truncated and zeroed again
+    /// for every query. The default truncates `out` to `start` and appends.
+    #[inline]
+    fn write_within_radius(
+        &self,
+        q: &Vector<R, D>,
+        radius: R,
+        out: &mut Vec<u32>,
+        start: usize,
+    ) -> usize {
+        out.truncate(start);
+        self.append_within_radius(q, radius, out);
+        out.len()
+    }
+
     /// [`NeighborSearch::for_each_within_radius`] at the built radius.
     #[inline]
     fn for_each_within<F: FnMut(u32)>(&self, q: &Vector<R, D>, visit: F) {
@@ -220,19 +239,23 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
         .zip(scratch.par_iter_mut())
         .enumerate()
         .for_each(|(c, ((chunk, counts), buffer))| {
-            buffer.clear();
+            // The buffer keeps its length from the last fill: rows are written over it
+            // and it is cut to the rows at the end, so only growth is zeroed.
+            let mut end = 0;
             for (k, (q, count)) in chunk.iter().zip(counts.iter_mut()).enumerate() {
-                let start = buffer.len();
-                finder.append_within_radius(q, radius_of(c * CHUNK + k), buffer);
+                let start = end;
+                end = finder.write_within_radius(q, radius_of(c * CHUNK + k), buffer, start);
                 if !presorted {
-                    sort_row(&mut buffer[start..]);
+                    sort_row(&mut buffer[start..end]);
                 }
-                *count = (buffer.len() - start) as u32;
-                if k == 0 && buffer.capacity() < (buffer.len() + 1) * chunk.len() {
+                *count = (end - start) as u32;
+                let wanted = (end + 1) * chunk.len();
+                if k == 0 && buffer.capacity() < wanted {
                     // Size a new buffer from its first row, so it rarely grows.
-                    buffer.reserve((buffer.len() + 1) * chunk.len() * 5 / 4);
+                    buffer.reserve((wanted * 5 / 4).saturating_sub(buffer.len()));
                 }
             }
+            buffer.truncate(end);
         });
     let total: usize = scratch.iter().map(Vec::len).sum();
     if u32::try_from(total).is_err() {
