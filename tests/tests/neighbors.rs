@@ -40,9 +40,10 @@ finder_tests! {
 
 #[test]
 fn cell_grid_other_subdivisions() {
-    for k in [1, 3, 4] {
+    for k in 1..=4 {
         let name = format!("CellGrid k={k}");
         run::<f64, _, 2>(&name, |d| CellGrid::with_subdivision(d, k));
+        run::<f64, _, 3>(&name, |d| CellGrid::with_subdivision(d, k));
         run::<f32, _, 3>(&name, |d| CellGrid::with_subdivision(d, k));
     }
 }

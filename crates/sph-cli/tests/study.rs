@@ -4,10 +4,14 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use sph_cli::CliError;
 use sph_cli::driver::surge_of;
+use sph_cli::interpolation::interpolation_errors;
 use sph_cli::report::check_goal;
 use sph_cli::score::{self, Score, first_above, window_mean};
 use sph_cli::study::{StudyRow, rms_relative};
+use sph_core::Vector;
+use sph_kernels::WendlandC2;
 
 fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -905,4 +909,47 @@ fn the_order_table_pairs_successive_resolutions_and_measures_the_curves_change()
     assert!((change(0) - 0.02).abs() < 1e-9, "{cells:?}");
     assert!((change(1) - (1.03 / 1.02 - 1.0)).abs() < 1e-6, "{cells:?}");
     assert_eq!(cells[3][3..], ["", "", ""], "{cells:?}");
+}
+
+/// The continuous smoothing error of the Shepard value is `(1/2) sigma^2 laplacian f`;
+/// for this field at a lattice node far from the edge, `-(D / 2) sigma^2 k0^2 (f - 1)`,
+/// where `sigma^2 = int x^2 W` along one axis. Halving `dx` at a fixed `h / dx` must
+/// quarter it: order 2.
+#[test]
+fn the_shepard_value_converges_at_order_two_on_a_lattice() {
+    let errors = |n: usize| {
+        let dx = 1.0 / n as f64;
+        let x: Vec<Vector<f64, 2>> = (0..n * n)
+            .map(|k| {
+                Vector::<f64, 2>::new(((k % n) as f64 + 0.5) * dx, ((k / n) as f64 + 0.5) * dx)
+            })
+            .collect();
+        interpolation_errors(
+            &WendlandC2,
+            &x,
+            &vec![dx * dx; x.len()],
+            &vec![2.0 * dx; x.len()],
+            1.0,
+        )
+        .unwrap()
+    };
+    let (coarse, fine) = (errors(40), errors(80));
+    let order = (coarse.shepard.l2 / fine.shepard.l2).log2();
+    assert!(
+        (order - 2.0).abs() < 0.1,
+        "Shepard L2 {:.3e} -> {:.3e}: order {order:.3}",
+        coarse.shepard.l2,
+        fine.shepard.l2
+    );
+    assert!(fine.points > coarse.points && coarse.points > 0);
+}
+
+#[test]
+fn a_set_smaller_than_its_kernel_is_an_error() {
+    let x = vec![Vector::<f64, 2>::zeros(), Vector::<f64, 2>::new(0.1, 0.0)];
+    let e = interpolation_errors(&WendlandC2, &x, &[0.01, 0.01], &[0.2, 0.2], 1.0);
+    assert!(
+        matches!(e, Err(CliError::Setup(ref m)) if m.contains("no particle")),
+        "{e:?}"
+    );
 }

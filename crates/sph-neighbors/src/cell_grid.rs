@@ -8,14 +8,20 @@ use crate::{NeighborSearch, check_build, morton_key, permutation_by_key};
 /// `r / MAX_SUBDIVISION` wide.
 const MAX_SUBDIVISION: usize = 4;
 
-/// A uniform grid of cells at least `r / k` wide (`k` cells per radius, 2 by default),
-/// so the neighbours of a point lie within `k` cells of its own along every axis.
+/// A uniform grid of cells at least `r / k` wide (`k` cells per radius; see
+/// [`CellGrid::new`] for the default), so the neighbours of a point lie within `k` cells
+/// of its own along every axis.
 ///
 /// Built by a stable counting sort of the points by cell, with a copy of the positions in
 /// cell order so a query reads memory contiguously along the fastest axis (axis 0). A query
 /// walks the rows of cells along axis 0 and skips every row, and every cell at the ends of
 /// a row, whose nearest face is farther than `r` (plus a rounding slack): with `k = 2` the
-/// candidates tested are about 40 % of those of a plain 3^3 stencil in 3D.
+/// candidates tested are about 40 % of those of a plain 3^3 stencil in 3D. Without
+/// periodic axes a row is one run of slots, its ends counted from the cells' gaps.
+///
+/// **Vector test.** On a CPU with AVX-512, `f64` points in 3D without periodic axes are
+/// tested eight slots at a time, with the same operations as the scalar test (so the same
+/// rows on every CPU).
 ///
 /// Periodic axes are divided into a whole number of cells; an unbounded axis spans the
 /// points' bounding box. The number of cells is capped at about four per point, so sparse,
@@ -40,10 +46,11 @@ pub struct CellGrid<R: Real, const D: usize> {
     dims: [usize; D],
     /// `cell_start[c]..cell_start[c + 1]` are the sorted slots of cell `c`.
     cell_start: Vec<u32>,
-    /// Point index in each sorted slot.
+    /// Point index in each sorted slot, then `LANES` slots of padding.
     sorted: Vec<u32>,
     /// Coordinates in sorted order, one array per axis (so a run of slots is read as
-    /// `D` contiguous streams).
+    /// `D` contiguous streams), then `LANES` slots of padding: a vector test loads whole
+    /// vectors from the last run's start.
     coords: [Vec<R>; D],
     /// Linear cell of each point, by original index.
     cell_of: Vec<u32>,
@@ -51,7 +58,14 @@ pub struct CellGrid<R: Real, const D: usize> {
     cursor: Vec<u32>,
     /// Whether `sorted` is the identity (points already in cell order).
     in_cell_order: bool,
+    /// The AVX-512 token, where this CPU has it: queries of `f64` points in 3D test eight
+    /// candidates at a time ([`compress_run_f64x8`]).
+    #[cfg(target_arch = "x86_64")]
+    v4: Option<pulp::x86::V4>,
 }
+
+/// Slots of padding after the sorted points: the widest vector test's lanes.
+const LANES: usize = 8;
 
 /// `t.floor() as i64`, without the call to libm's `floor` that the baseline x86-64 target
 /// makes (it has no rounding instruction): 3 % of a fill's samples, and 1 % for `ceil`.
@@ -133,9 +147,20 @@ impl BoundedAxis {
 }
 
 impl<R: Real, const D: usize> CellGrid<R, D> {
-    /// An empty grid over `domain` with two cells per search radius.
+    /// An empty grid over `domain` with one cell per search radius for `f64` points in 3D
+    /// without periodic axes, two otherwise.
+    ///
+    /// One cell per radius makes each row of cells a run of about `3 (r / dx)^3` slots,
+    /// which the AVX-512 test takes eight at a time: 1.5x faster than two cells per radius
+    /// on SPlisHSPlasH's 190k points (BENCHMARKS.md). Without the vector test (`f32`, 2D,
+    /// periodic axes), two cells per radius prune more candidates and win. The choice does
+    /// not depend on the CPU, so a simulation orders its particles, and sums its pairs, the
+    /// same way on every machine.
     pub fn new(domain: Domain<R, D>) -> Self {
-        Self::with_subdivision(domain, 2)
+        let vector_test = D == 3
+            && std::any::TypeId::of::<R>() == std::any::TypeId::of::<f64>()
+            && !domain.has_periodic_axis();
+        Self::with_subdivision(domain, if vector_test { 1 } else { 2 })
     }
 
     /// An empty grid over `domain` with `cells_per_radius` cells (1 to 4) per search
@@ -158,6 +183,8 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
             cell_of: Vec::new(),
             cursor: Vec::new(),
             in_cell_order: false,
+            #[cfg(target_arch = "x86_64")]
+            v4: pulp::x86::V4::try_new(),
         }
     }
 
@@ -190,7 +217,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         if self.radius.is_none() {
             return Err(Error::NotBuilt);
         }
-        Permutation::new(self.sorted.clone())
+        Permutation::new(self.sorted[..self.cell_of.len()].to_vec())
     }
 
     /// Whether the indexed points are in the grid's cell order (see
@@ -565,10 +592,11 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         w
     }
 
-    /// Collects the query's runs first, makes room for all their candidates in `out` from
-    /// `start` at once (growing it only if it is too short), then tests them; a query with
-    /// more runs than fit the small run buffer (only with 3 or 4 cells per radius) makes
-    /// room run by run instead. Returns the end of the accepted entries.
+    /// Collects the query's runs, makes room in `out` for all their candidates from `start`
+    /// at once (growing it only if it is too short), then tests them. On a CPU with
+    /// AVX-512, `f64` points in 3D without periodic axes are tested eight at a time, the
+    /// whole query compiled for AVX-512 ([`F64x8Test`], the same bits as
+    /// [`CellGrid::compress_run`]). Returns the end of the accepted entries.
     #[inline(always)]
     fn write_runs<const PERIODIC: bool>(
         &self,
@@ -577,11 +605,52 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         out: &mut Vec<u32>,
         start: usize,
     ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if let (false, Some(simd)) = (PERIODIC, self.v4) {
+            let f64_3d = (&self.coords as &dyn std::any::Any).downcast_ref::<[Vec<f64>; 3]>();
+            if let Some(coords) = f64_3d {
+                let test = F64x8Test {
+                    simd,
+                    coords,
+                    sorted: &self.sorted,
+                    q: std::array::from_fn(|k| q[k].to_f64()),
+                    r2: (radius * radius).to_f64(),
+                };
+                return simd.vectorize(VectorQuery {
+                    grid: self,
+                    q,
+                    radius,
+                    out,
+                    start,
+                    test,
+                });
+            }
+        }
+        let test = ScalarTest::<R, D, PERIODIC> {
+            grid: self,
+            q,
+            r2: radius * radius,
+        };
+        self.collect_and_test::<PERIODIC>(q, radius, out, start, &test)
+    }
+
+    /// [`CellGrid::write_runs`] with the candidate test `test`; a query with more runs
+    /// than fit the small run buffer (only with 3 or 4 cells per radius) makes room run by
+    /// run.
+    #[inline(always)]
+    fn collect_and_test<const PERIODIC: bool>(
+        &self,
+        q: &Vector<R, D>,
+        radius: R,
+        out: &mut Vec<u32>,
+        start: usize,
+        test: &impl CandidateTest,
+    ) -> usize {
         // 25 rows at most with 2 cells per radius in 3D, one run each (two where a
         // periodic axis wraps); more take the second path below. Kept small, in `u32`
         // (slots are counted in `u32`), because the buffer is zeroed per query.
         const MAX_RUNS: usize = 32;
-        let r2 = radius * radius;
+        let slack = test.slack();
         let mut runs = [(0u32, 0u32); MAX_RUNS];
         let mut num_runs = 0usize;
         let mut candidates = 0usize;
@@ -594,19 +663,127 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
         });
         let mut w = start;
         if num_runs <= MAX_RUNS {
-            if out.len() < start + candidates {
-                out.resize(start + candidates, 0);
+            if out.len() < start + candidates + slack {
+                out.resize(start + candidates + slack, 0);
             }
             for &(first, end) in &runs[..num_runs] {
-                w = self.compress_run::<PERIODIC>(q, r2, (first as usize, end as usize), out, w);
+                w = test.test(out, w, (first as usize, end as usize));
             }
         } else {
             self.runs::<PERIODIC>(q, radius, |first, end| {
-                if out.len() < w + (end - first) {
-                    out.resize(w + (end - first), 0);
+                if out.len() < w + (end - first) + slack {
+                    out.resize(w + (end - first) + slack, 0);
                 }
-                w = self.compress_run::<PERIODIC>(q, r2, (first, end), out, w);
+                w = test.test(out, w, (first, end));
             });
+        }
+        w
+    }
+}
+
+/// A candidate test over one run of sorted slots: writes the accepted point indices to
+/// `out` from `w` and returns the new end. Structs rather than closures, so that the test
+/// inlines into a function compiled for AVX-512 together with its intrinsics.
+trait CandidateTest {
+    /// How many entries past the accepted ones the test may write (`out` has room).
+    fn slack(&self) -> usize;
+
+    fn test(&self, out: &mut [u32], w: usize, run: (usize, usize)) -> usize;
+}
+
+/// [`CellGrid::compress_run`] as a [`CandidateTest`].
+struct ScalarTest<'a, R: Real, const D: usize, const PERIODIC: bool> {
+    grid: &'a CellGrid<R, D>,
+    q: &'a Vector<R, D>,
+    r2: R,
+}
+
+impl<R: Real, const D: usize, const PERIODIC: bool> CandidateTest
+    for ScalarTest<'_, R, D, PERIODIC>
+{
+    #[inline(always)]
+    fn slack(&self) -> usize {
+        0
+    }
+
+    #[inline(always)]
+    fn test(&self, out: &mut [u32], w: usize, run: (usize, usize)) -> usize {
+        self.grid
+            .compress_run::<PERIODIC>(self.q, self.r2, run, out, w)
+    }
+}
+
+/// One query of [`CellGrid::write_runs`] with [`F64x8Test`], run by `V4::vectorize`.
+#[cfg(target_arch = "x86_64")]
+struct VectorQuery<'a, R: Real, const D: usize> {
+    grid: &'a CellGrid<R, D>,
+    q: &'a Vector<R, D>,
+    radius: R,
+    out: &'a mut Vec<u32>,
+    start: usize,
+    test: F64x8Test<'a>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<R: Real, const D: usize> pulp::NullaryFnOnce for VectorQuery<'_, R, D> {
+    type Output = usize;
+
+    #[inline(always)]
+    fn call(self) -> usize {
+        self.grid
+            .collect_and_test::<false>(self.q, self.radius, self.out, self.start, &self.test)
+    }
+}
+
+/// [`CellGrid::compress_run`] for `f64` points in 3D without periodic axes, eight
+/// candidates per AVX-512 vector: the squared distance with the same operations in the
+/// same order (`d0 d0 + d1 d1`, then `+ d2 d2`; no fused multiply-add), compared with `r2`,
+/// and the accepted indices packed to `out[w..]` by a compress instruction. A run's last
+/// vector reads into the next cells or the padding (masked off) and writes up to 8
+/// entries past the accepted ones.
+#[cfg(target_arch = "x86_64")]
+struct F64x8Test<'a> {
+    simd: pulp::x86::V4,
+    coords: &'a [Vec<f64>; 3],
+    sorted: &'a [u32],
+    q: [f64; 3],
+    r2: f64,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl CandidateTest for F64x8Test<'_> {
+    #[inline(always)]
+    fn slack(&self) -> usize {
+        LANES
+    }
+
+    #[inline(always)]
+    fn test(&self, out: &mut [u32], mut w: usize, (start, end): (usize, usize)) -> usize {
+        use std::arch::x86_64::{__m256i, __m512d, _CMP_LE_OQ};
+        let f = self.simd.avx512f;
+        let qv = self.q.map(|x| f._mm512_set1_pd(x));
+        let r2v = f._mm512_set1_pd(self.r2);
+        let mut i = start;
+        while i < end {
+            let load = |k: usize| -> __m512d {
+                let lanes: [f64; LANES] = self.coords[k][i..i + LANES].try_into().expect("padded");
+                pulp::cast(lanes)
+            };
+            let d0 = f._mm512_sub_pd(qv[0], load(0));
+            let d1 = f._mm512_sub_pd(qv[1], load(1));
+            let d2 = f._mm512_sub_pd(qv[2], load(2));
+            let dist2 = f._mm512_add_pd(
+                f._mm512_add_pd(f._mm512_mul_pd(d0, d0), f._mm512_mul_pd(d1, d1)),
+                f._mm512_mul_pd(d2, d2),
+            );
+            let valid = (u32::MAX >> (32 - (end - i).min(LANES))) as u8;
+            let hit = f._mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(valid, dist2, r2v);
+            let ids: [u32; LANES] = self.sorted[i..i + LANES].try_into().expect("padded");
+            let packed: [u32; LANES] =
+                pulp::cast(f._mm256_maskz_compress_epi32(hit, pulp::cast::<_, __m256i>(ids)));
+            out[w..w + LANES].copy_from_slice(&packed);
+            w += hit.count_ones() as usize;
+            i += LANES;
         }
         w
     }
@@ -661,9 +838,9 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
         let mut cursor = std::mem::take(&mut self.cursor);
         cursor.clear();
         cursor.extend_from_slice(&self.cell_start);
-        self.sorted.resize(points.len(), 0);
+        self.sorted.resize(points.len() + LANES, 0);
         for c in &mut self.coords {
-            c.resize(points.len(), R::zero());
+            c.resize(points.len() + LANES, R::zero());
         }
         for (i, &c) in self.cell_of.iter().enumerate() {
             let slot = cursor[c as usize] as usize;
@@ -674,8 +851,7 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
             }
         }
         self.cursor = cursor;
-        self.in_cell_order = self
-            .sorted
+        self.in_cell_order = self.sorted[..points.len()]
             .iter()
             .enumerate()
             .all(|(s, &i)| s == i as usize);
@@ -692,7 +868,7 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
     }
 
     fn num_points(&self) -> usize {
-        self.sorted.len()
+        self.cell_of.len()
     }
 
     fn visits_in_ascending_order(&self) -> bool {
@@ -709,7 +885,7 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
 
     #[inline]
     fn for_each_within_radius<F: FnMut(u32)>(&self, q: &Vector<R, D>, radius: R, visit: F) {
-        if self.sorted.is_empty() {
+        if self.cell_of.is_empty() {
             return;
         }
         if self.domain.has_periodic_axis() {
@@ -733,7 +909,7 @@ impl<R: Real, const D: usize> NeighborSearch<R, D> for CellGrid<R, D> {
         out: &mut Vec<u32>,
         start: usize,
     ) -> usize {
-        if self.sorted.is_empty() {
+        if self.cell_of.is_empty() {
             start
         } else if self.domain.has_periodic_axis() {
             self.write_runs::<true>(q, radius, out, start)
