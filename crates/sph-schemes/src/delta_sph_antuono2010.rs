@@ -491,8 +491,14 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
         let own = *partners.particles();
         let first = own.first;
         let at = |l: usize| if l < own.count { first + l } else { first };
-        let gi: [[R; LANES]; D] =
-            core::array::from_fn(|k| core::array::from_fn(|l| gradients[at(l)][k]));
+        // Plain loops, not `array::from_fn`: where the compiler left `from_fn` out of line,
+        // the lane function called it per partner and ran at half speed (stop 34).
+        let mut gi = [[R::zero(); LANES]; D];
+        for (l, g) in (0..LANES).map(|l| (l, gradients[at(l)])) {
+            for k in 0..D {
+                gi[k][l] = g[k];
+            }
+        }
         let mut div = [R::zero(); LANES];
         let mut diffusion = [R::zero(); LANES];
         let mut pressure = [[R::zero(); LANES]; D];
@@ -500,24 +506,22 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
         while let Some(lanes) = partners.next_partner() {
             // The partner's density gradient: its own, or, for a boundary contributor,
             // each particle's.
-            let gj = match lanes.partner {
-                Partner::Fluid(j) => {
-                    let g = gradients[j as usize];
-                    core::array::from_fn(|k| [g[k]; LANES])
-                }
-                Partner::Boundary(_) => gi,
+            let fluid_gradient = match lanes.partner {
+                Partner::Fluid(j) => Some(gradients[j as usize]),
+                Partner::Boundary(_) => None,
             };
             let mut t_div = [R::zero(); LANES];
             let mut t_diffusion = [R::zero(); LANES];
             let mut t_pressure = [[R::zero(); LANES]; D];
             let mut t_viscous = [[R::zero(); LANES]; D];
             for l in 0..LANES {
-                let g_j = Vector::<R, D>::from_fn(|k, _| gj[k][l]);
+                let gi_l = Vector::<R, D>::from_fn(|k, _| gi[k][l]);
+                let g_j = fluid_gradient.unwrap_or(gi_l);
                 let lane = Own {
                     v: own.v(l),
                     rho: own.rho[l],
                     p: own.p[l],
-                    density_gradient: Vector::<R, D>::from_fn(|k, _| gi[k][l]),
+                    density_gradient: gi_l,
                 };
                 let t = lane_terms(&lanes.pair(l), lanes.active[l], &lane, &g_j);
                 t_div[l] = t.div;
