@@ -453,7 +453,9 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
 
     /// Calls `run(start, end)` for every run of sorted slots a query at `q` must test,
     /// in ascending slot order: rows along axis 0 in ascending linear order, skipping rows
-    /// and end cells whose nearest face is beyond the radius.
+    /// and end cells whose nearest face is beyond the radius. Walks each row cell by cell,
+    /// which periodic axes need (a row may wrap into two runs); [`CellGrid::runs`] takes
+    /// [`CellGrid::for_each_bounded_run`] where no axis is periodic.
     #[inline(always)]
     fn for_each_run(&self, q: &Vector<R, D>, radius: R, mut run: impl FnMut(usize, usize)) {
         let qf: [f64; D] = std::array::from_fn(|k| q[k].to_f64());
