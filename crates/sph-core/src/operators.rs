@@ -515,7 +515,6 @@ pub struct ClusterPartners<'s, 'a, R: Real, const D: usize, K> {
     walls: &'s [u32],
     p_over_rho2: &'s [R],
     next: usize,
-    lanes: ClusterLanes<R, D>,
 }
 
 impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> {
@@ -528,32 +527,43 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
     /// The next partner, or `None` past the end of the union rows.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lane loops index several arrays by lane
-    pub fn next_partner(&mut self) -> Option<&ClusterLanes<R, D>> {
+    pub fn next_partner(&mut self) -> Option<ClusterLanes<R, D>> {
         let (it, fluid, walls) = (self.it, self.fluid, self.walls);
         let k = self.next;
-        let xj = if k < fluid.len() {
+        // A value built afresh, not fields of `self` written in place: the partner's
+        // fields then stay in registers instead of going through memory.
+        let (mut lanes, xj) = if k < fluid.len() {
             let j = fluid[k];
             let ju = j as usize;
             let f = &it.fluid;
-            let lanes = &mut self.lanes;
-            lanes.partner = Partner::Fluid(j);
+            let (mut h, mut inv_h) = (self.own.h, self.own_inv_h);
             if let SmoothingLength::PerParticle(hs) = f.h {
                 for l in 0..LANES {
-                    lanes.h[l] = (self.own.h[l] + hs[ju]) * R::of(0.5);
+                    h[l] = (self.own.h[l] + hs[ju]) * R::of(0.5);
                 }
                 for l in 0..LANES {
-                    lanes.inv_h[l] = R::one() / lanes.h[l];
+                    inv_h[l] = R::one() / h[l];
                 }
             }
-            lanes.p = [f.p[ju]; LANES];
-            lanes.p_over_rho2 = [self.p_over_rho2[ju]; LANES];
-            lanes.weight = f.volume[ju];
-            lanes.mass = f.m[ju];
-            lanes.v = f.v[ju];
-            lanes.v_viscous = f.v[ju];
-            lanes.rho = f.rho[ju];
-            lanes.c = f.c[ju];
-            f.x[ju]
+            let lanes = ClusterLanes {
+                active: [false; LANES],
+                partner: Partner::Fluid(j),
+                r_ij: [[R::zero(); LANES]; D],
+                r: [R::zero(); LANES],
+                h,
+                inv_h,
+                w: [R::zero(); LANES],
+                grad_w: [[R::zero(); LANES]; D],
+                p: [f.p[ju]; LANES],
+                p_over_rho2: [self.p_over_rho2[ju]; LANES],
+                weight: f.volume[ju],
+                mass: f.m[ju],
+                v: f.v[ju],
+                v_viscous: f.v[ju],
+                rho: f.rho[ju],
+                c: f.c[ju],
+            };
+            (lanes, f.x[ju])
         } else if k < fluid.len() + walls.len() {
             let b = walls[k - fluid.len()];
             let bu = b as usize;
@@ -562,31 +572,40 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
                 lattice_dx2: None,
             };
             let partner = it.boundary_partner(Vector::<R, D>::zeros(), self.own.h[0], &setup, b);
-            let lanes = &mut self.lanes;
-            lanes.partner = partner.partner;
-            // A boundary pair takes h_i.
-            lanes.h = self.own.h;
-            lanes.inv_h = self.own_inv_h;
             let contact = it.boundary.contact;
             let p_b = it.boundary.p[bu];
             let rho2 = partner.rho * partner.rho;
+            let mut p = [R::zero(); LANES];
+            let mut p_over_rho2 = [R::zero(); LANES];
             for l in 0..LANES {
-                lanes.p[l] = contact.pair_pressure(self.own.p[l], p_b);
-                lanes.p_over_rho2[l] = lanes.p[l] / rho2;
+                p[l] = contact.pair_pressure(self.own.p[l], p_b);
+                p_over_rho2[l] = p[l] / rho2;
             }
-            lanes.weight = partner.weight;
-            lanes.mass = partner.mass;
-            lanes.v = partner.v;
-            lanes.v_viscous = partner.v_viscous;
-            lanes.rho = partner.rho;
-            lanes.c = partner.c;
-            it.boundary.x[bu]
+            let lanes = ClusterLanes {
+                active: [false; LANES],
+                partner: partner.partner,
+                r_ij: [[R::zero(); LANES]; D],
+                r: [R::zero(); LANES],
+                // A boundary pair takes h_i.
+                h: self.own.h,
+                inv_h: self.own_inv_h,
+                w: [R::zero(); LANES],
+                grad_w: [[R::zero(); LANES]; D],
+                p,
+                p_over_rho2,
+                weight: partner.weight,
+                mass: partner.mass,
+                v: partner.v,
+                v_viscous: partner.v_viscous,
+                rho: partner.rho,
+                c: partner.c,
+            };
+            (lanes, it.boundary.x[bu])
         } else {
             return None;
         };
         self.next += 1;
         let own = &self.own;
-        let lanes = &mut self.lanes;
         // Kept in a local until the kernel terms are done: written to the lanes and read
         // back at once, its loads waited on the stores.
         let mut separations = [[R::zero(); LANES]; D];
@@ -633,7 +652,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
         for l in 0..LANES {
             lanes.active[l] = self.valid[l] & (l != own_lane) & (r2[l] <= it.cutoff_squared);
         }
-        Some(&self.lanes)
+        Some(lanes)
     }
 }
 
@@ -870,7 +889,6 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
             p: core::array::from_fn(|l| f.p[at(l)]),
             c: core::array::from_fn(|l| f.c[at(l)]),
         };
-        let filler = self.fluid_partner(Vector::<R, D>::zeros(), own.h[0], first as u32);
         let own_inv_h = own.h.map(|h| R::one() / h);
         ClusterPartners {
             it: self,
@@ -886,26 +904,6 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
             },
             p_over_rho2: lists.p_over_rho2,
             next: 0,
-            lanes: ClusterLanes {
-                active: [false; LANES],
-                partner: filler.partner,
-                r_ij: [[R::zero(); LANES]; D],
-                r: [R::zero(); LANES],
-                // The pair's h with a uniform smoothing length, for fluid and boundary
-                // partners alike; per-particle lengths are set per partner.
-                h: own.h,
-                inv_h: own_inv_h,
-                w: [R::zero(); LANES],
-                grad_w: [[R::zero(); LANES]; D],
-                p: [filler.p; LANES],
-                p_over_rho2: [R::zero(); LANES],
-                weight: filler.weight,
-                mass: filler.mass,
-                v: filler.v,
-                v_viscous: filler.v_viscous,
-                rho: filler.rho,
-                c: filler.c,
-            },
         }
     }
 
