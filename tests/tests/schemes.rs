@@ -991,13 +991,9 @@ fn lanes_against_pairs<const D: usize>(
         (sph_core::NeighborList::new(), sph_core::NeighborList::new());
     fluid_list.block_unions_into::<LANES>(&mut fluid_clusters);
     wall_list.block_unions_into::<LANES>(&mut wall_clusters);
-    let p_over_rho2: Vec<f64> = (0..it.len())
-        .map(|i| sph_core::operators::over_rho_squared(it.fluid.p[i], it.fluid.rho[i]))
-        .collect();
     it.clusters = Some(ClusterLists {
         fluid: &fluid_clusters,
         boundary: &wall_clusters,
-        p_over_rho2: &p_over_rho2,
     });
     assert!(it.has_pair_lanes() && it.has_clusters());
     compare(&it, h_over_dx * spec.dx);

@@ -375,21 +375,14 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
 
 /// The lists of [`Interactions::cluster_partners`]: row `c` of each is the ascending union
 /// of the rows of the cluster of fluid particles `c LANES .. (c + 1) LANES`
-/// ([`NeighborList::block_unions_into`]), for the fluid list and the boundary list, and
-/// the fluid's `p / rho^2`.
+/// ([`NeighborList::block_unions_into`]), for the fluid list and the boundary list.
 #[derive(Clone, Copy, Debug)]
-pub struct ClusterLists<'a, R> {
+pub struct ClusterLists<'a> {
     /// The union of the clusters' fluid rows.
     pub fluid: &'a NeighborList,
     /// The union of the clusters' boundary rows (may be empty when there are no
     /// contributors).
     pub boundary: &'a NeighborList,
-    /// `p_j / rho_j^2` of every fluid particle ([`over_rho_squared`] of the
-    /// [`FluidFields`]' `p` and `rho`), which fills [`ClusterLanes::p_over_rho2`]: divided
-    /// once per particle and evaluation, not once per union entry. The division per
-    /// entry sat in every partner's dependency chain: a WCSPH step on PySPH's dam break
-    /// ran at 0.83-0.88x without it (BENCHMARKS.md, stop 35).
-    pub p_over_rho2: &'a [R],
 }
 
 /// One partner against the [`LANES`] fluid particles of a cluster (the cluster pair
@@ -513,7 +506,6 @@ pub struct ClusterPartners<'s, 'a, R: Real, const D: usize, K> {
     periodic: bool,
     fluid: &'s [u32],
     walls: &'s [u32],
-    p_over_rho2: &'s [R],
     next: usize,
 }
 
@@ -555,7 +547,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
                 w: [R::zero(); LANES],
                 grad_w: [[R::zero(); LANES]; D],
                 p: [f.p[ju]; LANES],
-                p_over_rho2: [self.p_over_rho2[ju]; LANES],
+                p_over_rho2: [f.p[ju] / (f.rho[ju] * f.rho[ju]); LANES],
                 weight: f.volume[ju],
                 mass: f.m[ju],
                 v: f.v[ju],
@@ -695,7 +687,7 @@ pub struct Interactions<'a, R: Real, const D: usize, K> {
     pub boundary_c: &'a [R],
     /// The cluster lists of [`Interactions::cluster_partners`], built from
     /// `fluid_pairs` and `boundary_pairs`, or `None`.
-    pub clusters: Option<ClusterLists<'a, R>>,
+    pub clusters: Option<ClusterLists<'a>>,
 }
 
 impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
@@ -858,17 +850,11 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
     /// # Panics
     ///
     /// Without cluster lists or with surface contributors ([`Interactions::has_clusters`]),
-    /// if `c` is not a cluster, or if [`ClusterLists::p_over_rho2`] is not one value per
-    /// fluid particle.
+    /// or if `c` is not a cluster.
     #[inline(always)]
     pub fn cluster_partners(&self, c: usize) -> ClusterPartners<'_, 'a, R, D, K> {
         assert!(self.has_clusters(), "cluster lists of particle partners");
         let lists = self.clusters.expect("checked above");
-        assert_eq!(
-            lists.p_over_rho2.len(),
-            self.len(),
-            "p / rho^2 of every fluid particle"
-        );
         let first = c * LANES;
         assert!(
             first < self.len(),
@@ -902,7 +888,6 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
             } else {
                 lists.boundary.neighbors(c)
             },
-            p_over_rho2: lists.p_over_rho2,
             next: 0,
         }
     }
@@ -1245,17 +1230,11 @@ pub fn symmetric_term<R: Real, const D: usize>(
     a_i_over_rho2: R,
     a_j: R,
 ) -> Vector<R, D> {
-    symmetric_term_of_ratios(pair, a_i_over_rho2, over_rho_squared(a_j, pair.rho))
+    symmetric_term_of_ratios(pair, a_i_over_rho2, a_j / (pair.rho * pair.rho))
 }
 
-/// `a / rho^2`, computed as `a / (rho * rho)`: the ratio of [`symmetric_term`].
-#[inline(always)]
-pub fn over_rho_squared<R: Real>(a: R, rho: R) -> R {
-    a / (rho * rho)
-}
-
-/// [`symmetric_term`] given `a_j_over_rho2 = A_j / rho_j^2` as well (computed by
-/// [`over_rho_squared`], the same bits).
+/// [`symmetric_term`] given `a_j_over_rho2 = A_j / rho_j^2` as well (computed as
+/// `a_j / (rho_j * rho_j)`, the same bits).
 #[inline(always)]
 pub fn symmetric_term_of_ratios<R: Real, const D: usize>(
     pair: &Pair<R, D>,

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
-use sph_core::operators::{ClusterLists, FluidFields, Interactions, LANES, over_rho_squared};
+use sph_core::operators::{ClusterLists, FluidFields, Interactions, LANES};
 use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
     Axis, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList, Particles, Permutation,
@@ -405,9 +405,6 @@ struct OperatorInputs<R: Real, const D: usize> {
     clusters_built: bool,
     volume: Vec<R>,
     c: Vec<R>,
-    /// `p / rho^2` for the cluster lanes ([`ClusterLists::p_over_rho2`]); empty unless
-    /// the formulation reads cluster lists.
-    p_over_rho2: Vec<R>,
     /// `r_c^2` at the last refresh (the lists may reach farther, see [`VerletSkin`]).
     cutoff_squared: R,
     /// `c(rho_b)` per boundary contributor.
@@ -465,7 +462,6 @@ impl<R: Real, const D: usize> OperatorInputs<R, D> {
             clusters: self.clusters_built.then_some(ClusterLists {
                 fluid: &self.fluid_clusters,
                 boundary: &self.boundary_clusters,
-                p_over_rho2: &self.p_over_rho2,
             }),
         }
     }
@@ -477,9 +473,6 @@ impl<R: Real, const D: usize> Buffers<R, D> {
     fn permute(&mut self, order: &Permutation) -> Result<(), sph_core::Error> {
         self.inputs.volume.permute(order)?;
         self.inputs.c.permute(order)?;
-        if !self.inputs.p_over_rho2.is_empty() {
-            self.inputs.p_over_rho2.permute(order)?;
-        }
         self.acceleration.permute(order)?;
         self.density_rate.permute(order)?;
         self.density_rate0.permute(order)?;
@@ -500,7 +493,6 @@ impl<R: Real, const D: usize> Buffers<R, D> {
                 clusters_built: false,
                 volume: vec![R::zero(); n],
                 c: vec![R::zero(); n],
-                p_over_rho2: Vec::new(),
                 cutoff_squared: R::zero(),
                 boundary_c: Vec::new(),
             },
@@ -955,16 +947,6 @@ where
             .zip(f.rho.par_iter())
             .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(p, &rho)| *p = eos.pressure(rho));
-        if self.formulation.uses_cluster_lists() {
-            let (p, rho) = (self.particles.p(), self.particles.rho());
-            let ratios = &mut b.inputs.p_over_rho2;
-            ratios.resize(p.len(), R::zero());
-            ratios
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(ELEMENTS_PER_TASK)
-                .for_each(|(i, q)| *q = over_rho_squared(p[i], rho[i]));
-        }
     }
 
     /// One rate evaluation at the current state.
