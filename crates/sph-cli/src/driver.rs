@@ -125,8 +125,6 @@ pub trait Driver {
     fn fluid_cloud(&self) -> PointCloud;
     /// The boundary contributors as a point cloud (none for integral neglect).
     fn boundary_cloud(&self) -> Option<PointCloud>;
-    /// Whether there are boundary contributors ([`Driver::boundary_cloud`] is `Some`).
-    fn has_boundary_part(&self) -> bool;
     /// Shepard-interpolated pressure and velocity at each probe point (NaN where no fluid
     /// is near).
     fn probe_samples(&self, points: &[Vec<f64>]) -> Vec<ProbeSample>;
@@ -235,9 +233,6 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
     fn fluid_cloud(&self) -> PointCloud {
         PointCloud::from_particles(self.sim.particles(), self.sim.original_indices())
     }
-    fn has_boundary_part(&self) -> bool {
-        !self.sim.boundary().contributors().is_empty()
-    }
     fn boundary_cloud(&self) -> Option<PointCloud> {
         let c = self.sim.boundary().contributors();
         if c.is_empty() {
@@ -311,8 +306,13 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
         case_dir: &str,
         output: &OutputState,
     ) -> Result<(), sph_io::Error> {
-        // Borrowed: a copy of the particles would raise the run's peak memory.
-        Checkpoint::<R, D>::write_view(path, case_text, case_dir, output, self.sim.state_view())
+        Checkpoint {
+            case_text: case_text.to_owned(),
+            case_dir: case_dir.to_owned(),
+            output: output.clone(),
+            state: self.sim.state(),
+        }
+        .write(path)
     }
     fn restore(&mut self, path: &Path) -> Result<OutputState, CliError> {
         let c = Checkpoint::<R, D>::read(path)?;

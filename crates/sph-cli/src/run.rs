@@ -215,46 +215,37 @@ struct Output<'a> {
 impl Output<'_> {
     fn frame(&mut self, driver: &dyn Driver, time: f64) -> Result<(), CliError> {
         let k = self.state.frame_times.len();
-        let formats = &self.case.output.formats;
-        // The clouds are copies of the particles: built only for a format that writes
-        // them, or they raise a run's peak memory.
-        if !formats.is_empty() {
-            let fluid = driver.fluid_cloud();
-            let boundary = if formats.iter().any(|f| matches!(f, FrameFormat::Vtu)) {
-                driver.boundary_cloud()
-            } else {
-                None
-            };
-            for format in formats {
-                match format {
-                    FrameFormat::Vtu => {
-                        let file = self.layout.frame("fluid", k, "vtu");
-                        sph_io::write_vtu(&self.layout.dir.join(&file), &fluid)?;
+        let fluid = driver.fluid_cloud();
+        let boundary = driver.boundary_cloud();
+        for format in &self.case.output.formats {
+            match format {
+                FrameFormat::Vtu => {
+                    let file = self.layout.frame("fluid", k, "vtu");
+                    sph_io::write_vtu(&self.layout.dir.join(&file), &fluid)?;
+                    self.pvd.entries.push(PvdEntry {
+                        time,
+                        part: 0,
+                        file,
+                    });
+                    if let Some(b) = &boundary {
+                        let file = self.layout.frame("boundary", k, "vtu");
+                        sph_io::write_vtu(&self.layout.dir.join(&file), b)?;
                         self.pvd.entries.push(PvdEntry {
                             time,
-                            part: 0,
+                            part: 1,
                             file,
                         });
-                        if let Some(b) = &boundary {
-                            let file = self.layout.frame("boundary", k, "vtu");
-                            sph_io::write_vtu(&self.layout.dir.join(&file), b)?;
-                            self.pvd.entries.push(PvdEntry {
-                                time,
-                                part: 1,
-                                file,
-                            });
-                        }
-                        self.pvd.write(&self.layout.pvd())?;
                     }
-                    FrameFormat::Ply => {
-                        let file = self.layout.frame("fluid", k, "ply");
-                        sph_io::write_ply(&self.layout.dir.join(file), &fluid)?;
-                    }
+                    self.pvd.write(&self.layout.pvd())?;
+                }
+                FrameFormat::Ply => {
+                    let file = self.layout.frame("fluid", k, "ply");
+                    sph_io::write_ply(&self.layout.dir.join(file), &fluid)?;
                 }
             }
         }
         self.state.frame_times.push(time);
-        self.state.boundary_part = driver.has_boundary_part();
+        self.state.boundary_part = boundary.is_some();
         self.frames_written += 1;
         if let Some(s) = &self.series {
             s.flush()?;

@@ -18,11 +18,41 @@ fn case(name: &str) -> PathBuf {
     workspace().join("cases").join(name)
 }
 
-fn scratch(name: &str) -> PathBuf {
+/// A fresh directory under the system's temporary directory, removed when dropped (tests
+/// that fail keep theirs only until their process ends the test).
+#[derive(Debug)]
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("sph-cli-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    Scratch(dir)
 }
 
 fn run(args: &[&str]) -> Output {
@@ -98,7 +128,8 @@ fn dam_break_runs_end_to_end_at_reduced_resolution() {
     let pcisph = iisph
         .replace(solver, "relaxation = 0.5")
         .replace("kind = \"iisph\"", "kind = \"pcisph\"");
-    let pcisph_case = scratch("pcisph-case").join("dam_break_2d_pcisph.toml");
+    let pcisph_dir = scratch("pcisph-case");
+    let pcisph_case = pcisph_dir.join("dam_break_2d_pcisph.toml");
     std::fs::write(&pcisph_case, pcisph).unwrap();
     let runs = [
         ("delta-SPH", case("dam_break_2d.toml")),

@@ -22,7 +22,7 @@
 use std::path::Path;
 
 use sph_core::{Particles, Real, SmoothingLength, Vector};
-use sph_schemes::{CachedRates, SimulationState, StateView};
+use sph_schemes::{CachedRates, SimulationState};
 
 use crate::error::Error;
 use crate::points::write_atomic;
@@ -76,53 +76,59 @@ pub struct CheckpointHeader {
 impl<R: Real, const D: usize> Checkpoint<R, D> {
     /// Writes the checkpoint at `path` (atomically).
     pub fn write(&self, path: &Path) -> Result<(), Error> {
-        Self::write_view(
-            path,
-            &self.case_text,
-            &self.case_dir,
-            &self.output,
-            self.state.view(),
-        )
-    }
-
-    /// Writes a checkpoint of a borrowed state at `path` (atomically), as [`Checkpoint::write`]
-    /// does for an owned one. The payload is streamed to the file: a run's checkpoint holds
-    /// neither a copy of the particles nor the encoded file in memory.
-    pub fn write_view(
-        path: &Path,
-        case_text: &str,
-        case_dir: &str,
-        output: &OutputState,
-        state: StateView<'_, R, D>,
-    ) -> Result<(), Error> {
-        // The length goes before the payload: one pass counts it, the next writes it.
-        let mut count = Encoder(ByteCount(0));
-        encode_payload(&mut count, case_text, case_dir, output, &state);
-        let length = count.0.0;
+        let mut payload = Encoder::default();
+        payload.bytes(self.case_text.as_bytes());
+        payload.bytes(self.case_dir.as_bytes());
+        let out = &self.output;
+        payload.u64(out.frame_times.len() as u64);
+        for &t in &out.frame_times {
+            payload.f64(t);
+        }
+        payload.u64(out.next_grid_frame);
+        payload.u8(u8::from(out.boundary_part));
+        payload.u8(u8::from(out.next_checkpoint.is_some()));
+        payload.f64(out.next_checkpoint.unwrap_or(0.0));
+        let s = &self.state;
+        let n = s.particles.len();
+        payload.f64(s.time.to_f64());
+        payload.u64(s.step);
+        payload.u32(s.evaluations_since_reorder);
+        payload.u64(n as u64);
+        match s.particles.smoothing_length() {
+            SmoothingLength::Uniform(h) => {
+                payload.u8(0);
+                payload.f64(h.to_f64());
+            }
+            SmoothingLength::PerParticle(h) => {
+                payload.u8(1);
+                payload.reals(h);
+            }
+        }
+        payload.vectors(s.particles.x());
+        payload.vectors(s.particles.v());
+        payload.reals(s.particles.m());
+        payload.reals(s.particles.rho());
+        payload.reals(s.particles.p());
+        for &k in &s.original_index {
+            payload.u32(k);
+        }
+        match &s.rates {
+            Some(r) => {
+                payload.u8(1);
+                payload.vectors(&r.acceleration);
+                payload.reals(&r.density_rate);
+            }
+            None => payload.u8(0),
+        }
+        let payload = payload.0;
         write_atomic(path, |w| {
             use std::io::Write;
             w.write_all(MAGIC)?;
             w.write_all(&FORMAT_VERSION.to_le_bytes())?;
             w.write_all(&[std::mem::size_of::<R>() as u8, D as u8, 0, 0])?;
-            w.write_all(&length.to_le_bytes())?;
-            let mut payload = Encoder(Checksummed {
-                out: &mut *w,
-                hash: FNV_OFFSET,
-                written: 0,
-                error: None,
-            });
-            encode_payload(&mut payload, case_text, case_dir, output, &state);
-            let Checksummed {
-                hash,
-                written,
-                error,
-                ..
-            } = payload.0;
-            if let Some(e) = error {
-                return Err(e);
-            }
-            debug_assert_eq!(written, length, "the two passes encode the same bytes");
-            w.write_all(&hash.to_le_bytes())
+            w.write_all(&(payload.len() as u64).to_le_bytes())?;
+            w.write_all(&payload)?;
+            w.write_all(&fnv1a(&payload).to_le_bytes())
         })
     }
 
@@ -258,128 +264,32 @@ fn open<'a>(path: &'a Path, bytes: &'a [u8]) -> Result<(CheckpointHeader, Decode
     ))
 }
 
-/// The payload: case text, case directory, output state and simulation state, in the
-/// order [`Checkpoint::read`] decodes them.
-fn encode_payload<R: Real, const D: usize, S: Sink>(
-    payload: &mut Encoder<S>,
-    case_text: &str,
-    case_dir: &str,
-    out: &OutputState,
-    s: &StateView<'_, R, D>,
-) {
-    payload.bytes(case_text.as_bytes());
-    payload.bytes(case_dir.as_bytes());
-    payload.u64(out.frame_times.len() as u64);
-    for &t in &out.frame_times {
-        payload.f64(t);
-    }
-    payload.u64(out.next_grid_frame);
-    payload.u8(u8::from(out.boundary_part));
-    payload.u8(u8::from(out.next_checkpoint.is_some()));
-    payload.f64(out.next_checkpoint.unwrap_or(0.0));
-    let n = s.particles.len();
-    payload.f64(s.time.to_f64());
-    payload.u64(s.step);
-    payload.u32(s.evaluations_since_reorder);
-    payload.u64(n as u64);
-    match s.particles.smoothing_length() {
-        SmoothingLength::Uniform(h) => {
-            payload.u8(0);
-            payload.f64(h.to_f64());
-        }
-        SmoothingLength::PerParticle(h) => {
-            payload.u8(1);
-            payload.reals(h);
-        }
-    }
-    payload.vectors(s.particles.x());
-    payload.vectors(s.particles.v());
-    payload.reals(s.particles.m());
-    payload.reals(s.particles.rho());
-    payload.reals(s.particles.p());
-    for &k in s.original_index {
-        payload.u32(k);
-    }
-    match &s.rates {
-        Some(r) => {
-            payload.u8(1);
-            payload.vectors(r.acceleration);
-            payload.reals(r.density_rate);
-        }
-        None => payload.u8(0),
-    }
-}
-
-/// Where an [`Encoder`]'s bytes go.
-trait Sink {
-    fn put(&mut self, bytes: &[u8]);
-}
-
-/// Counts the bytes only.
-struct ByteCount(u64);
-
-impl Sink for ByteCount {
-    fn put(&mut self, bytes: &[u8]) {
-        self.0 += bytes.len() as u64;
-    }
-}
-
-/// Writes the bytes and keeps their FNV-1a checksum; the first write error is kept and
-/// the bytes after it are dropped.
-struct Checksummed<'w, W> {
-    out: &'w mut W,
-    hash: u64,
-    written: u64,
-    error: Option<std::io::Error>,
-}
-
-impl<W: std::io::Write> Sink for Checksummed<'_, W> {
-    fn put(&mut self, bytes: &[u8]) {
-        if self.error.is_some() {
-            return;
-        }
-        self.hash = fnv1a_continue(self.hash, bytes);
-        self.written += bytes.len() as u64;
-        if let Err(e) = self.out.write_all(bytes) {
-            self.error = Some(e);
-        }
-    }
-}
-
-/// The FNV-1a offset basis.
-const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-
 /// FNV-1a, 64 bit: catches damage, not tampering.
 fn fnv1a(bytes: &[u8]) -> u64 {
-    fnv1a_continue(FNV_OFFSET, bytes)
-}
-
-/// FNV-1a of what was hashed to `h`, followed by `bytes`.
-fn fnv1a_continue(h: u64, bytes: &[u8]) -> u64 {
-    bytes.iter().fold(h, |h, &b| {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     })
 }
 
-/// Little-endian values into a [`Sink`].
-struct Encoder<S>(S);
+#[derive(Default)]
+struct Encoder(Vec<u8>);
 
-impl<S: Sink> Encoder<S> {
+impl Encoder {
     fn u8(&mut self, v: u8) {
-        self.0.put(&[v]);
+        self.0.push(v);
     }
     fn u32(&mut self, v: u32) {
-        self.0.put(&v.to_le_bytes());
+        self.0.extend_from_slice(&v.to_le_bytes());
     }
     fn u64(&mut self, v: u64) {
-        self.0.put(&v.to_le_bytes());
+        self.0.extend_from_slice(&v.to_le_bytes());
     }
     fn f64(&mut self, v: f64) {
-        self.0.put(&v.to_le_bytes());
+        self.0.extend_from_slice(&v.to_le_bytes());
     }
     fn bytes(&mut self, b: &[u8]) {
         self.u64(b.len() as u64);
-        self.0.put(b);
+        self.0.extend_from_slice(b);
     }
     fn reals<R: Real>(&mut self, values: &[R]) {
         for v in values {

@@ -30,11 +30,41 @@ fn bundled() -> Vec<(String, String)> {
     out
 }
 
-fn scratch(name: &str) -> PathBuf {
+/// A fresh directory under the system's temporary directory, removed when dropped (tests
+/// that fail keep theirs only until their process ends the test).
+#[derive(Debug)]
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("sph-io-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    Scratch(dir)
 }
 
 const MINIMAL: &str = "[simulation]\ndimension = 2\nend_time = 1.0\n[fluid]\ndx = 0.1\n\
@@ -99,7 +129,7 @@ fn overrides_replace_and_create_keys() {
     assert_eq!(c.formulation, FormulationSection::RiemannSph { eta: 3.0 });
     assert_eq!(c.output.formats.len(), 2);
     assert_eq!(c.estimate().unwrap().fluid_particles, 400);
-    assert_eq!(c.base_dir, dir);
+    assert_eq!(c.base_dir, dir.to_path_buf());
     // Elements of arrays of tables.
     let c = Case::read_with(
         &path,

@@ -50,7 +50,7 @@ pub use projection::{
 };
 pub use riemann_zhang2017::RiemannSph;
 pub use simulation::{
-    CachedRates, DEFAULT_SKIN, RatesView, Simulation, SimulationBuilder, SimulationState,
-    StateView, StepStats, global_quantities,
+    CachedRates, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState, StepStats,
+    global_quantities,
 };
 pub use wcsph_monaghan1994::Wcsph;

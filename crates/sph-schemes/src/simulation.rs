@@ -381,67 +381,6 @@ pub struct SimulationState<R: Real, const D: usize> {
     pub rates: Option<CachedRates<R, D>>,
 }
 
-impl<R: Real, const D: usize> SimulationState<R, D> {
-    /// The state borrowed, as [`Simulation::state_view`] gives it.
-    pub fn view(&self) -> StateView<'_, R, D> {
-        StateView {
-            particles: &self.particles,
-            time: self.time,
-            step: self.step,
-            original_index: &self.original_index,
-            evaluations_since_reorder: self.evaluations_since_reorder,
-            rates: self.rates.as_ref().map(|r| RatesView {
-                acceleration: &r.acceleration,
-                density_rate: &r.density_rate,
-            }),
-        }
-    }
-}
-
-/// A [`SimulationState`] borrowed, not copied: a checkpoint of a large run written from
-/// it holds no second copy of the particles.
-#[derive(Clone, Copy, Debug)]
-pub struct StateView<'a, R: Real, const D: usize> {
-    /// The particles, in the simulation's current (possibly reordered) order.
-    pub particles: &'a Particles<R, D>,
-    /// The simulated time.
-    pub time: R,
-    /// The number of steps taken.
-    pub step: u64,
-    /// For each particle, its index in the initial particle set.
-    pub original_index: &'a [u32],
-    /// Rate evaluations since the last locality reordering.
-    pub evaluations_since_reorder: u32,
-    /// The rates the integrator carries into the next step, if any.
-    pub rates: Option<RatesView<'a, R, D>>,
-}
-
-impl<R: Real, const D: usize> StateView<'_, R, D> {
-    /// The owned copy.
-    pub fn to_state(&self) -> SimulationState<R, D> {
-        SimulationState {
-            particles: self.particles.clone(),
-            time: self.time,
-            step: self.step,
-            original_index: self.original_index.to_vec(),
-            evaluations_since_reorder: self.evaluations_since_reorder,
-            rates: self.rates.map(|r| CachedRates {
-                acceleration: r.acceleration.to_vec(),
-                density_rate: r.density_rate.to_vec(),
-            }),
-        }
-    }
-}
-
-/// [`CachedRates`] borrowed.
-#[derive(Clone, Copy, Debug)]
-pub struct RatesView<'a, R: Real, const D: usize> {
-    /// `dv/dt` per particle, body force included.
-    pub acceleration: &'a [Vector<R, D>],
-    /// `drho/dt` per particle.
-    pub density_rate: &'a [R],
-}
-
 /// Accelerations and density rates of the last evaluation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "R: Real + Serialize + for<'a> Deserialize<'a>")]
@@ -538,10 +477,7 @@ impl<R: Real, const D: usize> Buffers<R, D> {
         self.density_rate.permute(order)?;
         self.density_rate0.permute(order)?;
         self.scratch.permute(order)?;
-        // Empty unless the predictor-corrector has run.
-        if !self.x0.is_empty() {
-            self.x0.permute(order)?;
-        }
+        self.x0.permute(order)?;
         self.v0.permute(order)?;
         self.rho0.permute(order)
     }
@@ -564,14 +500,11 @@ impl<R: Real, const D: usize> Buffers<R, D> {
             density_rate: vec![R::zero(); n],
             density_rate0: vec![R::zero(); n],
             scratch: vec![R::zero(); n],
-            // Sized by the integrator or formulation that uses them (the predictor-
-            // corrector, the projections): a weakly compressible leapfrog run holds 56
-            // bytes per particle less.
-            x0: Vec::new(),
+            x0: vec![Vector::<R, D>::zeros(); n],
             v0: vec![Vector::<R, D>::zeros(); n],
             rho0: vec![R::zero(); n],
-            pressure: Vec::new(),
-            total_acceleration: Vec::new(),
+            pressure: vec![R::zero(); n],
+            total_acceleration: vec![Vector::<R, D>::zeros(); n],
         }
     }
 }
@@ -738,20 +671,15 @@ where
     /// Everything that determines the steps to come, for a checkpoint: continuing from
     /// [`Simulation::restore`] of this state gives bit-identical particles to not stopping.
     pub fn state(&self) -> SimulationState<R, D> {
-        self.state_view().to_state()
-    }
-
-    /// [`Simulation::state`] borrowed, for a checkpoint written without a copy.
-    pub fn state_view(&self) -> StateView<'_, R, D> {
-        StateView {
-            particles: &self.particles,
+        SimulationState {
+            particles: self.particles.clone(),
             time: self.time,
             step: self.step,
-            original_index: &self.original_index,
+            original_index: self.original_index.clone(),
             evaluations_since_reorder: self.evaluations_since_reorder,
-            rates: self.rates_valid.then_some(RatesView {
-                acceleration: &self.buffers.acceleration,
-                density_rate: &self.buffers.density_rate,
+            rates: self.rates_valid.then(|| CachedRates {
+                acceleration: self.buffers.acceleration.clone(),
+                density_rate: self.buffers.density_rate.clone(),
             }),
         }
     }
@@ -1235,8 +1163,6 @@ where
             }
             Integrator::PredictorCorrector => {
                 self.evaluate()?;
-                let n = self.particles.len();
-                self.buffers.x0.resize(n, Vector::<R, D>::zeros());
                 self.buffers.x0.copy_from_slice(self.particles.x());
                 self.save_velocity();
                 self.save_density();
