@@ -30,8 +30,9 @@ fn bundled() -> Vec<(String, String)> {
     out
 }
 
-/// A fresh directory under the system's temporary directory, removed when dropped (tests
-/// that fail keep theirs only until their process ends the test).
+/// A fresh directory under the system's temporary directory, removed when dropped (also
+/// when its test fails: the panic unwinds through the drop). As `sph-cli`'s
+/// `tests/common`: a test file of another crate cannot share it.
 #[derive(Debug)]
 struct Scratch(PathBuf);
 
