@@ -48,13 +48,17 @@
 //! `tests/all.rs`, where a mis-normalised cubic spline and a finder that drops points at
 //! exactly `r` are both caught.
 
+#[cfg(feature = "schemes")]
 mod boundary;
 mod kernel;
 mod neighbors;
 mod point_sets;
+#[cfg(feature = "schemes")]
 mod scheme;
+#[cfg(feature = "schemes")]
 pub mod validation;
 
+#[cfg(feature = "schemes")]
 pub use boundary::{
     ChannelGeometry, CollapsingColumnConfig, CollapsingColumnReport, ErrorLine, HydrostaticBounds,
     HydrostaticReport, HydrostaticTankConfig, PoiseuilleConfig, PoiseuilleReport, SlopedTankConfig,
@@ -65,6 +69,7 @@ pub use boundary::{
 pub use kernel::{KernelCheckConfig, KernelReport, check_kernel};
 pub use neighbors::{NeighborCheckConfig, NeighborReport, check_neighbor_search};
 pub use point_sets::{PointSet, PointSetKind, SplitMix64};
+#[cfg(feature = "schemes")]
 pub use scheme::{
     CloudSpec, OperatorFixture, OperatorReport, SchemeCheckConfig, SchemeReport, check_operators,
     check_scheme_conservation,
@@ -132,5 +137,5 @@ where
 
 /// The README's Rust example, compiled and run as a doctest so it cannot rot.
 #[doc = include_str!("../../README.md")]
-#[cfg(doctest)]
+#[cfg(all(doctest, feature = "schemes"))]
 pub struct ReadmeExample;

@@ -105,6 +105,7 @@ where
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn fixed_ghosts_hold_a_hydrostatic_tank() {
     // H/dx = 22 to keep the suite fast, both kernels.
     let (config, bounds) = (coarse_tank(), coarse_bounds());
@@ -113,6 +114,7 @@ fn fixed_ghosts_hold_a_hydrostatic_tank() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn mirrored_ghosts_hold_a_hydrostatic_tank() {
     let (config, bounds) = (coarse_tank(), coarse_bounds());
     {
@@ -163,6 +165,7 @@ fn channel_integral(c: &ChannelGeometry) -> Result<BoundaryIntegral<f64, 2>, Err
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn boundary_integral_in_the_hydrostatic_tank() {
     // The boundary integral does NOT meet the goals in the tank. Measured at H/dx = 22
     // (2026-12-13), period-averaged: WCSPH interior 4.7 %, wall band 11 %, the first rows
@@ -243,6 +246,7 @@ fn boundary_integral_in_the_hydrostatic_tank() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn boundary_integral_holds_the_tank_with_wendland_c2() {
     // The cross product's second kernel (h = 1.8 dx, the quintic's support), H/dx = 22,
     // the lattice-corrected closure with the tangential moment. Measured 2026-12-14,
@@ -276,6 +280,7 @@ fn boundary_integral_holds_the_tank_with_wendland_c2() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn boundary_integral_meets_the_hydrostatic_goals_at_h_over_dx_45() {
     // The resolution and goals (interior 0.5 %, wall band 1 %, E_k/(M g H) 1e-6 by
     // t = 2, nobody within dx/4 of a wall), delta-SPH, with the wall terms closed for the
@@ -295,6 +300,7 @@ fn boundary_integral_meets_the_hydrostatic_goals_at_h_over_dx_45() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn no_slip_walls_drive_poiseuille_flow() {
     // Morris, Fox & Zhu (1997): 40 particles across, WCSPH with their viscous term,
     // quintic spline at h = dx. Two corrections of the paper's setup are needed to meet the
@@ -549,6 +555,7 @@ fn slope_integral(tank: &SlopedTankGeometry) -> Result<BoundaryIntegral<f64, 2>,
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn still_water_settles_beside_a_sloped_wall() {
     // H/dx = 14 (540 particles), delta-SPH, t = 2. Fixed ghosts fill the wall region on
     // the fluid's lattice behind the polyline, corners included. Measured (2026-12-15):
@@ -614,6 +621,7 @@ where
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn boundary_models_meet_the_hydrostatic_goals_at_h_over_dx_45() {
     // The resolution, once per particle model, with delta-SPH. The bounds (interior
     // 0.5 %, wall band 1 %, E_k/(M g H) 1e-6) are on the pressure averaged over whole
@@ -707,6 +715,7 @@ fn boundary_integral_gamma_matches_the_kernel_volume_in_3d() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn particle_walls_hold_a_hydrostatic_tank_in_3d() {
     // The 3D variant: a 2 x 0.5 tank (x, y), water depth 0.9 along z, H/dx = 12 to fit the
     // suite's budget, delta-SPH, quintic spline; fixed ghosts on every face, mirrored ghosts
@@ -1087,6 +1096,7 @@ impl CouetteChannel {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn a_moving_wall_drives_couette_flow() {
     let (width, nu, speed) = (1e-3, 1e-6, 2.5e-5);
     let channel = CouetteChannel {
@@ -1119,6 +1129,7 @@ fn a_moving_wall_drives_couette_flow() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn walls_hold_a_collapsing_column_where_its_surface_meets_them() {
     // The Martin & Moyce column at a/dx = 20 to T = 2 (quintic spline, h = 1.2 dx): where
     // the free surface meets the back wall the column stretches and its corner particles
@@ -1275,6 +1286,28 @@ fn a_verlet_skin_builds_the_lists_less_often_and_changes_no_bit() {
             "skin {skin}: {builds} builds against {fresh_builds}: the lists were not reused"
         );
     }
+}
+
+/// A slow periodic channel stays in cell order, so the finder has no new order to give
+/// when a reorder falls due: the lists must still be reused while the skin covers the
+/// motion (they were rebuilt at every evaluation once the first reorder interval passed).
+#[test]
+fn a_slow_periodic_channel_reuses_its_lists() {
+    let channel = CouetteChannel {
+        width: 1e-3,
+        across: 20,
+        along: 8,
+        nu: 1e-6,
+        speed: 2.5e-5,
+    };
+    let mut sim = channel.simulation(sph_schemes::DEFAULT_SKIN);
+    let steps = sim.run_until(0.3, |_| {}).unwrap();
+    let builds = sim.list_builds();
+    assert!(steps > 500, "{steps} steps");
+    assert!(
+        builds * 20 < steps,
+        "{builds} list builds in {steps} steps: the lists were not reused"
+    );
 }
 
 #[test]

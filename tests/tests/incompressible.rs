@@ -155,6 +155,7 @@ fn dam_break<F: Formulation<f64, 2>>(formulation: F, end: f64) -> Result<DamBrea
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn incompressible_dam_breaks_run_to_t_star_3_with_bounded_density_error() {
     let eta = 1e-3;
     // WCSPH's largest step on this case is its step at rest, 0.25 h / c0 with
@@ -385,6 +386,7 @@ fn iisph_jacobi_and_bicgstab_give_the_same_pressures_on_a_step() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn incompressible_schemes_run_a_3d_dam_break() {
     // The 2D test's column as a 1 x 2 x 1 block in a 4 x 3 x 1 tank, dx = a / 8 (1024
     // particles), to t sqrt(g / 2a) = 1: no blow-up, every solve within its tolerance.
@@ -551,6 +553,7 @@ fn check_projection_schemes<B, const D: usize>(
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn incompressible_schemes_hold_the_hydrostatic_tank() {
     // The Adami et al. tank (gravity ramped in over t = 1, end time 2) at H/dx = 22 in 2D
     // and H/dx = 10 in 3D (2 x 0.5 x 1), against rho0 g (H - y). The raw pressure of
@@ -599,6 +602,7 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     // The tanks of the test above (2D at H/dx = 22, 3D at H/dx = 10) with the walls as a
     // boundary integral: the kernel fraction 1 - gamma_i outside the fluid counts as wall

@@ -3,76 +3,76 @@
 
 use sph_core::Real;
 use sph_kernels::{
-    CubicSpline, Kernel, QuinticSpline, TruncatedGaussian, WendlandC2, WendlandC4, WendlandC6,
+    CubicSpline, Kernel, KernelKind, KernelVisitor, QuinticSpline, RegisteredKernel,
 };
 use sph_tests::{KernelCheckConfig, PropertyFailure, check_kernel};
 
-/// Lattice tolerances claimed for `h/dx` in [1, 2], anywhere in a lattice cell: the
-/// largest error of a sweep (h/dx in steps of 0.01, 6^D offsets per cell, f64) over
-/// D = 1, 2, 3, times about 1.25. Measured maxima (Shepard | gradient):
-/// M4 6.1e-3 | 3.5e-2, M6 2.1e-4 | 1.6e-3, C2 3.8e-2 | 1.4e-1, C4 6.7e-2 | 2.1e-1,
-/// C6 1.7e-1 | 5.3e-1, Gaussian 4.7e-4 | 1.4e-3. Wendland kernels need h/dx >= 1.5 for
-/// sub-percent consistency (Dehnen & Aly 2012).
-fn tolerances<K>() -> (f64, f64)
-where
-    K: 'static,
-{
-    use std::any::TypeId;
-    let t = TypeId::of::<K>();
-    if t == TypeId::of::<CubicSpline>() {
-        (7.5e-3, 4.5e-2)
-    } else if t == TypeId::of::<QuinticSpline>() {
-        (3e-4, 2e-3)
-    } else if t == TypeId::of::<WendlandC2>() {
-        (4.5e-2, 0.17)
-    } else if t == TypeId::of::<WendlandC4>() {
-        (8e-2, 0.25)
-    } else if t == TypeId::of::<WendlandC6>() {
-        (0.2, 0.65)
-    } else {
-        (6e-4, 1.7e-3)
+/// Every dimension and both precisions of a registered kernel against the lattice
+/// tolerances its registry entry claims.
+struct CheckEveryDimension;
+
+impl KernelVisitor<f64, 1> for CheckEveryDimension {
+    type Output = Vec<String>;
+    fn visit<K: Kernel<f64, 1> + RegisteredKernel>(self) -> Vec<String> {
+        let mut failures = check_all_dims::<f64, K>();
+        failures.extend(check_all_dims::<f32, K>());
+        failures
     }
 }
 
-fn check_all_dims<R: Real, K>(kernel: K)
+fn check_all_dims<R: Real, K>() -> Vec<String>
 where
-    K: Kernel<R, 1> + Kernel<R, 2> + Kernel<R, 3>,
+    K: RegisteredKernel + Kernel<R, 1> + Kernel<R, 2> + Kernel<R, 3>,
 {
-    let (shepard, gradient) = tolerances::<K>();
-    let config = KernelCheckConfig::for_precision::<R>(shepard, gradient);
+    let tolerance = K::KIND.lattice_tolerance();
+    let config = KernelCheckConfig::for_precision::<R>(tolerance.shepard, tolerance.gradient);
     let precision = std::any::type_name::<R>();
+    let kernel = K::default();
     let reports = [
         check_kernel::<R, K, 1>(kernel, &config).map(|r| r.to_string()),
         check_kernel::<R, K, 2>(kernel, &config).map(|r| r.to_string()),
         check_kernel::<R, K, 3>(kernel, &config).map(|r| r.to_string()),
     ];
+    let mut failures = Vec::new();
     for report in reports {
         match report {
             Ok(line) => println!("[{precision}] {line}"),
-            Err(failure) => panic!("[{precision}] {failure}"),
+            Err(failure) => failures.push(format!("[{precision}] {}: {failure}", K::KIND.name())),
         }
     }
+    failures
 }
 
-macro_rules! kernel_tests {
-    ($($name:ident: $kernel:expr;)*) => {
-        $(
-            #[test]
-            fn $name() {
-                check_all_dims::<f64, _>($kernel);
-                check_all_dims::<f32, _>($kernel);
-            }
-        )*
-    };
+/// The registry's kernels, each in its own thread: a kernel added to the registry is
+/// checked without an edit here.
+#[test]
+fn every_registered_kernel_passes_check_kernel() {
+    let failures: Vec<String> = std::thread::scope(|scope| {
+        let runs: Vec<_> = KernelKind::ALL
+            .iter()
+            .map(|&kind| scope.spawn(move || kind.visit::<f64, 1, _>(CheckEveryDimension)))
+            .collect();
+        runs.into_iter().flat_map(|run| run.join().unwrap()).collect()
+    });
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-kernel_tests! {
-    cubic_spline: CubicSpline;
-    quintic_spline: QuinticSpline;
-    wendland_c2: WendlandC2;
-    wendland_c4: WendlandC4;
-    wendland_c6: WendlandC6;
-    truncated_gaussian: TruncatedGaussian;
+#[test]
+fn every_registered_kernel_is_named_in_case_files_by_its_registry_name() {
+    for &kind in KernelKind::ALL {
+        let parsed = sph_io::Case::parse(
+            &format!(
+                "[simulation]\ndimension = 2\nend_time = 0.1\n[kernel]\nkind = \"{}\"\n\
+                 [fluid]\ndx = 0.1\n[[fluid.block]]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n",
+                kind.name()
+            ),
+            "registry",
+        );
+        match parsed {
+            Ok(case) => assert_eq!(case.kernel.kind, kind),
+            Err(e) => panic!("{}: {e}", kind.name()),
+        }
+    }
 }
 
 /// The cubic spline with its 2D normalisation 5 % too large: a typical transcription

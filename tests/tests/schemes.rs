@@ -567,6 +567,7 @@ fn a_blow_up_names_the_same_first_particle_on_any_thread_count() {
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn elliptical_drop_semi_axes_match_the_ode_solution() {
     // At 1/dx = 20, the suite's resolution; 1/dx = 40 and 60, across kernels, are the
     // validation study's (`studies/validation/elliptical_drop.toml`, VALIDATION.md).
@@ -655,6 +656,7 @@ fn shear_wave_decay<F: Formulation<f64, 2>>(formulation: F, n: usize, end: f64) 
 }
 
 #[test]
+#[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn viscous_terms_decay_a_shear_wave_at_the_physical_rate() {
     // nu = 0.01, k = 2 pi: the amplitude falls by 8 % by t = 0.2. The measured rate is
     // reported as an effective viscosity.

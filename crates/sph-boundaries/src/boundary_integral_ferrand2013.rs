@@ -34,11 +34,10 @@
 //! `1/2` at the wall to 0 a support beyond it. Which side a particle is on is the sign of
 //! the summed signed angles of the elements within its support (a generalised winding
 //! number truncated to the support, Jacobson, Kavan & Sorkine-Hornung 2013): the nearest
-//! wall subtends the largest angle. Without this, a particle beyond a wall had `gamma_i`
-//! above 1 (a negative wall volume), and in the 3D hydrostatic tank a particle that
-//! reached a wall fell through it with a negative projection density (measured). `Q` is
-//! tabulated once per kernel on 4096 intervals of `r / h` (Simpson's rule) and interpolated
-//! linearly.
+//! wall subtends the largest angle. Without this, a particle beyond a wall would get
+//! `gamma_i` above 1 (a negative wall volume), and one that reaches a wall could fall
+//! through it with a negative projection density. `Q` is tabulated once per kernel on 4096
+//! intervals of `r / h` (Simpson's rule) and interpolated linearly.
 //!
 //! Wall-point states: pressure extrapolated from the fluid with the body-force term of
 //! Adami, Hu & Adams (2012) (a Shepard average plus the hydrostatic term), density from the
@@ -48,33 +47,34 @@
 //! `sph_core::operators::morris_term`), which is what the Morris sum over a linear
 //! (no-slip) extension of the velocity into the wall would give. That closes the fluid's
 //! part only where the fluid sum is its integral; on a particle lattice the difference acts
-//! as a slip (Poiseuille flow, 40 across, `h = dx`: the steady profile 0.43 % slow).
+//! as a slip that slows a Poiseuille flow's steady profile.
 //! [`BoundaryIntegral::with_wall_shear`] with [`WallShear::ParticleClosed`] closes it against
-//! the particles present instead (0.06 %; `sph_core::operators::ClosedWallShear`).
+//! the particles present instead (`sph_core::operators::ClosedWallShear`; VALIDATION.md,
+//! "Start-up Poiseuille flow", compares the two).
 //!
-//! The exact wall terms do not close against a particle lattice (measured, see
-//! `MODELS.md`): beside a plane wall `sum_j V_j grad W_ij + sum_s S_s W_is n_s` is +4 %
-//! (first row) and -3.5 % (second row) of `|grad gamma|` for the quintic spline at
-//! `h = 1.2 dx`, the symmetric pressure gradient multiplies it by `2 p_i`, and under
-//! gravity the first rows disorder; the lattice's `sum_j V_j W_ij` exceeds `gamma_i` by
-//! 1.2 % (2 % in a 3D corner). This is the midpoint rule's Euler-Maclaurin error, and
-//! [`SurfaceClosure::LatticeCorrected`] (via [`BoundaryIntegral::with_closure`]) removes its
-//! leading term: `gamma_i - (dx^2 / 24) lap gamma_i`, with
-//! `lap gamma_i = sum_s S_s W'(r_is) delta_is / r_is`, and the matching pair term in the
-//! operators, leaving 0.2 % of the density error. The default is Ferrand et al.'s exact
-//! closure. Ferrand et al.'s vertex particles (mass on the wall) are not implemented.
+//! The exact wall terms do not close against a particle lattice (see `MODELS.md`): beside
+//! a plane wall `sum_j V_j grad W_ij + sum_s S_s W_is n_s` is +4 % (first row) and -3.5 %
+//! (second row) of `|grad gamma|` for the quintic spline at `h = 1.2 dx`, the symmetric
+//! pressure gradient multiplies it by `2 p_i`, and under gravity the first rows disorder;
+//! the lattice's `sum_j V_j W_ij` exceeds `gamma_i` by 1.2 % (2 % in a 3D corner). This is
+//! the midpoint rule's Euler-Maclaurin error, and [`SurfaceClosure::LatticeCorrected`]
+//! (via [`BoundaryIntegral::with_closure`]) removes its leading term:
+//! `gamma_i - (dx^2 / 24) lap gamma_i`, with `lap gamma_i = sum_s S_s W'(r_is) delta_is /
+//! r_is`, and the matching pair term in the operators, leaving 0.2 % of the density error.
+//! The default is Ferrand et al.'s exact closure. Ferrand et al.'s vertex particles (mass
+//! on the wall) are not implemented.
 //!
 //! Along a wall the kernel is not truncated, and the particles' own moment, not `gamma_i`,
 //! is what a tangential gradient sum measures; the two differ by a lattice error that
 //! depends on a particle's distance from the wall. In the still tank the column beside a
-//! side wall settles where the horizontal forces balance (0.43 dx from the wall), its
-//! weight is then not carried, and it sinks: a circulation whose kinetic energy grows in
-//! time (lattice-corrected closure, delta-SPH, H/dx = 45: E_k/(M g H) = 2.2e-6 at t = 2).
+//! side wall settles where the horizontal forces balance, its weight is then not carried,
+//! and it sinks: a circulation whose kinetic energy grows in time.
 //! [`BoundaryIntegral::with_tangential`] with [`TangentialRenormalisation::ParticleMoment`]
 //! divides the tangential part of the momentum sums by that moment (the normal part stays
-//! Ferrand et al.'s): 3.8e-7 at t = 2 (`Interactions::renormalise` in `sph_core`). The
-//! weakly compressible formulations use it; the projection schemes (PCISPH, IISPH) keep
-//! `1 / gamma_i` in every direction, since their pressure matrices are built with it.
+//! Ferrand et al.'s; `Interactions::renormalise` in `sph_core`), which weakens that
+//! circulation several-fold (`MODELS.md`). The weakly compressible formulations use it;
+//! the projection schemes (PCISPH, IISPH) keep `1 / gamma_i` in every direction, since
+//! their pressure matrices are built with it.
 
 use rayon::prelude::*;
 use sph_core::boundary::{

@@ -18,8 +18,8 @@
 //! regular wall lattice), so every formulation sees them as particles: with the wall's own
 //! velocity in the kinematic terms (continuity) and the no-slip velocity in the viscous ones
 //! ([`Contributors::v_viscous`]). Using the no-slip velocity in the continuity equation too
-//! doubles the wall-normal relative velocity there: in the hydrostatic tank that left the
-//! settled pressure 1.2 % low near the bottom (L2 error 1.26 % against 0.64 %).
+//! doubles the wall-normal relative velocity there, which leaves a hydrostatic tank's
+//! settled pressure low near the bottom.
 
 use rayon::prelude::*;
 use sph_core::boundary::{

@@ -31,10 +31,9 @@
 //! and its image cross the plane together in opposite directions, so after the crossing the
 //! image is the one on the fluid side. It is needed because the mirror alone cannot hold a
 //! thin layer: a particle's force from its own image is `grad W(2 d_f)`, which vanishes as
-//! `d_f -> 0`, so a surge tip with no fluid above it falls through under gravity (measured
-//! in the Martin & Moyce column: the tip crossed the floor from T = 0.6). The swap keeps
-//! mass, the tangential momentum and the kinetic energy; the normal momentum goes to the
-//! wall, as at a rigid wall.
+//! `d_f -> 0`, so a surge tip with no fluid above it (a collapsing column's) falls through
+//! under gravity. The swap keeps mass, the tangential momentum and the kinetic energy; the
+//! normal momentum goes to the wall, as at a rigid wall.
 
 use sph_core::boundary::{
     BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure, WallContact,

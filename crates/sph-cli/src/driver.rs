@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use sph_core::{BoundaryModel, EquationOfState, Kernel, Real, Vector};
-use sph_io::{Case, Checkpoint, KernelKind, OutputState, PointCloud, Precision};
-use sph_kernels::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4};
+use sph_io::{Case, Checkpoint, OutputState, PointCloud, Precision};
+use sph_kernels::{KernelVisitor, RegisteredKernel};
 use sph_schemes::{Formulation, Simulation, SimulationBuilder, SolveReport, StepStats};
 
 use crate::CliError;
@@ -336,11 +336,21 @@ fn with_kernel<R: Real, const D: usize>(case: &Case) -> Result<Box<dyn Driver>, 
 where
     Dim: WallGeometry<R, D>,
 {
-    match case.kernel.kind {
-        KernelKind::CubicSpline => assemble::<R, D, CubicSpline>(case),
-        KernelKind::QuinticSpline => assemble::<R, D, QuinticSpline>(case),
-        KernelKind::WendlandC2 => assemble::<R, D, WendlandC2>(case),
-        KernelKind::WendlandC4 => assemble::<R, D, WendlandC4>(case),
+    case.kernel.kind.visit::<R, D, _>(Assemble { case })
+}
+
+/// [`assemble`] with the kernel the case names, through the kernel registry.
+struct Assemble<'a> {
+    case: &'a Case,
+}
+
+impl<R: Real, const D: usize> KernelVisitor<R, D> for Assemble<'_>
+where
+    Dim: WallGeometry<R, D>,
+{
+    type Output = Result<Box<dyn Driver>, CliError>;
+    fn visit<K: Kernel<R, D> + RegisteredKernel>(self) -> Self::Output {
+        assemble::<R, D, K>(self.case)
     }
 }
 

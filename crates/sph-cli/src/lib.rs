@@ -44,6 +44,10 @@ pub enum CliError {
         /// Its id in the output.
         id: u32,
     },
+    /// Standard output could not be written; a closed pipe (`sph check CASE | head -1`) is
+    /// not reported, the reader has what it wanted.
+    #[error("writing to standard output: {0}")]
+    Stdout(std::io::Error),
     /// The case needs more memory than the machine has.
     #[error(
         "the case needs about {needed} of memory and {available} is available; \

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Parser, Subcommand};
 use sph_cli::run::{RunOptions, Summary};
 use sph_cli::{CliError, bytes, check_memory, driver, plan, read_case, run};
-use sph_io::{BoundarySection, Case, FormulationSection};
+use sph_io::{BoundarySection, Case, FormulationSection, Short};
 
 /// Smoothed-particle hydrodynamics from case files.
 #[derive(Parser, Debug)]
@@ -109,11 +109,21 @@ fn main() -> ExitCode {
     match execute(cli.command) {
         Ok(Some(summary)) if summary.interrupted => ExitCode::from(130),
         Ok(_) => ExitCode::SUCCESS,
+        // The reader closed the pipe (`sph check CASE | head -1`): it has what it wanted.
+        Err(CliError::Stdout(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("sph: error: {e}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// Writes one line to standard output, returning the error where `println!` would panic.
+fn say(line: std::fmt::Arguments<'_>) -> Result<(), CliError> {
+    use std::io::Write;
+    writeln!(std::io::stdout().lock(), "{line}").map_err(CliError::Stdout)
 }
 
 fn threads(n: Option<usize>) -> Result<(), CliError> {
@@ -167,7 +177,7 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             };
             let summary = run::run(sim.as_mut(), &parsed, &text, None, &options)?;
             if !quiet {
-                print_summary(&case, &parsed, &summary, &options.out_dir);
+                print_summary(&case, &parsed, &summary, &options.out_dir)?;
             }
             Ok(Some(summary))
         }
@@ -201,7 +211,15 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             };
             if check {
                 for (parsed, _) in &studies {
-                    sph_cli::study::check_study(parsed, &mut |line: &str| println!("{line}"))?;
+                    let mut closed = None;
+                    sph_cli::study::check_study(parsed, &mut |line: &str| {
+                        if closed.is_none() {
+                            closed = say(format_args!("{line}")).err();
+                        }
+                    })?;
+                    if let Some(e) = closed {
+                        return Err(e);
+                    }
                 }
                 return Ok(None);
             }
@@ -209,12 +227,12 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             for (parsed, dir) in &studies {
                 outcomes.push(if rescore {
                     let outcome = sph_cli::study::rescore_study(parsed, dir)?;
-                    println!(
+                    say(format_args!(
                         "{}: re-scored {} runs in {}",
                         parsed.heading(),
                         outcome.rows.len(),
                         dir.display()
-                    );
+                    ))?;
                     outcome
                 } else {
                     run_one_study(parsed, dir, jobs)?
@@ -242,7 +260,7 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
                     &format!("sph {}", command.join(" ")),
                     &sections,
                 )?;
-                println!("wrote {}", path.display());
+                say(format_args!("wrote {}", path.display()))?;
             }
             Ok(None)
         }
@@ -285,7 +303,7 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
                 &options,
             )?;
             if !quiet {
-                print_summary(&checkpoint, &parsed, &summary, &options.out_dir);
+                print_summary(&checkpoint, &parsed, &summary, &options.out_dir)?;
             }
             Ok(Some(summary))
         }
@@ -325,13 +343,13 @@ fn run_one_study(
     };
     let outcome = sph_cli::study::run_study(parsed, out, jobs, stop_flag(), &log)?;
     let failed = outcome.rows.iter().filter(|r| r.error.is_some()).count();
-    println!(
+    say(format_args!(
         "{heading}: {} runs, {failed} failed; wrote {}, {} and {} plots",
         outcome.rows.len(),
         out.join("summary.csv").display(),
         out.join("summary.md").display(),
         outcome.plots.len()
-    );
+    ))?;
     Ok(outcome)
 }
 
@@ -355,11 +373,11 @@ fn describe(case: &Case) -> String {
             format!("WCSPH ({density:?} density, {viscosity:?} viscosity)")
         }
         FormulationSection::DeltaSph { delta, alpha } => {
-            format!("delta-SPH (delta {delta}, alpha {alpha})")
+            format!("delta-SPH (delta {}, alpha {})", Short(delta), Short(alpha))
         }
-        FormulationSection::RiemannSph { eta } => format!("Riemann-SPH (eta {eta})"),
+        FormulationSection::RiemannSph { eta } => format!("Riemann-SPH (eta {})", Short(eta)),
         FormulationSection::Pcisph { relaxation, .. } => {
-            format!("PCISPH (delta relaxed by {relaxation})")
+            format!("PCISPH (delta relaxed by {})", Short(relaxation))
         }
         FormulationSection::Iisph { solver, .. } => format!("IISPH ({solver:?})"),
     };
@@ -379,14 +397,16 @@ fn describe(case: &Case) -> String {
     };
     format!(
         "{}D {precision}, {formulation}, {:?} h = {} dx, {boundary}{volume}",
-        case.simulation.dimension, case.kernel.kind, case.kernel.h_over_dx
+        case.simulation.dimension,
+        case.kernel.kind,
+        Short(case.kernel.h_over_dx)
     )
 }
 
 fn print_plan(path: &Path, case: &Case) -> Result<(), CliError> {
     let e = case.estimate()?;
-    println!("{}: {}", path.display(), describe(case));
-    println!(
+    say(format_args!("{}: {}", path.display(), describe(case)))?;
+    say(format_args!(
         "  estimate: {} fluid particles, {} boundary points, {} neighbours each, {} of memory{}",
         e.fluid_particles,
         e.boundary_points,
@@ -395,10 +415,10 @@ fn print_plan(path: &Path, case: &Case) -> Result<(), CliError> {
         sph_cli::available_memory()
             .map(|a| format!(" ({} available)", bytes(a)))
             .unwrap_or_default()
-    );
+    ))?;
     check_memory(case, false)?;
     let p = plan(case)?;
-    println!(
+    say(format_args!(
         "  built: {} fluid particles, {} boundary contributors; c0 = {:.4} m/s, first dt = {:.3e} s, \
          about {:.0} steps to t = {} s",
         p.fluid_particles,
@@ -406,30 +426,30 @@ fn print_plan(path: &Path, case: &Case) -> Result<(), CliError> {
         p.sound_speed,
         p.first_dt,
         p.steps_estimate,
-        case.simulation.end_time
-    );
-    println!(
+        Short(case.simulation.end_time)
+    ))?;
+    say(format_args!(
         "  output: a frame every {} s ({:?}), series every {} steps, {} probes",
-        case.frame_interval(),
+        Short(case.frame_interval()),
         case.output.formats,
         case.output.series_every,
         case.probes.len()
-    );
+    ))?;
     Ok(())
 }
 
-fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
-    println!(
+fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) -> Result<(), CliError> {
+    say(format_args!(
         "{}: {}{}",
         path.display(),
         describe(case),
         if s.interrupted { " (interrupted)" } else { "" }
-    );
-    println!(
+    ))?;
+    say(format_args!(
         "  {} steps to t = {:.6} s in {:.1} s: {:.0} ns per particle-step ({} fluid, {} boundary)",
         s.steps, s.time, s.wall_seconds, s.ns_per_particle_step, s.particles, s.boundary_points
-    );
-    println!(
+    ))?;
+    say(format_args!(
         "  neighbour lists built {} times ({} skin {})",
         s.list_builds,
         if s.list_builds < s.steps {
@@ -437,44 +457,37 @@ fn print_summary(path: &Path, case: &Case, s: &Summary, out: &Path) {
         } else {
             "at every evaluation:"
         },
-        case.neighbors.skin
-    );
+        Short(case.neighbors.skin)
+    ))?;
     if s.wall_images > 0 {
-        println!(
+        say(format_args!(
             "  {} times a particle carried through a wall was replaced by its image (mirrored ghosts)",
             s.wall_images
-        );
+        ))?;
     }
-    let energy = if case.walls_do_work() {
-        // The lid puts energy in: its change says nothing of the scheme.
-        "energy not conserved (a sliding wall does work)".to_owned()
-    } else {
-        format!(
-            "energy change {:+.3} % (kinetic + internal + potential)",
-            100.0 * s.energy_drift
-        )
-    };
-    println!(
+    let energy = sph_cli::run::energy_clause(s.energy_drift, case.walls_do_work());
+    say(format_args!(
         "  mass drift {:.1e}, {energy}, momentum change {:.2e} of M v_max, max density \
          error {:.3} %",
         s.mass_drift,
         s.momentum_drift,
         100.0 * s.max_density_error
-    );
+    ))?;
     if let Some(solves) = &s.solves {
-        println!(
+        say(format_args!(
             "  pressure solves: {:.1} iterations per step, largest average density error \
              {:.3} %, {} stopped at the iteration limit",
             solves.mean_iterations,
             100.0 * solves.max_average_error,
             solves.unconverged
-        );
+        ))?;
     }
-    println!(
+    say(format_args!(
         "  wrote {} frames to {}, {}; checkpoint {}",
         s.frames,
         out.join("particles.pvd").display(),
         out.join("series.csv").display(),
         s.checkpoint.display()
-    );
+    ))?;
+    Ok(())
 }

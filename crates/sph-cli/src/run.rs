@@ -68,6 +68,36 @@ pub struct Summary {
     pub checkpoint: PathBuf,
 }
 
+/// The largest relative energy gain a run reports as a plain change. No term of a case
+/// whose walls do no work adds energy (viscosity, the density diffusion and the Riemann
+/// solver's dissipation only remove it), and time integration at the stable step errs by
+/// far less; a larger gain is the particle distribution failing (tensile instability,
+/// pairing) or a step too large.
+pub const ENERGY_GAIN_LIMIT: f64 = 0.01;
+
+/// The summary's energy clause for a relative change `drift` of the total energy:
+/// a gain beyond [`ENERGY_GAIN_LIMIT`] is flagged as unphysical unless a sliding wall does
+/// work on the fluid.
+pub fn energy_clause(drift: f64, walls_do_work: bool) -> String {
+    if walls_do_work {
+        // The lid puts energy in: its change says nothing of the scheme.
+        "energy not conserved (a sliding wall does work)".to_owned()
+    } else if drift > ENERGY_GAIN_LIMIT {
+        format!(
+            "energy change {:+.3} % (kinetic + internal + potential; WARNING: a gain that no \
+             term of this case supplies: the particle distribution is failing (tensile \
+             instability, pairing), the start is out of equilibrium or the time step is too \
+             large)",
+            100.0 * drift
+        )
+    } else {
+        format!(
+            "energy change {:+.3} % (kinetic + internal + potential)",
+            100.0 * drift
+        )
+    }
+}
+
 /// The pressure solves of a run's steps.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SolveSummary {

@@ -159,7 +159,8 @@ fn dam_break_runs_end_to_end_at_reduced_resolution() {
 fn projection_schemes_start_at_rest_density_with_kernel_lattice_volumes() {
     // IISPH on the 3D dam break at h = dx, where Wendland C2's sum over the lattice is
     // 1.034: with volumes dx^3 the fluid starts 3.4 % compressed, and the first solve
-    // expands it (measured: energy +15 % by t = 0.1 s, a solve at the iteration limit).
+    // expands it (the energy rises by about 15 % by t = 0.1 s, which the summary flags,
+    // and a solve hits the iteration limit).
     // The default volume dx^3 / 1.034 starts the column at rest density (-1.1 %, no
     // solve at the limit); the energy only falls, by viscosity, in the 0.1 s.
     let energy_change = |volume: Option<&str>| {
@@ -198,8 +199,9 @@ fn projection_schemes_start_at_rest_density_with_kernel_lattice_volumes() {
     );
     let (spacing, summary) = energy_change(Some("spacing"));
     assert!(
-        spacing > 5.0,
-        "volumes dx^3: energy change {spacing} %, expected the start-up expansion (> 5 %)\n{summary}"
+        spacing > 5.0 && summary.contains("WARNING: a gain"),
+        "volumes dx^3: energy change {spacing} %, expected the start-up expansion (> 5 %), \
+         flagged\n{summary}"
     );
 }
 
@@ -1002,4 +1004,116 @@ fn a_probe_recording_nothing_or_twice_is_refused() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("probe[0].record"), "record = {record}: {err}");
     }
+}
+
+/// SIGTERM, what batch schedulers send before they kill a job, stops a run as Ctrl-C does:
+/// after the step, with a last frame and a checkpoint that restarts.
+#[test]
+fn sigterm_stops_cleanly_with_a_frame_and_a_checkpoint() {
+    let dir = scratch("sigterm");
+    let mut child = sph()
+        .args([
+            "run",
+            case("dam_break_2d.toml").to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--set",
+            COARSE,
+            "--set",
+            "simulation.end_time=100",
+            "--set",
+            "output.every=0.01",
+            "--quiet",
+        ])
+        .spawn()
+        .unwrap();
+    let second = dir.join("frames/fluid_000002.vtu");
+    let start = std::time::Instant::now();
+    while !second.exists() {
+        assert!(start.elapsed().as_secs() < 120, "no frames written");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let exit = child.wait().unwrap();
+    assert_eq!(exit.code(), Some(130), "exit after SIGTERM: {exit:?}");
+    let state = final_state(&dir);
+    assert!(
+        state.time >= 0.02 && state.time < 100.0,
+        "stopped at t = {}",
+        state.time
+    );
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    assert!(
+        pvd.contains(&format!("timestep=\"{}\"", state.time)),
+        "last frame at the stop time"
+    );
+    let o = run(&[
+        "restart",
+        dir.join("checkpoint.sphc").to_str().unwrap(),
+        "--until",
+        &format!("{}", state.time + 0.01),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+/// `sph check CASE | head -1`: the reader closes the pipe after one line; the command
+/// stops quietly instead of panicking on the failed write.
+#[test]
+fn a_closed_stdout_pipe_ends_the_command_quietly() {
+    use std::process::Stdio;
+    let mut child = sph()
+        .args(["check", case("dam_break_2d.toml").to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end before the command writes anything.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && !stderr.contains("panicked"),
+        "status {:?}, stderr:\n{stderr}",
+        o.status.code()
+    );
+}
+
+/// Values far out of range are echoed in short form, not as hundreds of digits.
+#[test]
+fn extreme_values_are_echoed_in_short_form() {
+    let o = run(&[
+        "check",
+        case("dam_break_2d.toml").to_str().unwrap(),
+        "--set",
+        "kernel.h_over_dx=1e300",
+    ]);
+    let all = text(&o);
+    assert!(!o.status.success(), "{all}");
+    assert!(all.contains("1e300"), "the value is named: {all}");
+    assert!(
+        all.lines().all(|l| l.len() < 400),
+        "a line of hundreds of characters: {all}"
+    );
+}
+
+/// The summary flags an energy gain no term of the case supplies, and only that.
+#[test]
+fn the_summary_flags_an_energy_gain() {
+    use sph_cli::run::{ENERGY_GAIN_LIMIT, energy_clause};
+    let gain = energy_clause(0.56, false);
+    assert!(
+        gain.contains("WARNING") && gain.starts_with("energy change +56.000 %"),
+        "{gain}"
+    );
+    let loss = energy_clause(-0.3, false);
+    assert!(!loss.contains("WARNING") && loss.contains("-30.000 %"), "{loss}");
+    let small = energy_clause(0.5 * ENERGY_GAIN_LIMIT, false);
+    assert!(!small.contains("WARNING"), "{small}");
+    let lid = energy_clause(0.56, true);
+    assert!(!lid.contains("WARNING") && lid.contains("sliding wall"), "{lid}");
 }

@@ -73,8 +73,8 @@ impl SurfaceClosure {
 /// particle lattice the fluid sum `b_i = sum_j s_ij r_ij` (`s_ij` the Morris pair factor)
 /// differs from the integral `-2 nu grad gamma_i` by a few per cent, and since the wall
 /// shear is a large term (`nu v_i / delta`, against the viscous force `nu v_i / L^2`) the
-/// difference acts as a slip: in Poiseuille flow at 40 particles across (quintic spline,
-/// `h = 1.2 dx`) the steady profile runs 0.27 % slow in the middle, 0.32 % at its worst.
+/// difference acts as a slip that slows a Poiseuille flow's steady profile (VALIDATION.md,
+/// "Start-up Poiseuille flow").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum WallShear {
     /// Ferrand et al.'s wall shear, closed against the exact kernel integral.
@@ -100,10 +100,9 @@ pub enum WallShear {
 /// the particles' own moment. In the continuum `t . B_i t = gamma_i`; on a lattice the two
 /// differ by an Euler-Maclaurin error that depends on the particle's distance from the
 /// wall. Beside a vertical wall of a still tank the first column of particles settles
-/// where the horizontal forces balance (0.43 dx from the wall, boundary integral, delta-SPH,
-/// lattice-corrected closure), and there `t . B_i t != gamma_i`: the column's weight is not
-/// carried, it sinks, and the fluid circulates along the wall (a kinetic energy that grows
-/// in time, 3.1e-6 to 1.5e-5 M g H from t = 1.5 to 4 at H/dx = 22).
+/// where the horizontal forces balance, and there `t . B_i t != gamma_i`: the column's
+/// weight is not carried, it sinks, and the fluid circulates along the wall with a kinetic
+/// energy that grows in time (`MODELS.md` in `sph-boundaries` compares the two choices).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum TangentialRenormalisation {
     /// Every direction divided by `gamma_i` (Ferrand et al. 2013).
@@ -129,18 +128,16 @@ pub enum TangentialRenormalisation {
 /// With the pressures of the model as published (fixed ghosts extrapolate `p_w` from the
 /// fluid, mirrored ghosts copy it), a fluid particle under negative pressure next to a wall
 /// sees `p_i + p_b < 0` and is pulled into it. That happens where a free surface meets a
-/// wall in a flow that stretches the fluid (the top corner of a collapsing column, at
-/// `-40` to `-150 Pa` in the Martin & Moyce case at `a/dx = 25`), and the particle ends up
-/// inside the wall. A rigid wall in contact with a liquid transmits compression only: the
-/// contact pressure is non-negative (the unilateral contact condition of Signorini 1933).
+/// wall in a flow that stretches the fluid (the top corner of a collapsing column), and the
+/// particle ends up inside the wall. A rigid wall in contact with a liquid transmits
+/// compression only: the contact pressure is non-negative (the unilateral contact
+/// condition of Signorini 1933).
 ///
 /// The default is the papers' bilateral form. Unilateral contact keeps the corner of a
 /// collapsing column out of the wall (fixed ghosts, delta-SPH and Riemann-SPH), but it is
 /// not free: a fluid layer in tension is still pulled away from the wall by the fluid and
-/// no longer towards it, so it leaves the wall. In the Martin & Moyce column (delta-SPH,
-/// fixed ghosts, `a/dx = 25`) the back-wall height error grows from 9.1 % to 16.8 %, and in
-/// the still 3D tank (`H/dx = 12`) the pressure error averaged over the last acoustic period
-/// grows from 0.37 % to 1.0 %, above the 0.5 % bound.
+/// no longer towards it, so it leaves the wall, which worsens the collapsing column's
+/// back-wall height and takes the still 3D tank's pressure error beyond its bound.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum WallContact {
     /// A wall pair carries only compression: with fluid particle `i`, the contributor's

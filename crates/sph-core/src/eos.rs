@@ -40,8 +40,8 @@ pub enum EquationOfState<R> {
 
 /// `x^e`, by repeated squaring where `e` is a whole number from 1 to 16 (Cole's `gamma = 7`
 /// and its sound speed's `(gamma - 1) / 2 = 3`), by `powf` otherwise. The products are
-/// within a few ulp of `powf` for these exponents, and `powf` was a twentieth of a WCSPH
-/// step, called for every particle and wall particle at every evaluation.
+/// within a few ulp of `powf` for these exponents and far cheaper, which matters because
+/// the equation of state runs for every particle and wall particle at every evaluation.
 #[inline]
 fn power<R: Real>(x: R, e: R) -> R {
     let whole = e.to_f64();

@@ -264,8 +264,8 @@ impl<R: Real, const D: usize> PairLanes<R, D> {
 /// inactive one is the same sum to the bit (it starts at `+0`, so it is never `-0`, and
 /// `x + 0 = x` otherwise).
 ///
-/// A loop, not a visitor closure: a closure called once per block was compiled out of
-/// line, without the vector instruction set of the function that called it.
+/// A loop, not a visitor closure: a closure called once per block can be compiled out of
+/// line, without the vector instruction set of the function that calls it.
 #[derive(Debug)]
 pub struct PairLaneBlocks<'s, 'a, R: Real, const D: usize, K> {
     it: &'s Interactions<'a, R, D, K>,
@@ -312,8 +312,8 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
         for l in 0..LANES {
             let k = self.start + l;
             if k < fluid.len() {
-                // `Interactions::fluid_partner`'s fields, written lane by lane (a `Pair`
-                // built and copied per entry cost a fifth of the loop).
+                // `Interactions::fluid_partner`'s fields, written lane by lane: a `Pair`
+                // built and copied per entry is a sizeable share of the loop.
                 let j = fluid[k];
                 let ju = j as usize;
                 let r_ij = separation(&f.x[ju]);
@@ -349,7 +349,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> PairLaneBlocks<'_, '_, R, D, K> {
                 }
             }
         }
-        // With a uniform h, `inv_h` was filled once, in `Interactions::pair_lanes`.
+        // With a uniform h, `inv_h` is filled once, in `Interactions::pair_lanes`.
         if let SmoothingLength::PerParticle(_) = f.h {
             for l in 0..LANES {
                 lanes.inv_h[l] = R::one() / lanes.h[l];
@@ -599,7 +599,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
         self.next += 1;
         let own = &self.own;
         // Kept in a local until the kernel terms are done: written to the lanes and read
-        // back at once, its loads waited on the stores.
+        // back at once, its loads would wait on the stores.
         let mut separations = [[R::zero(); LANES]; D];
         if self.periodic {
             for l in 0..LANES {
@@ -625,7 +625,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> ClusterPartners<'_, '_, R, D, K> 
             Partner::Boundary(_) => LANES,
         };
         // The kernel terms in a loop of their own, as in `PairLaneBlocks::next_block`:
-        // with the lane flags written in it, it was compiled as a scalar loop.
+        // with the lane flags written in it, the compiler leaves it scalar.
         let mut r2 = [R::zero(); LANES];
         for l in 0..LANES {
             let r_ij = Vector::<R, D>::from_fn(|d, _| separations[d][l]);
@@ -768,8 +768,8 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
     /// neighbours in list order, then its boundary contributors.
     ///
     /// One loop over both lists with one call of `visit`: with a call in each of two loops
-    /// the compiler kept a formulation's pair body out of line, built each `Pair` in
-    /// memory and called it per pair (measured: see BENCHMARKS.md, 2026-12-15).
+    /// the compiler keeps a formulation's pair body out of line, builds each `Pair` in
+    /// memory and calls it per pair.
     #[inline(always)]
     pub fn for_each_pair<F: FnMut(&Pair<R, D>)>(&self, i: usize, mut visit: F) {
         let xi = self.fluid.x[i];
@@ -1462,12 +1462,12 @@ impl<R: Real> ArtificialViscosity<R> {
         let c = (c_i + pair.c) * half;
         let rho = (rho_i + pair.rho) * half;
         // `(-alpha c mu + beta mu^2) / rho` with `mu = h v_ij . r_ij / d`, over one
-        // division: the two were the pair loop's slowest instructions after the square root.
+        // division: divisions are the pair loop's slowest instructions after the square root.
         let pi = hv * (self.beta * hv - self.alpha * c * d) / (d * d * rho);
-        // Computed for receding pairs too, then dropped: an early return branched on the
-        // sign of v_ij . r_ij, which in a disordered flow is random from pair to pair. The
-        // select made WCSPH's step 1.29x faster on the vortical block of
-        // `benches/main.rs` (171 to 133 ms; BENCHMARKS.md, stop 29), same values.
+        // Computed for receding pairs too, then dropped by a select: an early return would
+        // branch on the sign of v_ij . r_ij, which in a disordered flow is random from pair
+        // to pair, so the branch would be mispredicted about half the time (timings in
+        // docs/2026-12-23-benchmarks-history.md).
         if self.switch == ViscositySwitch::Approaching && vr >= R::zero() {
             R::zero()
         } else {

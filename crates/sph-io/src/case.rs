@@ -128,20 +128,8 @@ impl Default for KernelSection {
     }
 }
 
-/// The kernels of `sph-kernels`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum KernelKind {
-    /// Cubic spline M4 (Monaghan & Lattanzio 1985).
-    CubicSpline,
-    /// Quintic spline M6 (Morris 1996).
-    QuinticSpline,
-    /// Wendland C2 (Wendland 1995), the default.
-    #[default]
-    WendlandC2,
-    /// Wendland C4.
-    WendlandC4,
-}
+/// The kernels of `sph-kernels`: the registry's own type ([`sph_kernels::KernelKind`]).
+pub use sph_kernels::KernelKind;
 
 /// `[neighbors]`.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
@@ -387,6 +375,22 @@ pub enum FormulationSection {
 }
 
 impl FormulationSection {
+    /// Every formulation's `kind`, in declaration order: the list the generated cross
+    /// product of the suites runs (a unit test holds it to the enum's variants).
+    pub const KINDS: &'static [&'static str] =
+        &["wcsph", "delta_sph", "riemann_sph", "pcisph", "iisph"];
+
+    /// This formulation's `kind` in a case file.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            FormulationSection::Wcsph { .. } => "wcsph",
+            FormulationSection::DeltaSph { .. } => "delta_sph",
+            FormulationSection::RiemannSph { .. } => "riemann_sph",
+            FormulationSection::Pcisph { .. } => "pcisph",
+            FormulationSection::Iisph { .. } => "iisph",
+        }
+    }
+
     /// Whether the formulation solves for its pressure (PCISPH, IISPH) rather than taking
     /// it from the equation of state.
     pub fn is_projection(&self) -> bool {
@@ -604,6 +608,23 @@ pub enum BoundarySection {
         #[serde(default)]
         contact: ContactKind,
     },
+}
+
+impl BoundarySection {
+    /// Every boundary model's `kind`, in declaration order: the list the generated cross
+    /// product of the suites runs (a unit test holds it to the enum's variants).
+    pub const KINDS: &'static [&'static str] =
+        &["none", "dummy_particles", "mirrored_ghosts", "boundary_integral"];
+
+    /// This model's `kind` in a case file.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            BoundarySection::None => "none",
+            BoundarySection::DummyParticles { .. } => "dummy_particles",
+            BoundarySection::MirroredGhosts { .. } => "mirrored_ghosts",
+            BoundarySection::BoundaryIntegral { .. } => "boundary_integral",
+        }
+    }
 }
 
 /// How the boundary integral's wall shear enters the Morris viscous term.
@@ -1101,11 +1122,7 @@ impl Case {
 
     /// The kernel support radius `kappa h` for the case's kernel.
     pub fn support_radius(&self) -> f64 {
-        let kappa = match self.kernel.kind {
-            KernelKind::CubicSpline | KernelKind::WendlandC2 | KernelKind::WendlandC4 => 2.0,
-            KernelKind::QuinticSpline => 3.0,
-        };
-        kappa * self.kernel.h_over_dx * self.fluid.dx
+        self.kernel.kind.support() * self.kernel.h_over_dx * self.fluid.dx
     }
 
     fn validate(&self, at: &Locator<'_>) -> Result<(), Error> {
@@ -1574,7 +1591,7 @@ fn non_negative<E>(
 }
 
 fn fmt(v: f64) -> String {
-    format!("{v}")
+    crate::Short(v).to_string()
 }
 
 impl FluidBlock {
@@ -1830,4 +1847,43 @@ pub fn apply_overrides(text: &str, origin: &str, overrides: &[String]) -> Result
         table.insert(last, toml_edit::Item::Value(value));
     }
     Ok(doc.to_string())
+}
+
+#[cfg(test)]
+mod registry_tests {
+    use super::{BoundarySection, FormulationSection};
+
+    /// The variants serde knows, read from its error for an unknown `kind`.
+    fn serde_kinds<T: serde::de::DeserializeOwned>() -> Vec<String> {
+        let err = toml_edit::de::from_str::<T>("kind = \"no_such_kind\"")
+            .err()
+            .expect("an unknown kind is refused")
+            .to_string();
+        let listed = err
+            .split("expected one of ")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no list of variants in {err}"));
+        listed
+            .split(',')
+            .map(|name| name.trim().trim_matches(|c| c == '`' || c == '\n').to_owned())
+            .filter(|name| !name.is_empty())
+            .map(|name| name.split('`').next().unwrap_or_default().to_owned())
+            .collect()
+    }
+
+    #[test]
+    fn the_kind_lists_are_the_enums_variants() {
+        assert_eq!(serde_kinds::<FormulationSection>(), FormulationSection::KINDS);
+        assert_eq!(serde_kinds::<BoundarySection>(), BoundarySection::KINDS);
+        for &kind in FormulationSection::KINDS {
+            let f: FormulationSection =
+                toml_edit::de::from_str(&format!("kind = \"{kind}\"")).unwrap();
+            assert_eq!(f.kind(), kind, "defaults of {kind}");
+        }
+        for &kind in BoundarySection::KINDS {
+            let b: BoundarySection =
+                toml_edit::de::from_str(&format!("kind = \"{kind}\"")).unwrap();
+            assert_eq!(b.kind(), kind, "defaults of {kind}");
+        }
+    }
 }

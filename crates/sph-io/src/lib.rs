@@ -24,6 +24,7 @@ mod ply;
 mod points;
 mod reference;
 mod series;
+mod short;
 mod study;
 mod vtk;
 
@@ -33,5 +34,6 @@ pub use ply::write_ply;
 pub use points::{PointCloud, pad, write_atomic};
 pub use reference::ReferenceTable;
 pub use series::Series;
+pub use short::Short;
 pub use study::{Axis, AxisValue, Combination, Convergence, Goal, Metric, Sensor, Study, StudySet};
 pub use vtk::{PvdEntry, PvdSeries, write_vtu};

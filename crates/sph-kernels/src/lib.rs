@@ -32,19 +32,23 @@ mod cubic_spline;
 mod gaussian;
 mod lattice;
 mod quintic_spline;
+mod registry;
 mod wendland;
 
 pub use cubic_spline::CubicSpline;
 pub use gaussian::TruncatedGaussian;
 pub use lattice::{LatticeSums, lattice_sums};
 pub use quintic_spline::QuinticSpline;
+pub use registry::{KernelKind, KernelVisitor, LatticeTolerance, RegisteredKernel};
 pub use wendland::{WendlandC2, WendlandC4, WendlandC6};
 
 pub use sph_core::Kernel;
 
-/// Picks a per-dimension constant, rejecting other dimensions at compile time.
+/// Picks a per-dimension constant (`d1`, `d2` or `d3` for `D = 1, 2, 3`), rejecting other
+/// dimensions at compile time: the normalisation `sigma_D` of a kernel written outside this
+/// crate, as of the ones in it.
 #[inline(always)]
-pub(crate) const fn per_dim<const D: usize>(d1: f64, d2: f64, d3: f64) -> f64 {
+pub const fn per_dim<const D: usize>(d1: f64, d2: f64, d3: f64) -> f64 {
     sph_core::assert_supported_dim::<D>();
     match D {
         1 => d1,

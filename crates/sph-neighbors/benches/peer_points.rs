@@ -1,5 +1,5 @@
 //! Our cell grid on a peer's point set: the per-step neighbour work of an SPH step with
-//! walls, timed on the points SPlisHSPlasH searched (issue 8, `benches/peers/run`).
+//! walls, timed on the points SPlisHSPlasH searched (`benches/peers/run`).
 //!
 //! `SPH_PEER_POINTS` names the file `benches/peers/splishsplash.py --dump` writes (two u64
 //! counts, fluid and wall points, then little-endian f64 x, y, z for each) and

@@ -68,7 +68,7 @@ pub struct CellGrid<R: Real, const D: usize> {
 const LANES: usize = 8;
 
 /// `t.floor() as i64`, without the call to libm's `floor` that the baseline x86-64 target
-/// makes (it has no rounding instruction): 3 % of a fill's samples, and 1 % for `ceil`.
+/// makes (it has no rounding instruction), a call a fill would pay per query and axis.
 #[inline(always)]
 fn floor_to_i64(t: f64) -> i64 {
     let c = t as i64;
@@ -151,11 +151,11 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
     /// without periodic axes, two otherwise.
     ///
     /// One cell per radius makes each row of cells a run of about `3 (r / dx)^3` slots,
-    /// which the AVX-512 test takes eight at a time: 1.5x faster than two cells per radius
-    /// on SPlisHSPlasH's 190k points (BENCHMARKS.md). Without the vector test (`f32`, 2D,
-    /// periodic axes), two cells per radius prune more candidates and win. The choice does
-    /// not depend on the CPU, so a simulation orders its particles, and sums its pairs, the
-    /// same way on every machine.
+    /// which the AVX-512 test takes eight at a time, so testing the extra candidates costs
+    /// less than the finer cells that would prune them (timings in BENCHMARKS.md). Without
+    /// the vector test (`f32`, 2D, periodic axes), two cells per radius prune more
+    /// candidates and win. The choice does not depend on the CPU, so a simulation orders
+    /// its particles, and sums its pairs, the same way on every machine.
     pub fn new(domain: Domain<R, D>) -> Self {
         let vector_test = D == 3
             && std::any::TypeId::of::<R>() == std::any::TypeId::of::<f64>()
@@ -294,8 +294,8 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
     }
 
     /// Writes the cells along axis `k` within reach of coordinate `x` into `out` (in
-    /// place: returned by value, the 152-byte struct was copied by a `memmove` call per
-    /// axis and query, 13 % of a fill's samples).
+    /// place: returned by value, the struct is too large to be copied inline, and each
+    /// axis and query would pay a `memmove` call).
     #[inline(always)]
     fn axis_cells(&self, x: f64, k: usize, reach: f64, out: &mut AxisCells) {
         let n = self.dims[k];
@@ -383,7 +383,7 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
 
     /// [`CellGrid::for_each_run`] for a domain without periodic axes: one run per row of
     /// cells along axis 0, its ends found by counting the end cells within reach rather
-    /// than walking the row cell by cell (the walk was half of a fill's samples).
+    /// than walking the row cell by cell, which would be a large share of a fill.
     #[inline(always)]
     fn for_each_bounded_run(&self, q: &Vector<R, D>, radius: R, mut run: impl FnMut(usize, usize)) {
         let reach = radius.to_f64() + self.slack;

@@ -278,13 +278,11 @@ fn fill_rows<R: Real, const D: usize, N: NeighborSearch<R, D>>(
     Ok(())
 }
 
-/// Copies the chunk buffers one after another into `dst`, in parallel by recursive halving
-/// (no allocation, unlike collecting the destination slices first).
 /// Sorts a row ascending. A simulation's rows are nearly sorted: its particles are
 /// reordered by cell now and then and move a little in between, so a query visits them
 /// almost in index order. Insertion sort takes such a row in a few shifts per entry, where
-/// `sort_unstable` (3 % of a WCSPH step) partitioned it; past four shifts per entry on
-/// average it hands the rest to `sort_unstable`. The result is the same either way.
+/// `sort_unstable` would partition it; past four shifts per entry on average it hands the
+/// rest to `sort_unstable`. The result is the same either way.
 fn sort_row(row: &mut [u32]) {
     let budget = 4 * row.len();
     let mut shifts = 0usize;
@@ -304,6 +302,8 @@ fn sort_row(row: &mut [u32]) {
     }
 }
 
+/// Copies the chunk buffers one after another into `dst`, in parallel by recursive halving
+/// (no allocation, unlike collecting the destination slices first).
 fn copy_chunks(dst: &mut [u32], src: &[Vec<u32>]) {
     match src {
         [] => {}

@@ -1,5 +1,6 @@
-//! The machine's limits for issue 8's roofline estimate: the peak of a simple FMA loop and
-//! the memory bandwidth of a STREAM triad (McCalpin 1995), on 1 thread and on all of them.
+//! The machine's limits for the roofline estimate of BENCHMARKS.md: the peak of a simple
+//! FMA loop and the memory bandwidth of a STREAM triad (McCalpin 1995), on 1 thread and on
+//! all of them.
 //!
 //! - `fma/avx512`: 16 independent chains of 8-lane FMAs `a = a b + c` (enough in flight to
 //!   cover the FMA latency on two ports), compiled for AVX-512 and run only where the CPU

@@ -491,8 +491,9 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
         let own = *partners.particles();
         let first = own.first;
         let at = |l: usize| if l < own.count { first + l } else { first };
-        // Plain loops, not `array::from_fn`: where the compiler left `from_fn` out of line,
-        // the lane function called it per partner and ran at half speed (stop 34).
+        // Plain loops, not `array::from_fn`: where the compiler leaves `from_fn` out of
+        // line, the lane function calls it for every partner and runs at about half speed
+        // (timings in docs/2026-12-23-benchmarks-history.md).
         let mut gi = [[R::zero(); LANES]; D];
         for (l, g) in (0..LANES).map(|l| (l, gradients[at(l)])) {
             for k in 0..D {

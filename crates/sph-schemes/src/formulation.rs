@@ -89,7 +89,7 @@ impl<R: Real> Viscosity<R> {
     }
 
     /// Calls `op` with this term as its own type, so that a loop over pairs inside `op`
-    /// chooses the term once, not per pair (a choice per pair kept a lane loop from
+    /// chooses the term once, not per pair (a choice per pair keeps a lane loop from
     /// being vectorised).
     #[inline(always)]
     pub(crate) fn dispatch<const D: usize, Op: WithPairViscosity<R, D>>(

@@ -298,8 +298,8 @@ pub(crate) fn krylov_solve<R: Real, const D: usize, K: Kernel<R, D>>(
     // A residual of sigma_i rho0 eta per particle is a root-mean-square density error of
     // eta. BiCGSTAB is stopped at a tenth of that: stopped at eta itself, its
     // minimal-residual iterates leave errors that the Jacobi loop spreads more evenly,
-    // and the hydrostatic tank (H/dx = 22) kept E_k/(M g H) = 2.7e-4 and a
-    // kernel-smoothed pressure error of 2.0 %; at eta/10, 2.3e-5 and 0.44 % (measured).
+    // and a hydrostatic tank keeps far more kinetic energy and pressure error than with
+    // the tenth.
     let sigma_min = sigma.iter().fold(f64::INFINITY, |m, s| m.min(*s));
     let abs_tolerance =
         0.1 * tolerance.average.to_f64() * rho0.to_f64() * sigma_min * (n as f64).sqrt();

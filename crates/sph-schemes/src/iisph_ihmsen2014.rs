@@ -64,26 +64,23 @@
 //!   `M` is nearly singular. The symmetric SPH gradient of a pressure that alternates
 //!   between neighbours (a checkerboard, or rows alternating in one direction) vanishes
 //!   on a lattice, so `G^T G` is the wide-stencil Laplacian with its odd-even null
-//!   space. In the first step of the 2D hydrostatic tank (`H/dx = 22`, 1078 particles) the
-//!   eigenvalues of `M` run from 1.5e-13 to 6.2e-7, and the unclamped solution of that step
-//!   has pressures of +-1.2e5 Pa (fixed ghosts) and +-8.7e4 Pa (boundary integral), where
-//!   the hydrostatic pressure is at most 900 Pa (dense eigen-analysis of the assembled
-//!   operator). The Jacobi loop never builds those modes: it stops at `eta` long before
-//!   they converge. Solved to the tolerance, BiCGSTAB puts the density residual's
-//!   checkerboard component into such pressures. With fixed ghosts this left a raw
-//!   pressure error of 9.2 % and 177 iterations per step. With the boundary integral the
-//!   clamp then zeroed the pressure of half the fluid and the run blew up at step 35. So
-//!   the solve is wrapped in proximal-point steps (Rockafellar 1976) with weight `eps`
+//!   space: the eigenvalues of `M` span several orders of magnitude, and the unclamped
+//!   solution of a hydrostatic tank's step has pressures two orders of magnitude above the
+//!   hydrostatic ones. The Jacobi loop never builds those modes: it stops at `eta` long
+//!   before they converge. Solved to the tolerance, BiCGSTAB puts the density residual's
+//!   checkerboard component into such pressures: beside fixed ghosts that spoils the
+//!   pressure field and takes many iterations a step, and beside the boundary integral
+//!   the clamp then zeroes the pressure of much of the fluid and the run blows up. So the
+//!   solve is wrapped in proximal-point steps (Rockafellar 1976) with weight `eps`
 //!   ([`IisphSolver::Bicgstab`]'s `proximal`, default 1): step `k` solves the clamped
 //!   system `(M + eps diag M) p_k = r + eps diag(M) p_{k-1}`, and the steps stop when the
 //!   average density error on `M` itself is at most `eta`, the Jacobi loop's stopping
 //!   rule. A step damps the error in an eigendirection of eigenvalue `lambda` (in units of
 //!   `diag M`) by `eps / (eps + lambda)`: an implicit relaxation, whose near-null modes
 //!   hardly move in the few steps the rule takes. Rockafellar's convergence proof needs a
-//!   monotone `M`; this one's symmetric part is slightly indefinite (the wall term: the
-//!   diagonally scaled eigenvalues reach -0.07 in the tank above), so convergence to the
-//!   complementarity solution is checked numerically instead (tested: run to a 1e-11
-//!   tolerance the steps reach the Jacobi loop's pressures to 2e-9 of the largest).
+//!   monotone `M`; this one's symmetric part is slightly indefinite (the wall term), so
+//!   convergence to the complementarity solution is checked numerically instead (tested:
+//!   run to a 1e-11 tolerance the steps reach the Jacobi loop's pressures).
 //!   `proximal = 0` solves it in one pass.
 //!
 //! All three solve the same complementarity problem; a step solved any of the three ways
@@ -148,18 +145,17 @@ impl IisphSolver {
         }
     }
 
-    /// 0.95: on SPlisHSPlasH's 3D scene (128,000 particles, `h = dx`, `omega = 0.5`, its
-    /// step rule, 0.1 s) 0.93, 0.95 and 0.97 took 7.4, 6.9 and 7.1 sweeps a step against
-    /// plain Jacobi's 17.8, 0.99 took 10.4 (measured, BENCHMARKS.md stop 30).
+    /// 0.95: on SPlisHSPlasH's 3D scene it takes the fewest sweeps a step of the estimates
+    /// tried, well under half of plain Jacobi's, and a larger estimate overshoots (figures
+    /// in docs/2026-12-23-benchmarks-history.md).
     pub fn default_spectral_radius() -> f64 {
         0.95
     }
 
-    /// 1: in the 2D hydrostatic tank (`H/dx = 22`, fixed ghosts) the weights 0.1, 0.5, 1,
-    /// 2 and 4 gave kernel-smoothed pressure errors of 3.5, 0.37, 0.27, 0.25 and 0.26 %
-    /// and 27, 15, 14, 16 and 25 BiCGSTAB iterations per step; with the boundary integral
-    /// 3.7, 2.5, 1.1, 1.9 and 1.5 % (measured). Small weights let the checkerboard back
-    /// in; large ones take more steps.
+    /// 1: in the 2D hydrostatic tank it takes the fewest BiCGSTAB iterations per step,
+    /// with the smallest pressure error beside the boundary integral and close to the
+    /// smallest beside fixed ghosts. Small weights let the checkerboard back in; large
+    /// ones take more steps.
     pub fn default_proximal() -> f64 {
         1.0
     }
@@ -167,10 +163,8 @@ impl IisphSolver {
 
 impl Default for IisphSolver {
     /// Relaxed Jacobi with `omega = 0.25`, half the paper's 0.5: the wall pressure term
-    /// makes the system non-symmetric, and 0.5 diverged near the floor of the 2D dam break
-    /// at `dx = a / 40` (step 195, `t sqrt(g / 2a) = 0.7`, the density prediction went
-    /// negative; measured with the mirrored wall pressure); 0.25 ran it to
-    /// `t sqrt(g / 2a) = 3`.
+    /// makes the system non-symmetric, and 0.5 can diverge near the floor of a 2D dam
+    /// break (the density prediction goes negative) where 0.25 holds.
     fn default() -> Self {
         IisphSolver::RelaxedJacobi { omega: 0.25 }
     }

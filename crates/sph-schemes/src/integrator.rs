@@ -24,7 +24,7 @@ pub enum Integrator {
     /// `n+1`, the modified velocity Verlet of Groot & Warren (1997) with `lambda = 1`:
     /// evaluated at the half-kicked `v'` and `rho^n + dt/2 drho^n` instead, the continuity
     /// equation lags half a step behind the positions, and that delayed coupling feeds the
-    /// acoustic modes (on the elliptical drop the energy grew fourfold in 600 steps).
+    /// acoustic modes, whose energy then grows.
     /// Second order; symplectic for the inviscid summation-density system.
     #[default]
     KickDriftKick,

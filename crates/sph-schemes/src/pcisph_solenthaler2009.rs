@@ -116,8 +116,7 @@ impl<R: Real, const D: usize> Pcisph<R, D> {
     /// Scales the prototype's `delta` by `relaxation` in `(0, 1]` (default 0.5; 1 is the
     /// paper). The pressure update is a Jacobi sweep with the prototype's diagonal, and the
     /// pressure system couples neighbours of neighbours strongly enough that the unscaled
-    /// update diverged in the 3D dam break of the benchmarks (step 2; 0.7 diverged at step
-    /// 3, 0.5 ran); the 2D dam break ran with 1.
+    /// update diverges in a 3D dam break, which 0.5 holds; a 2D dam break runs with 1.
     pub fn with_relaxation(mut self, relaxation: R) -> Result<Self, Error> {
         if !(relaxation > R::zero() && relaxation <= R::one()) {
             return Err(Error::Parameter {

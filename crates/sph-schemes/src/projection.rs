@@ -35,33 +35,28 @@
 //! through its velocity and its hydrostatic pressure, to the source term, and a particle
 //! that approaches a wall of either kind is compressed by it. The single-term form
 //! `Psi_b p_i / rho_i^2` (Akinci et al. 2012) leaves the neighbours' pressure unopposed at
-//! a wall that fills the kernel support, and the hydrostatic tank lost particles through
-//! its floor; the mirrored form `p_b = p_i` supports no particle whose own pressure is
-//! clamped at zero, and the tank's floor row turned into a checkerboard of zero and
-//! doubled pressures, with particles crossing the floor and `E_k/(M g H)` at 5e-3 (both
-//! measured). The extrapolated pressure carries the weight of the column: with it the
-//! tank settles (`E_k/(M g H)` 1e-5 at `H/dx = 22`). It is affine in the fluid pressures,
+//! a wall that fills the kernel support, so a hydrostatic tank loses particles through its
+//! floor; the mirrored form `p_b = p_i` supports no particle whose own pressure is clamped
+//! at zero, so the tank's floor row turns into a checkerboard of zero and doubled
+//! pressures, with particles crossing the floor. The extrapolated pressure carries the
+//! weight of the column, and with it the tank settles. It is affine in the fluid pressures,
 //! so the system stays linear, and not symmetric. Dividing the sums by `gamma_i`, as the
-//! weakly compressible operators do, leaves the density blind to a wall: a particle
-//! inside it keeps `rho0`, and the boundary integral's tank lost particles through the
-//! floor (measured). The pressure acceleration, though, is divided by `gamma_i`, as in
-//! Ferrand et al.'s gradient: the sums over the fluid and the wall elements approximate
+//! weakly compressible operators do, leaves the density blind to a wall: a particle inside
+//! it keeps `rho0`, and the boundary integral's tank loses particles through the floor.
+//! The pressure acceleration, though, is divided by `gamma_i`, as in Ferrand et al.'s
+//! gradient: the sums over the fluid and the wall elements approximate
 //! `gamma_i grad p / rho`, so without it a particle by a wall carries only the fraction
 //! `gamma_i` of its share of the column's weight (0.38 at the corner particle of a 3D
-//! lattice), and the rest had to come from its own pressure times the discrete closure
-//! error. Measured at `H/dx = 22` in 2D, smoothed pressure error / `E_k/(M g H)` /
-//! closest approach to a wall, undivided then divided: Jacobi 1.44 % / 1.8e-3 / 0.19 dx, then 0.37 % / 3.2e-5 /
-//! 0.24 dx; BiCGSTAB 1.10 % / 1.8e-3 / 0.17 dx, then 0.51 % / 3.6e-5 / 0.24 dx; PCISPH
-//! 0.78 % / 1.6e-3 / 0.10 dx, then 0.37 % / 1.7e-5 / 0.19 dx.
+//! lattice), and the rest has to come from its own pressure times the discrete closure
+//! error, which leaves every solver with a larger pressure error and a restless tank.
 //!
 //! The density reads any error of the wall terms as compression: with the boundary
 //! integral's exact closure a particle lattice at rest is 1.2 % dense by a wall and 2 % in
 //! a 3D corner (the midpoint rule's Euler-Maclaurin error, [`sph_core::SurfaceClosure`]),
-//! the first solve turns that into velocities, and a fluid that cannot pull keeps them: in
-//! the 3D tank (`H/dx = 10`) the column expanded by 3 %, a corner particle lost its
-//! pressure and fell through the floor, in every solver (measured). With
-//! `SurfaceClosure::LatticeCorrected` the rest lattice is within 0.2 % and that tank holds
-//! (smoothed pressure error 0.31-0.47 %, `E_k/(M g H)` 2.4e-4).
+//! the first solve turns that into velocities, and a fluid that cannot pull keeps them: a
+//! 3D tank's column expands, and a corner particle loses its pressure and falls through
+//! the floor, in every solver. With `SurfaceClosure::LatticeCorrected` the rest lattice is
+//! within 0.2 % and the tank holds.
 //!
 //! Negative pressures are clamped: the pressure is the multiplier of the constraint
 //! "not compressed", so a free-surface particle that is too light keeps `p = 0`. The solve
@@ -335,10 +330,10 @@ pub(crate) fn advected_density<R: Real, const D: usize, K: Kernel<R, D>>(
 /// Affine in the fluid pressures, so the pressure system stays linear. The hydrostatic
 /// term is what supports a fluid particle resting on a wall: with the pressure mirrored
 /// instead (`p_b = p_i`), a particle whose own pressure is clamped at zero feels no wall
-/// at all, its pressurised neighbours push it into the wall, and the hydrostatic tank
-/// developed a checkerboard of zero and doubled pressures along the floor, particles
-/// crossing it and a kinetic energy that grew without bound (measured). The term is
-/// clamped at zero so that a wall above the fluid (a lid) never pulls.
+/// at all, its pressurised neighbours push it into the wall, and a hydrostatic tank
+/// develops a checkerboard of zero and doubled pressures along the floor, particles
+/// crossing it and a kinetic energy that grows without bound. The term is clamped at zero
+/// so that a wall above the fluid (a lid) never pulls.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct WallPressure<R: Real> {
     /// Whether there are contributors.
@@ -441,12 +436,10 @@ impl<R: Real> WallPressure<R> {
 
 /// The kernel gradients of every fluid pair of a step, one per entry of the fluid rows
 /// ([`Interactions::fluid_row_gradients`]). The positions do not move during a solve, so
-/// the pair passes of its iterations read them instead of evaluating the kernel again:
-/// on SPlisHSPlasH's scene (128,000 particles, `h = dx`, relaxed Jacobi at 19 sweeps a
-/// step) the step took 0.53x and 0.83x the time in two paired runs, same bits
-/// (BENCHMARKS.md, stop 29). The
-/// price is `D` reals per row entry: about 140 MB at `h = dx` there, 2.2x that at
-/// `h = 1.3 dx`.
+/// the pair passes of its iterations read them instead of evaluating the kernel again
+/// (the same bits), which makes a relaxed Jacobi solve of many sweeps markedly cheaper
+/// (timings in docs/2026-12-23-benchmarks-history.md). The price is `D` reals per row
+/// entry, which grows as `(h / dx)^D`.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct FluidGradients<R: Real, const D: usize> {
     grad: Vec<Vector<R, D>>,

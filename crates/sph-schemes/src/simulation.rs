@@ -756,7 +756,18 @@ where
         let reuse = self.verlet.skin > R::zero()
             && !self.projection()
             && self.boundary.contributors_persist();
-        if reuse && !reorder_due {
+        // The order comes from an index built at r_c whatever the skin, so the particles'
+        // order, and with it every sum's, does not depend on the skin. A finder without a
+        // new order (points already in cell order, or none to give) leaves the lists as
+        // they are, and the skin decides as on any other evaluation.
+        let order = if reorder_due {
+            self.evaluations_since_reorder = 0;
+            self.finder.build(self.particles.x(), radius)?;
+            self.finder.locality_order()?
+        } else {
+            None
+        };
+        if reuse && order.is_none() {
             // Persistent contributors are placed as a function of time alone, so placing
             // them again after a rebuild below gives the same points.
             self.boundary.place(&self.particles, self.time)?;
@@ -783,22 +794,14 @@ where
         };
         let b = &mut self.buffers;
         self.list_builds += 1;
-        if reorder_due {
-            // The order comes from an index built at r_c whatever the skin, so the
-            // particles' order, and with it every sum's, does not depend on the skin.
-            self.finder.build(self.particles.x(), radius)?;
-            if let Some(order) = self.finder.locality_order()? {
-                self.evaluations_since_reorder = 0;
-                // Every per-particle array moves together, mid-step ones included, so
-                // the integrator's saved states stay aligned.
-                self.particles.permute(&order)?;
-                self.original_index.permute(&order)?;
-                b.permute(&order)?;
-                self.finder.build(self.particles.x(), list_radius)?;
-            } else if list_radius != radius {
-                self.finder.build(self.particles.x(), list_radius)?;
-            }
-        } else {
+        if let Some(order) = order {
+            // Every per-particle array moves together, mid-step ones included, so the
+            // integrator's saved states stay aligned.
+            self.particles.permute(&order)?;
+            self.original_index.permute(&order)?;
+            b.permute(&order)?;
+            self.finder.build(self.particles.x(), list_radius)?;
+        } else if !(reorder_due && list_radius == radius) {
             self.finder.build(self.particles.x(), list_radius)?;
         }
         self.finder

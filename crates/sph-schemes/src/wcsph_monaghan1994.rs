@@ -126,8 +126,8 @@ impl<R: Real> Wcsph<R> {
         let mut viscous = ViscousSum::new(&self.viscosity, it);
         it.for_each_pair(i, |pair| {
             drho += continuity_term(pair, &vi);
-            // One sum of the pair's whole force: a sum for each of its two parts doubled
-            // the dependent additions per pair, a tenth of the loop in lanes.
+            // One sum of the pair's whole force: a sum for each of its two parts would
+            // double the dependent additions per pair.
             a += viscous.add(pair, &vi, rho_i, ci) - symmetric_term(pair, pi_over_rho2, pair.p);
         });
         Rates {
@@ -251,7 +251,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> WithPairViscosity<R, D>
                 }
             }
             // The sums in a loop of their own: with the selects in the same loop, the
-            // sums were kept in memory behind masked stores.
+            // compiler keeps the sums in memory behind masked stores.
             for l in 0..LANES {
                 drho[l] += continuity[l];
                 for k in 0..D {
