@@ -3,9 +3,13 @@
 use sph_downstream::Lucy;
 use sph_tests::{KernelCheckConfig, check_kernel};
 
+/// Lattice bounds claimed for Lucy's kernel for `1 <= h/dx <= 2`: about 1.25 times the
+/// maxima the measure-only run reports (Shepard | gradient, largest over D = 1, 2, 3).
+const SHEPARD: f64 = 1.0;
+const GRADIENT: f64 = 1.0;
+
 #[test]
 fn lucy_passes_the_kernel_suite_in_every_dimension() {
-    // Lattice bounds for 1 <= h/dx <= 2, about 1.25 times the measured maxima.
     let config = KernelCheckConfig::for_precision::<f64>(SHEPARD, GRADIENT);
     for report in [
         check_kernel::<f64, Lucy, 1>(Lucy, &config).map(|r| r.to_string()),
@@ -19,5 +23,15 @@ fn lucy_passes_the_kernel_suite_in_every_dimension() {
     }
 }
 
-const SHEPARD: f64 = 1.0;
-const GRADIENT: f64 = 1.0;
+/// The measure-only mode checks the exact properties (normalisation, derivative, support)
+/// and reports the lattice maxima without bounding them.
+#[test]
+fn measure_only_reports_the_lattice_maxima() {
+    let config = KernelCheckConfig::measure_only::<f64>();
+    let report = check_kernel::<f64, Lucy, 2>(Lucy, &config).unwrap_or_else(|f| panic!("{f}"));
+    println!("{report}");
+    assert!(
+        report.shepard_error.0 > 0.0 && report.shepard_error.0 < SHEPARD,
+        "{report}"
+    );
+}

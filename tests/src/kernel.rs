@@ -36,10 +36,6 @@ pub struct KernelCheckConfig {
 }
 
 impl KernelCheckConfig {
-    /// Precision-dependent defaults with the kernel's lattice tolerances.
-    ///
-    /// `f64`: integral 1e-10, derivative 1e-6 (step 1e-4 h), node gradient 1e-12.
-    /// `f32`: integral 2e-5, derivative 2e-3 (step 1e-2 h), node gradient 1e-4.
     /// Measure-only: the precision's exact-property bounds of [`Self::for_precision`],
     /// without bounds on the lattice sums, whose maxima the report gives. For a new kernel
     /// whose lattice consistency is yet to be stated.
@@ -47,6 +43,10 @@ impl KernelCheckConfig {
         Self::for_precision::<R>(f64::INFINITY, f64::INFINITY)
     }
 
+    /// Precision-dependent defaults with the kernel's lattice tolerances.
+    ///
+    /// `f64`: integral 1e-10, derivative 1e-6 (step 1e-4 h), node gradient 1e-12.
+    /// `f32`: integral 2e-5, derivative 2e-3 (step 1e-2 h), node gradient 1e-4.
     pub fn for_precision<R: Real>(shepard_tolerance: f64, gradient_tolerance: f64) -> Self {
         let single = R::EPSILON.to_f64() > 1e-10;
         KernelCheckConfig {

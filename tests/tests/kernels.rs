@@ -52,7 +52,9 @@ fn every_registered_kernel_passes_check_kernel() {
             .iter()
             .map(|&kind| scope.spawn(move || kind.visit::<f64, 1, _>(CheckEveryDimension)))
             .collect();
-        runs.into_iter().flat_map(|run| run.join().unwrap()).collect()
+        runs.into_iter()
+            .flat_map(|run| run.join().unwrap())
+            .collect()
     });
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

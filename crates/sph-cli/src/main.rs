@@ -110,9 +110,7 @@ fn main() -> ExitCode {
         Ok(Some(summary)) if summary.interrupted => ExitCode::from(130),
         Ok(_) => ExitCode::SUCCESS,
         // The reader closed the pipe (`sph check CASE | head -1`): it has what it wanted.
-        Err(CliError::Stdout(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => {
-            ExitCode::SUCCESS
-        }
+        Err(CliError::Stdout(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("sph: error: {e}");
             ExitCode::FAILURE

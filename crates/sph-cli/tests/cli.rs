@@ -1111,9 +1111,15 @@ fn the_summary_flags_an_energy_gain() {
         "{gain}"
     );
     let loss = energy_clause(-0.3, false);
-    assert!(!loss.contains("WARNING") && loss.contains("-30.000 %"), "{loss}");
+    assert!(
+        !loss.contains("WARNING") && loss.contains("-30.000 %"),
+        "{loss}"
+    );
     let small = energy_clause(0.5 * ENERGY_GAIN_LIMIT, false);
     assert!(!small.contains("WARNING"), "{small}");
     let lid = energy_clause(0.56, true);
-    assert!(!lid.contains("WARNING") && lid.contains("sliding wall"), "{lid}");
+    assert!(
+        !lid.contains("WARNING") && lid.contains("sliding wall"),
+        "{lid}"
+    );
 }

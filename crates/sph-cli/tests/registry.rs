@@ -114,11 +114,15 @@ fn run(formulation: &str, boundary: &str, kernel: KernelKind) -> Option<String> 
 
 fn momentum_kept(label: &str, start: &Globals, last: &Globals) -> Option<String> {
     // Round-off of a momentum sum of N terms of size m v: relative to M v_max.
-    let v_max = (2.0 * last.stats.kinetic_energy / last.mass).sqrt().max(1e-12);
+    let v_max = (2.0 * last.stats.kinetic_energy / last.mass)
+        .sqrt()
+        .max(1e-12);
     let change = (last.stats.linear_momentum - start.stats.linear_momentum).norm();
     let relative = change / (last.mass * v_max);
     (relative > 1e-10).then(|| {
-        format!("{label}: linear momentum changed by {relative:.2e} of M v_max (round-off: < 1e-10)")
+        format!(
+            "{label}: linear momentum changed by {relative:.2e} of M v_max (round-off: < 1e-10)"
+        )
     })
 }
 
@@ -131,7 +135,11 @@ fn still_and_inside(label: &str, sim: &dyn Driver, last: &Globals) -> Option<Str
         .vectors
         .iter()
         .find(|(name, _)| name == "velocity")
-        .map(|(_, v)| v.iter().map(|u| (u[0] * u[0] + u[1] * u[1]).sqrt()).fold(0.0, f64::max))
+        .map(|(_, v)| {
+            v.iter()
+                .map(|u| (u[0] * u[0] + u[1] * u[1]).sqrt())
+                .fold(0.0, f64::max)
+        })
         .unwrap_or(speed);
     if v > STILL_SPEED {
         problems.push(format!(

@@ -613,8 +613,12 @@ pub enum BoundarySection {
 impl BoundarySection {
     /// Every boundary model's `kind`, in declaration order: the list the generated cross
     /// product of the suites runs (a unit test holds it to the enum's variants).
-    pub const KINDS: &'static [&'static str] =
-        &["none", "dummy_particles", "mirrored_ghosts", "boundary_integral"];
+    pub const KINDS: &'static [&'static str] = &[
+        "none",
+        "dummy_particles",
+        "mirrored_ghosts",
+        "boundary_integral",
+    ];
 
     /// This model's `kind` in a case file.
     pub fn kind(&self) -> &'static str {
@@ -1865,7 +1869,11 @@ mod registry_tests {
             .unwrap_or_else(|| panic!("no list of variants in {err}"));
         listed
             .split(',')
-            .map(|name| name.trim().trim_matches(|c| c == '`' || c == '\n').to_owned())
+            .map(|name| {
+                name.trim()
+                    .trim_matches(|c| c == '`' || c == '\n')
+                    .to_owned()
+            })
             .filter(|name| !name.is_empty())
             .map(|name| name.split('`').next().unwrap_or_default().to_owned())
             .collect()
@@ -1873,7 +1881,10 @@ mod registry_tests {
 
     #[test]
     fn the_kind_lists_are_the_enums_variants() {
-        assert_eq!(serde_kinds::<FormulationSection>(), FormulationSection::KINDS);
+        assert_eq!(
+            serde_kinds::<FormulationSection>(),
+            FormulationSection::KINDS
+        );
         assert_eq!(serde_kinds::<BoundarySection>(), BoundarySection::KINDS);
         for &kind in FormulationSection::KINDS {
             let f: FormulationSection =

@@ -34,12 +34,7 @@ pub struct LatticeTolerance {
 /// A kernel of the registry: normalised in 1, 2 and 3 dimensions for both precisions, with
 /// its [`KernelKind`].
 pub trait RegisteredKernel:
-    Kernel<f32, 1>
-    + Kernel<f32, 2>
-    + Kernel<f32, 3>
-    + Kernel<f64, 1>
-    + Kernel<f64, 2>
-    + Kernel<f64, 3>
+    Kernel<f32, 1> + Kernel<f32, 2> + Kernel<f32, 3> + Kernel<f64, 1> + Kernel<f64, 2> + Kernel<f64, 3>
 {
     /// The registry entry of this kernel.
     const KIND: KernelKind;
