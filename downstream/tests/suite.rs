@@ -4,9 +4,10 @@ use sph_downstream::Lucy;
 use sph_tests::{KernelCheckConfig, check_kernel};
 
 /// Lattice bounds claimed for Lucy's kernel for `1 <= h/dx <= 2`: about 1.25 times the
-/// maxima the measure-only run reports (Shepard | gradient, largest over D = 1, 2, 3).
-const SHEPARD: f64 = 1.0;
-const GRADIENT: f64 = 1.0;
+/// maxima the measure-only run reports (Shepard 1.48e-2 in 2D, gradient 7.92e-2 in 1D,
+/// the largest over D = 1, 2, 3).
+const SHEPARD: f64 = 1.9e-2;
+const GRADIENT: f64 = 0.1;
 
 #[test]
 fn lucy_passes_the_kernel_suite_in_every_dimension() {
