@@ -799,9 +799,14 @@ fn a_blow_up_exits_with_the_scheme_error_and_keeps_the_output() {
     assert!(id < 1000, "id {id}");
 }
 
-#[test]
-fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
-    let dir = scratch("sigint");
+/// Runs the dam break into `dir` (with `extra` arguments) until frame `frames` is written,
+/// sends it `signal` (a `kill` option such as `-INT`) and returns its exit status.
+fn signal_after_frames(
+    dir: &Path,
+    signal: &str,
+    frames: usize,
+    extra: &[&str],
+) -> std::process::ExitStatus {
     let mut child = sph()
         .args([
             "run",
@@ -814,21 +819,27 @@ fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
             "output.every=0.01",
             "--quiet",
         ])
+        .args(extra)
         .spawn()
         .unwrap();
-    // Wait for a few frames, then interrupt.
-    let third = dir.join("frames/fluid_000003.vtu");
+    let frame = dir.join(format!("frames/fluid_{frames:06}.vtu"));
     let start = std::time::Instant::now();
-    while !third.exists() {
+    while !frame.exists() {
         assert!(start.elapsed().as_secs() < 120, "no frames written");
-        std::thread::sleep(std::time::Duration::from_millis(50));
+        std::thread::sleep(std::time::Duration::from_millis(20));
     }
     let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(status.success());
-    let exit = child.wait().unwrap();
+    child.wait().unwrap()
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
+    let dir = scratch("sigint");
+    let exit = signal_after_frames(&dir, "-INT", 3, &[]);
     assert_eq!(exit.code(), Some(130), "exit after Ctrl-C");
     let state = final_state(&dir);
     // Frame 3 is written at t = 0.03; the interrupt may arrive before the next step ends,
@@ -1011,34 +1022,7 @@ fn a_probe_recording_nothing_or_twice_is_refused() {
 #[test]
 fn sigterm_stops_cleanly_with_a_frame_and_a_checkpoint() {
     let dir = scratch("sigterm");
-    let mut child = sph()
-        .args([
-            "run",
-            case("dam_break_2d.toml").to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--set",
-            COARSE,
-            "--set",
-            "simulation.end_time=100",
-            "--set",
-            "output.every=0.01",
-            "--quiet",
-        ])
-        .spawn()
-        .unwrap();
-    let second = dir.join("frames/fluid_000002.vtu");
-    let start = std::time::Instant::now();
-    while !second.exists() {
-        assert!(start.elapsed().as_secs() < 120, "no frames written");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let exit = child.wait().unwrap();
+    let exit = signal_after_frames(&dir, "-TERM", 2, &["--set", COARSE]);
     assert_eq!(exit.code(), Some(130), "exit after SIGTERM: {exit:?}");
     let state = final_state(&dir);
     assert!(
@@ -1096,7 +1080,7 @@ fn extreme_values_are_echoed_in_short_form() {
     assert!(!o.status.success(), "{all}");
     assert!(all.contains("1e300"), "the value is named: {all}");
     assert!(
-        all.lines().all(|l| l.len() < 400),
+        all.lines().all(|l| l.len() < 200),
         "a line of hundreds of characters: {all}"
     );
 }
