@@ -108,7 +108,7 @@ fn run(formulation: &str, boundary: &str, kernel: KernelKind) -> Option<String> 
     if boundary == "none" {
         momentum_kept(&label, &start, &last)
     } else {
-        still_and_inside(&label, sim.as_ref(), &last)
+        still_and_inside(&label, sim.as_ref())
     }
 }
 
@@ -126,9 +126,8 @@ fn momentum_kept(label: &str, start: &Globals, last: &Globals) -> Option<String>
     })
 }
 
-fn still_and_inside(label: &str, sim: &dyn Driver, last: &Globals) -> Option<String> {
+fn still_and_inside(label: &str, sim: &dyn Driver) -> Option<String> {
     let cloud = sim.fluid_cloud();
-    let speed = (2.0 * last.stats.kinetic_energy / last.mass).sqrt();
     let mut problems = Vec::new();
     let scale = (G * DEPTH).sqrt();
     let v = cloud
@@ -140,7 +139,7 @@ fn still_and_inside(label: &str, sim: &dyn Driver, last: &Globals) -> Option<Str
                 .map(|u| (u[0] * u[0] + u[1] * u[1]).sqrt())
                 .fold(0.0, f64::max)
         })
-        .unwrap_or(speed);
+        .expect("the fluid cloud carries its velocity");
     if v > STILL_SPEED {
         problems.push(format!(
             "fastest particle {:.3} m/s, {:.3} of sqrt(g H) (bound g t = {STILL_SPEED:.3} m/s)",
