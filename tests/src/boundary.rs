@@ -650,7 +650,7 @@ impl Default for PoiseuilleConfig {
     /// Poiseuille example for the walls of Adami et al. uses the same). The wall models'
     /// errors grow with `h / dx`: the first fluid row of fixed ghosts, whose no-slip
     /// velocity `-v~_w` is a Shepard average of the fluid beyond it, runs 0.126 %, 0.207 %
-    /// and 0.364 % of `u_max` fast at `h / dx = 1.0, 1.2, 1.5` (measured 2026-12-14 with
+    /// and 0.364 % of `u_max` fast at `h / dx = 1.0, 1.2, 1.5` (measured with
     /// the `poiseuille_profiles` example; a steady linear solve of the same lattice
     /// operator, done outside the repository, gave the same figures to 0.001 %).
     fn default() -> Self {

@@ -168,7 +168,7 @@ fn channel_integral(c: &ChannelGeometry) -> Result<BoundaryIntegral<f64, 2>, Err
 #[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn boundary_integral_in_the_hydrostatic_tank() {
     // The boundary integral does NOT meet the goals in the tank. Measured at H/dx = 22
-    // (2026-12-13), period-averaged: WCSPH interior 4.7 %, wall band 11 %, the first rows
+    //, period-averaged: WCSPH interior 4.7 %, wall band 11 %, the first rows
     // disorder and come within dx/4.5 of the bottom; delta-SPH interior 0.18 %, wall band
     // 3.1 %; Riemann-SPH 0.63 % and 6.7 %. The cause, measured on the lattice: beside a plane
     // wall the discrete closure sum_j V_j grad W_ij + sum_s S_s W_is n_s is +4 % (first row)
@@ -249,7 +249,7 @@ fn boundary_integral_in_the_hydrostatic_tank() {
 #[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn boundary_integral_holds_the_tank_with_wendland_c2() {
     // The cross product's second kernel (h = 1.8 dx, the quintic's support), H/dx = 22,
-    // the lattice-corrected closure with the tangential moment. Measured 2026-12-14,
+    // the lattice-corrected closure with the tangential moment. Measured,
     // period-averaged interior / wall band / E_k/(M g H) / closest approach: WCSPH 0.33 % /
     // 0.51 % / 1.8e-6 / 0.45 dx, delta-SPH 0.24 % / 1.46 % / 1.2e-6 / 0.43 dx, Riemann-SPH
     // 0.66 % / 5.5 % / 1.6e-5 / 0.31 dx. WCSPH and delta-SPH are held to the bounds the
@@ -285,7 +285,7 @@ fn boundary_integral_meets_the_hydrostatic_goals_at_h_over_dx_45() {
     // The resolution and goals (interior 0.5 %, wall band 1 %, E_k/(M g H) 1e-6 by
     // t = 2, nobody within dx/4 of a wall), delta-SPH, with the wall terms closed for the
     // lattice and the gradient renormalised along the walls by the particles' moment.
-    // Measured 2026-12-14: interior 0.041 %, wall band 0.989 %, E_k/(M g H) 3.8e-7,
+    // Measured: interior 0.041 %, wall band 0.989 %, E_k/(M g H) 3.8e-7,
     // closest approach 0.45 dx. Without the tangential renormalisation E_k/(M g H) is
     // 2.2e-6 (MODELS.md).
     let report = check_boundary_hydrostatic(
@@ -317,7 +317,7 @@ fn no_slip_walls_drive_poiseuille_flow() {
     //    the particles (WallShear::ParticleClosed) it is 0.06 %, 0.03 %; the 20-across pair
     //    checks that the closure is what removes it.
     //
-    // Measured (2026-12-14, errors against the series interpolated quadratically, steady
+    // Measured (errors against the series interpolated quadratically, steady
     // and worst start-up): fixed ghosts 0.126 % and 0.125 %, mirrored 0.079 % and 0.080 %,
     // boundary integral (closed) 0.058 % and 0.059 %. At h = 1.2 dx fixed ghosts miss the
     // goal: 0.207 % (PoiseuilleConfig's doc).
@@ -558,12 +558,12 @@ fn slope_integral(tank: &SlopedTankGeometry) -> Result<BoundaryIntegral<f64, 2>,
 #[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn still_water_settles_beside_a_sloped_wall() {
     // H/dx = 14 (540 particles), delta-SPH, t = 2. Fixed ghosts fill the wall region on
-    // the fluid's lattice behind the polyline, corners included. Measured (2026-12-15):
+    // the fluid's lattice behind the polyline, corners included. Measured:
     // fixed ghosts closest approach 0.28 dx, E_k/(M g H) 1.7e-4; boundary integral
     // 0.19 dx, 8.3e-4; mirrored ghosts let a particle reach the wall (0.000 dx; its image
     // repulsion fades as a particle nears the wall, and particles arrive along the slope),
     // so it is reported, not held to the bound. None sticks above the water. At H/dx = 20
-    // (2026-12-13, five times the cost): 0.32 dx and 9.3e-5 (a weak current along the
+    // (five times the cost): 0.32 dx and 9.3e-5 (a weak current along the
     // slope persists: 8.5e-5 still at t = 4, against 1e-7 in the rectangular tank), 0.17 dx
     // and 4.7e-4, mirrored 0.09 dx behind the slope.
     let config = SlopedTankConfig {
@@ -1135,15 +1135,15 @@ fn walls_hold_a_collapsing_column_where_its_surface_meets_them() {
     // the free surface meets the back wall the column stretches and its corner particles
     // go into tension. With the papers' bilateral pair term (the default) the fixed ghosts
     // pull them in (delta-SPH and Riemann-SPH, from T = 1.0); with unilateral contact no
-    // particle gets behind a wall, with fixed ghosts or the boundary integral. Measured
-    // 2026-12-14: bilateral 4 and 1 particles crossed (up to 0.43 and 0.22 dx deep);
+    // particle gets behind a wall, with fixed ghosts or the boundary integral. Measured:
+    // bilateral 4 and 1 particles crossed (up to 0.43 and 0.22 dx deep);
     // unilateral closest approach 0.11 dx (delta-SPH), 0.32 dx (Riemann-SPH), 0.12 dx
     // (boundary integral).
     // Mirrored ghosts: the mirror alone lost the surge tip through the floor from T = 0.6
     // (a particle's force from its own image vanishes as it reaches the plane,
     // grad W(0) = 0); the model now swaps a crossing particle with its image, so nothing
     // stays behind a wall, and the test checks that the swap is what holds it.
-    // Not held here (measured with run_collapsing_column on 2026-12-14, to T = 3): WCSPH
+    // Not held here (measured with run_collapsing_column, to T = 3): WCSPH
     // without density diffusion (pressure noise of -20 rho0 g a at the walls pushes one
     // particle through the back wall at T = 1.8).
     let config = CollapsingColumnConfig {

@@ -521,7 +521,7 @@ enum Solvers {
     /// IISPH (relaxed Jacobi), PCISPH and IISPH (BiCGSTAB).
     All,
     /// IISPH (relaxed Jacobi) alone: the 3D tanks, where the three agree to within the
-    /// bounds (measured 2026-12-13) and a run costs five 2D ones.
+    /// bounds (measured) and a run costs five 2D ones.
     Jacobi,
 }
 
@@ -560,7 +560,7 @@ fn incompressible_schemes_hold_the_hydrostatic_tank() {
     // these schemes carries a particle-scale checkerboard: on a lattice it lies in the
     // null space of the symmetric SPH pressure gradient, so the density constraint leaves
     // it almost undetermined and it exerts no force; the kernel-smoothed pressure is the
-    // one the particles feel. Measured 2026-12-13 (averaged over the last 0.38 s), raw
+    // one the particles feel. Measured (averaged over the last 0.38 s), raw
     // interior L2 / smoothed L-inf / E_k/(M g H):
     //   2D: Jacobi 3.5 % / 0.27 % / 9.7e-6, PCISPH 3.7 % / 0.34 % / 1.0e-5,
     //       BiCGSTAB 3.6 % / 0.27 % / 9.7e-6;
@@ -608,7 +608,7 @@ fn projection_schemes_hold_the_tank_with_the_boundary_integral() {
     // boundary integral: the kernel fraction 1 - gamma_i outside the fluid counts as wall
     // at rest density, the pressure acceleration is divided by gamma_i, and the wall terms
     // are closed for the particle lattice (SurfaceClosure::LatticeCorrected). Measured
-    // 2026-12-13, smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
+    // smoothed L-inf / raw L2 / E_k/(M g H) / closest approach:
     //   2D: Jacobi 0.24 % / 4.0 % / 2.3e-5 / 0.33 dx, PCISPH 0.27 % / 3.9 % / 2.0e-5 /
     //       0.33 dx, BiCGSTAB 0.30 % / 4.1 % / 2.3e-5 / 0.34 dx (13.8 iterations per step);
     //       Jacobi with Ferrand's exact wall terms 0.37 % / 6.2 % / 3.2e-5 / 0.24 dx;

@@ -587,7 +587,7 @@ fn elliptical_drop_semi_axes_match_the_ode_solution() {
     for r in &reports {
         println!("{r}");
     }
-    // Bounds from the runs at this resolution (1257 particles, measured 2026-12-14): the
+    // Bounds from the runs at this resolution (1257 particles, measured): the
     // major semi-axis (the tip particle's |y|) within 0.5 % (measured 0.05-0.20 %: the
     // surface particles overshoot the affine motion slightly); from second moments, which
     // average over all particles, within 0.3 % (measured 0.02-0.20 %). The minor axis is

@@ -66,8 +66,8 @@ pub fn fluid_particles<R: Real, const D: usize>(
             };
             // An incompressible fluid is at its rest density under any pressure; the
             // equation of state's compression would be a density error the first solve
-            // has to undo (0.25 % on average in the IISPH dam break: its first solve hit
-            // the iteration limit).
+            // has to undo, enough to send the IISPH dam break's first solve to the
+            // iteration limit.
             let density = if case.formulation.is_projection() {
                 eos.rho0()
             } else {

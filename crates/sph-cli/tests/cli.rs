@@ -904,7 +904,7 @@ fn ctrl_c_stops_cleanly_with_a_frame_and_a_checkpoint() {
 /// across, `h = dx`), run to the series' first time (t = 0.0225 s) with Ferrand's wall
 /// shear and with the closed one, ends with different velocities, the closed one faster
 /// (the continuous shear's extra drag; in the sph-tests Poiseuille run at that time:
-/// 0.089 % against 0.013 % of `u_max`, 2026-12-14).
+/// 0.089 % against 0.013 % of `u_max`).
 #[test]
 fn the_wall_shear_key_reaches_the_boundary_integral() {
     let dir = scratch("wall-shear");

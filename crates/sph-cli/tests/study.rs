@@ -209,7 +209,7 @@ fn the_front_ignores_two_droplets_and_the_height_particles_beyond_the_wall() {
 #[test]
 fn the_collapsing_column_follows_martin_and_moyce_at_a_over_dx_25() {
     // The bundled case as it stands (delta-SPH, fixed ghosts, Wendland C2 at h = 2 dx,
-    // a / dx = 25, 1250 particles). Measured (2026-12-13): front RMS 4.33 % unshifted,
+    // a / dx = 25, 1250 particles). Measured: front RMS 4.33 % unshifted,
     // 3.04 % with the best shift T -> T - 0.066 (the simulation runs ahead of the
     // experiment), back-wall height RMS 9.1 %. The goals (3 % and 1.5 %) are for the
     // full study; here the measured values are held with about 15 % margin, so that a
@@ -505,7 +505,7 @@ fn a_study_set_writes_a_report_with_its_goals_tables_and_plots() {
 /// the lid's boundary layer, which 20 rows (a support of 0.2 L) cannot resolve.
 ///
 /// The run is deterministic, but at 20 x 20 its end is chaotic in the last bits: measured
-/// 2026-12-20 (`sph study` in release), the run as bundled and seven runs with one input
+/// (`sph study` in release), the run as bundled and seven runs with one input
 /// moved by one ulp (density, c0 through `max_velocity` and h / dx, each up and down, and
 /// dx up) gave u_max 0.225-0.245, u_rms 0.092-0.102,
 /// v_max 0.054-0.063, v_rms 0.027-0.030 and drift 0.0039-0.0150: a last-bit change moves
@@ -691,7 +691,7 @@ fn the_hydrostatic_metric_averages_out_the_acoustic_ringing_and_sees_an_offset()
 #[test]
 fn the_dam_break_reaches_lobovskys_sensors_late_at_h_over_dx_20() {
     // The bundled case (delta-SPH, fixed ghosts, Wendland C2 at h = 2 dx) at H / dx = 20
-    // (800 particles). Measured (2026-12-14): the impact at sensors 1-4 arrives 0.63,
+    // (800 particles). Measured: the impact at sensors 1-4 arrives 0.63,
     // 0.61, 0.56 and 0.43 in t sqrt(g / H) after the measured one (the surge front
     // crosses the tank at about 1.9 m/s here against 2 sqrt(g H) = 3.4 m/s of the shallow-
     // water theory: at 15 mm spacing the tongue is one particle thick); the post-impact

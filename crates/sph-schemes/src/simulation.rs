@@ -52,8 +52,8 @@ pub struct StepStats<const D: usize> {
 
 /// The global quantities of a particle set. The sums run over fixed blocks of
 /// [`ELEMENTS_PER_TASK`] particles, in parallel, and the blocks' sums are added pairwise in
-/// a tree fixed by the particle count alone: the same bits for any number of threads (this
-/// ran after every step, serially, a tenth of the serial time of a 2-thread step).
+/// a tree fixed by the particle count alone: the same bits for any number of threads. It
+/// runs after every step, where a serial pass would be a sizeable share of a 2-thread step.
 pub fn global_quantities<R: Real, const D: usize>(
     particles: &Particles<R, D>,
     eos: &EquationOfState<R>,
@@ -280,7 +280,7 @@ where
     /// decayed ([`NeighborSearch::locality_order`]), every per-particle array is permuted
     /// and the index rebuilt; `None` never reorders. Default `Some(25)`: reordering costs
     /// about a neighbour-index build plus a copy of every array, more than the row sorts
-    /// it saves if done at every evaluation (measured on the 3D benchmark block).
+    /// it saves if done at every evaluation.
     /// [`Simulation::original_indices`] maps particles back to their input order.
     pub fn reorder_interval(mut self, interval: Option<u32>) -> Self {
         self.reorder_interval = interval.filter(|&k| k > 0);
@@ -294,7 +294,7 @@ where
     /// changes: fewer builds against longer rows. `0` builds at every evaluation. The lists
     /// are built at every evaluation anyway for projection schemes (their predicted
     /// positions move within a step) and for boundary models whose contributors do not
-    /// persist ([`BoundaryModel::contributors_persist`]). Default 0.1, see BENCHMARKS.md.
+    /// persist ([`BoundaryModel::contributors_persist`]). Default 0.1.
     pub fn verlet_skin(mut self, skin: R) -> Self {
         self.skin = skin;
         self
@@ -830,10 +830,10 @@ where
                     &mut b.inputs.boundary_clusters,
                 );
             }
-            // A cluster lane costs about a quarter of a block of per-particle lanes: at
-            // unions 3.07 times the blocks (SPlisHSPlasH's scene, h = dx) the clusters took
-            // 0.65-0.88x the per-particle lanes' step (BENCHMARKS.md, stop 33). Clusters of particles far apart (no locality order) have unions far
-            // longer than their rows, and the per-particle lanes are then cheaper.
+            // A cluster lane costs about a quarter of a block of per-particle lanes, so the
+            // clusters pay while their unions stay within four blocks' worth of partners.
+            // Clusters of particles far apart (no locality order) have unions far longer
+            // than their rows, and the per-particle lanes are then cheaper.
             let rows = |list: &NeighborList, i: usize| list.neighbors(i).len();
             let blocks: usize = (0..self.particles.len())
                 .map(|i| {
@@ -1118,8 +1118,7 @@ where
                     // The density is a configuration variable like x: the forces at x^{n+1}
                     // need rho at n+1, predicted with the old rate, then corrected with the
                     // trapezoidal rule. Evaluating at the half-kicked density instead lags
-                    // the pressure by half a step and is unstable (measured on the
-                    // elliptical drop).
+                    // the pressure by half a step and is unstable.
                     self.save_density();
                     self.advance_density(dt);
                 }
@@ -1233,9 +1232,7 @@ where
     /// inspect the state between steps. Call it while `time() < end`.
     ///
     /// A projection scheme's pressure scales as `1 / dt^2`: a sliver step turns the
-    /// density residual the last solve left into a velocity jump. Landing on a frame with
-    /// a 5e-6 s step after a 1.6e-3 s one multiplied the kinetic energy of the IISPH dam
-    /// break by 9 (measured, `cases/dam_break_2d_iisph.toml`).
+    /// density residual the last solve left into a velocity jump.
     pub fn step_towards(&mut self, end: R) -> Result<StepStats<D>, Error> {
         let dt = self.next_dt()?;
         let remaining = end - self.time;
@@ -1443,8 +1440,7 @@ where
             }
             None
         };
-        // In parallel (it ran after every step on one thread), and still the first bad
-        // particle by index, whatever the threads.
+        // In parallel, and still the first bad particle by index, whatever the threads.
         match (0..self.particles.len())
             .into_par_iter()
             .with_min_len(ELEMENTS_PER_TASK)
