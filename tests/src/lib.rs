@@ -50,6 +50,8 @@
 
 #[cfg(feature = "schemes")]
 mod boundary;
+#[cfg(feature = "schemes")]
+mod boundary_model;
 mod kernel;
 mod neighbors;
 mod point_sets;
@@ -66,6 +68,8 @@ pub use boundary::{
     check_boundary_hydrostatic, lattice_gradient_moment, lattice_points, morris_lattice_response,
     particles_at, run_collapsing_column, run_hydrostatic_tank, run_poiseuille, run_sloped_tank,
 };
+#[cfg(feature = "schemes")]
+pub use boundary_model::{BoundaryCheckConfig, BoundaryModelReport, check_boundary_model};
 pub use kernel::{KernelCheckConfig, KernelReport, check_kernel};
 pub use neighbors::{NeighborCheckConfig, NeighborReport, check_neighbor_search};
 pub use point_sets::{PointSet, PointSetKind, SplitMix64};

@@ -1345,3 +1345,58 @@ fn a_verlet_skin_follows_moving_walls_and_periodic_wraps_to_the_bit() {
         "{builds} builds against {fresh_builds}: the lists were not reused"
     );
 }
+
+#[test]
+fn every_boundary_model_passes_check_boundary_model() {
+    use sph_tests::{BoundaryCheckConfig, check_boundary_model};
+    let config = BoundaryCheckConfig::default();
+    let reports = [
+        check_boundary_model(channel_dummies, &config).map(|r| r.to_string()),
+        check_boundary_model(channel_mirrored, &config).map(|r| r.to_string()),
+        check_boundary_model(channel_integral, &config).map(|r| r.to_string()),
+        check_boundary_model(
+            |c: &ChannelGeometry| {
+                Ok(channel_integral(c)?.with_closure(SurfaceClosure::LatticeCorrected))
+            },
+            &config,
+        )
+        .map(|r| r.to_string()),
+    ];
+    let mut failures = Vec::new();
+    for report in reports {
+        match report {
+            Ok(line) => println!("{line}"),
+            Err(failure) => failures.push(failure.to_string()),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn check_boundary_model_rejects_a_wall_lattice_shifted_along_the_wall() {
+    use sph_tests::{BoundaryCheckConfig, check_boundary_model};
+    // Fixed ghosts whose layers are shifted by 0.3 dx along the wall: the still lattice
+    // is pushed sideways.
+    let shifted = |c: &ChannelGeometry| {
+        let walls = WallBox::new(
+            Vector::<f64, 2>::zeros(),
+            Vector::<f64, 2>::new(c.length, c.width),
+        )?
+        .open(0)?
+        .layers(c.dx, c.support)?
+        .into_iter()
+        .map(|x| Vector::<f64, 2>::new((x[0] + 0.3 * c.dx) % c.length, x[1]))
+        .collect();
+        DummyParticles::fixed(walls, c.dx * c.dx)
+    };
+    match check_boundary_model(shifted, &BoundaryCheckConfig::default()) {
+        Ok(report) => panic!("the suite accepted a shifted wall: {report}"),
+        Err(failure) => {
+            println!("rejected as expected: {failure}");
+            assert_eq!(
+                failure.property, "no tangential force on a still lattice",
+                "{failure}"
+            );
+        }
+    }
+}
