@@ -11,6 +11,7 @@ pub mod driver;
 pub mod formulation;
 pub mod interpolation;
 pub mod plot;
+pub mod render;
 pub mod report;
 pub mod run;
 pub mod score;

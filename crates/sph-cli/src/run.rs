@@ -272,6 +272,18 @@ impl Output<'_> {
                     let file = self.layout.frame("fluid", k, "ply");
                     sph_io::write_ply(&self.layout.dir.join(file), &fluid)?;
                 }
+                FrameFormat::Png => {
+                    let picture = crate::render::render(
+                        &fluid,
+                        boundary.as_ref(),
+                        &self.case.output.colour_by,
+                        time,
+                        driver.dimension(),
+                        self.case.output.image_width,
+                    )?;
+                    let file = self.layout.frame("fluid", k, "png");
+                    crate::render::write_png(&self.layout.dir.join(file), &picture)?;
+                }
             }
         }
         self.state.frame_times.push(time);
@@ -304,6 +316,18 @@ impl Output<'_> {
             s.flush()?;
         }
         Ok(())
+    }
+
+    /// With PNG frames, all of them present (restarts included) as `animation.png`.
+    fn animation(&self) -> Result<(), CliError> {
+        if !self.case.output.formats.contains(&FrameFormat::Png) {
+            return Ok(());
+        }
+        let frames: Vec<PathBuf> = (0..self.state.frame_times.len())
+            .map(|k| self.layout.dir.join(self.layout.frame("fluid", k, "png")))
+            .filter(|path| path.exists())
+            .collect();
+        crate::render::write_animation(&self.layout.dir.join("animation.png"), &frames, 100)
     }
 
     /// Rebuilds the PVD index of the frames a checkpoint says were written.
@@ -461,6 +485,7 @@ pub fn run(
         out.frame(driver, last.stats.time)?;
     }
     out.checkpoint(driver)?;
+    out.animation()?;
     bar.finish_and_clear();
     let wall = clock.elapsed().as_secs_f64();
     let n = driver.fluid_count();

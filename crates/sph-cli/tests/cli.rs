@@ -1107,3 +1107,92 @@ fn the_summary_flags_an_energy_gain() {
         "{lid}"
     );
 }
+
+/// A known field lands where it should: the left half of a lattice at 0, the right half
+/// at 1, drawn 400 pixels wide; the pixels under particles carry the colour map's ends.
+#[test]
+fn a_rendered_frame_puts_the_colours_of_a_known_field_where_they_belong() {
+    use sph_cli::render::{colour, read_png, render, write_png};
+    let dir = scratch("render");
+    let mut points = Vec::new();
+    let mut pressure = Vec::new();
+    for k in 0..200 {
+        let (i, j) = (k % 20, k / 20);
+        points.push([0.05 * i as f64, 0.05 * j as f64, 0.0]);
+        pressure.push(if i < 10 { 0.0 } else { 1.0 });
+    }
+    let cloud = sph_io::PointCloud {
+        points: points.clone(),
+        scalars: vec![("pressure".into(), pressure)],
+        vectors: Vec::new(),
+        integers: Vec::new(),
+    };
+    let picture = render(&cloud, None, "pressure", 0.25, 2, 400).unwrap();
+    let path = dir.join("frame.png");
+    write_png(&path, &picture).unwrap();
+    let decoded = read_png(&path).unwrap();
+    assert_eq!(
+        (decoded.width, decoded.height),
+        (picture.width, picture.height)
+    );
+    assert_eq!(decoded.width, 400, "the requested width");
+    assert_eq!(
+        decoded.rgb, picture.rgb,
+        "the PNG decodes to what was drawn"
+    );
+    // The plot area: 60 px from the left, 130 for the colour bar, 40 above and below.
+    let plot_width = 400 - 60 - 130;
+    let plot_height = decoded.height - 80;
+    let pixel = |p: &[f64; 3]| {
+        let px = 60 + ((p[0] / 0.95) * f64::from(plot_width - 1)).round() as u32;
+        let py = 40 + ((1.0 - p[1] / 0.45) * f64::from(plot_height - 1)).round() as u32;
+        let at = ((py * decoded.width + px) * 3) as usize;
+        (decoded.rgb[at], decoded.rgb[at + 1], decoded.rgb[at + 2])
+    };
+    let (low, high) = (colour(0.0), colour(1.0));
+    for (k, p) in points.iter().enumerate() {
+        let expected = if k % 20 < 10 { low } else { high };
+        assert_eq!(
+            pixel(p),
+            (expected.0, expected.1, expected.2),
+            "particle {k} at ({}, {})",
+            p[0],
+            p[1]
+        );
+    }
+    // An unknown field is refused with the known ones named.
+    let err = render(&cloud, None, "vorticity", 0.0, 2, 400)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("vorticity") && err.contains("pressure"),
+        "{err}"
+    );
+}
+
+/// `output.formats = ["png"]` writes a picture per frame and the run as one animated PNG.
+#[test]
+fn png_frames_and_the_animation_of_a_run() {
+    let dir = scratch("png-frames");
+    let o = run_case(
+        "dam_break_2d.toml",
+        &dir,
+        &[
+            COARSE,
+            "simulation.end_time=0.1",
+            "output.every=0.05",
+            "output.formats=[\"png\"]",
+            "output.colour_by=\"speed\"",
+        ],
+        QUIET,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let first = sph_cli::render::read_png(&dir.join("frames/fluid_000000.png")).unwrap();
+    assert_eq!(first.width, 900, "the default width");
+    let file = std::fs::File::open(dir.join("animation.png")).unwrap();
+    let reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap();
+    let frames = reader.info().animation_control().map(|a| a.num_frames);
+    assert_eq!(frames, Some(3), "t = 0, 0.05, 0.1");
+}

@@ -858,7 +858,8 @@ pub struct OutputSection {
     /// Simulated time between frames, s (default: `end_time / 50`).
     #[serde(default)]
     pub every: Option<f64>,
-    /// Frame formats: any of `"vtu"` (with a PVD index) and `"ply"` (default `["vtu"]`).
+    /// Frame formats: any of `"vtu"` (with a PVD index), `"ply"` and `"png"` (default
+    /// `["vtu"]`).
     #[serde(default = "default_formats")]
     pub formats: Vec<FrameFormat>,
     /// Steps between two rows of the CSV series (default 1; 0 writes no series).
@@ -867,6 +868,21 @@ pub struct OutputSection {
     /// Simulated time between checkpoints, s (default: none but the final one).
     #[serde(default)]
     pub checkpoint_every: Option<f64>,
+    /// The fluid field the `"png"` frames are coloured by: a scalar of the VTU frames
+    /// (`"pressure"`, the default, `"density"`, ...) or `"speed"`.
+    #[serde(default = "default_colour_by")]
+    pub colour_by: String,
+    /// Width of the `"png"` frames in pixels (default 900; the height follows the
+    /// particles' aspect ratio).
+    #[serde(default = "default_image_width")]
+    pub image_width: u32,
+}
+
+fn default_colour_by() -> String {
+    "pressure".to_owned()
+}
+fn default_image_width() -> u32 {
+    900
 }
 
 fn default_formats() -> Vec<FrameFormat> {
@@ -883,6 +899,8 @@ impl Default for OutputSection {
             formats: default_formats(),
             series_every: default_series_every(),
             checkpoint_every: None,
+            colour_by: default_colour_by(),
+            image_width: default_image_width(),
         }
     }
 }
@@ -895,6 +913,9 @@ pub enum FrameFormat {
     Vtu,
     /// Binary PLY points (for surface reconstruction tools).
     Ply,
+    /// A PNG picture of the fluid coloured by `output.colour_by`, with the walls and a
+    /// colour bar; at the end of a run all of them as one animated PNG, `animation.png`.
+    Png,
 }
 
 /// `[[probe]]`: quantities at a point, Shepard-interpolated from the fluid,
