@@ -277,7 +277,8 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
             );
             Ok(())
         },
-    )?;
+    )
+    .map_err(|f| with_worst(f, "relative error", report.borrow().derivative_error))?;
 
     run_property(
         name,
@@ -373,27 +374,41 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
     )?;
 
     let (lo, hi) = config.h_over_dx;
+    let lattice_case = (lo..=hi, proptest::array::uniform3(0.0..1.0f64));
     run_property(
         name,
         "Shepard sum",
         config.cases,
-        (lo..=hi, proptest::array::uniform3(0.0..1.0f64)),
+        lattice_case.clone(),
         |(ratio, offset)| {
             let offset: [f64; D] = std::array::from_fn(|k| offset[k]);
-            let sums = lattice_sums::<R, K, D>(kernel, ratio, offset);
-            let (s, g) = (sums.shepard_error(), sums.gradient_error());
+            let s = lattice_sums::<R, K, D>(kernel, ratio, offset).shepard_error();
             let mut rep = report.borrow_mut();
             if s > rep.shepard_error.0 {
                 rep.shepard_error = (s, ratio);
-            }
-            if g > rep.gradient_error.0 {
-                rep.gradient_error = (g, ratio);
             }
             prop_assert!(
                 s <= config.shepard_tolerance,
                 "|sum V W - 1| = {s:.3e} > {:.1e} at h/dx = {ratio}, offset {offset:?}",
                 config.shepard_tolerance
             );
+            Ok(())
+        },
+    )
+    .map_err(|f| with_worst(f, "|sum V W - 1|", report.borrow().shepard_error.0))?;
+
+    run_property(
+        name,
+        "lattice gradient sum",
+        config.cases,
+        lattice_case,
+        |(ratio, offset)| {
+            let offset: [f64; D] = std::array::from_fn(|k| offset[k]);
+            let g = lattice_sums::<R, K, D>(kernel, ratio, offset).gradient_error();
+            let mut rep = report.borrow_mut();
+            if g > rep.gradient_error.0 {
+                rep.gradient_error = (g, ratio);
+            }
             prop_assert!(
                 g <= config.gradient_tolerance,
                 "|h sum V grad W| = {g:.3e} > {:.1e} at h/dx = {ratio}, offset {offset:?}",
@@ -401,7 +416,8 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
             );
             Ok(())
         },
-    )?;
+    )
+    .map_err(|f| with_worst(f, "|h sum V grad W|", report.borrow().gradient_error.0))?;
 
     run_property(
         name,
@@ -421,4 +437,11 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
     )?;
 
     Ok(report.into_inner())
+}
+
+/// `failure` with the worst value of `what` seen over all cases (the shrunk input's value
+/// is in its detail already).
+fn with_worst(mut failure: PropertyFailure, what: &str, worst: f64) -> PropertyFailure {
+    failure.detail = format!("{}; worst {what} seen: {worst:.3e}", failure.detail);
+    failure
 }

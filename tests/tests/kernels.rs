@@ -176,3 +176,29 @@ fn suite_rejects_a_negative_kernel() {
         "non-negative",
     );
 }
+
+/// A failure is named by the property that failed, and gives the worst value seen beside
+/// the shrunk input: the cubic spline held to a gradient bound it cannot meet, with no
+/// Shepard bound, fails "lattice gradient sum", not "Shepard sum".
+#[test]
+fn a_failure_names_the_property_that_failed_and_the_worst_value_seen() {
+    let mut config = KernelCheckConfig::measure_only::<f64>();
+    config.gradient_tolerance = 1e-6;
+    match check_kernel::<f64, _, 2>(CubicSpline, &config) {
+        Ok(report) => panic!("a gradient bound of 1e-6 was met: {report}"),
+        Err(failure) => {
+            assert_eq!(failure.property, "lattice gradient sum", "{failure}");
+            assert!(
+                failure.detail.contains("worst |h sum V grad W| seen"),
+                "{failure}"
+            );
+        }
+    }
+    // Measure-only passes and reports the maxima.
+    let report = check_kernel::<f64, _, 2>(CubicSpline, &KernelCheckConfig::measure_only::<f64>())
+        .unwrap_or_else(|f| panic!("{f}"));
+    assert!(
+        report.gradient_error.0 > 1e-6 && report.shepard_error.0 > 0.0,
+        "{report}"
+    );
+}
