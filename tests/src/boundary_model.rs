@@ -193,7 +193,7 @@ where
         .zip(&masses)
         .fold(Vector::<f64, 2>::zeros(), |f, (a, &m)| f + a * m);
     let tangential = force[0].abs() / weight;
-    if !(tangential <= config.tangential_tolerance) {
+    if tangential.is_nan() || tangential > config.tangential_tolerance {
         return Err(fail(
             "no tangential force on a still lattice",
             format!(
