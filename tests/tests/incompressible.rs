@@ -4,7 +4,7 @@
 
 use sph_boundaries::{BoundaryIntegral, DummyParticles, WallBox};
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{EquationOfState, Kernel, SurfaceClosure, Vector};
+use sph_core::{EquationOfState, Kernel, Real, SurfaceClosure, Vector};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
     AdaptiveTimeStep, BodyForce, DensityErrorMeasure, Formulation, Iisph, IisphSolver, Pcisph,
@@ -15,8 +15,8 @@ use sph_tests::{
     check_scheme_conservation, lattice_points, particles_at, run_hydrostatic_tank,
 };
 
-fn av() -> Viscosity<f64> {
-    Viscosity::Artificial(ArtificialViscosity::new(0.02, 0.0))
+fn av<R: Real>() -> Viscosity<R> {
+    Viscosity::Artificial(ArtificialViscosity::new(R::of(0.02), R::zero()))
 }
 
 fn jacobi() -> Iisph<f64, 2> {
@@ -48,12 +48,45 @@ fn incompressible_schemes_conserve_momentum_and_are_galilean_invariant() {
         ..SchemeCheckConfig::default()
     };
     for report in [
-        check_scheme_conservation::<_, _, 2>(|| Pcisph::<f64, 2>::new(av()), WendlandC2, &c),
-        check_scheme_conservation::<_, _, 2>(jacobi, QuinticSpline, &c),
-        check_scheme_conservation::<_, _, 2>(bicgstab, WendlandC2, &c),
+        check_scheme_conservation::<f64, _, _, 2>(|| Pcisph::<f64, 2>::new(av()), WendlandC2, &c),
+        check_scheme_conservation::<f64, _, _, 2>(jacobi, QuinticSpline, &c),
+        check_scheme_conservation::<f64, _, _, 2>(bicgstab, QuinticSpline, &c),
     ] {
         println!("{}", report.unwrap());
     }
+}
+
+#[test]
+fn incompressible_schemes_conserve_in_single_precision() {
+    let c = SchemeCheckConfig {
+        cases: 8,
+        ..SchemeCheckConfig::for_precision::<f32>()
+    };
+    for report in [
+        check_scheme_conservation::<f32, _, _, 2>(|| Pcisph::<f32, 2>::new(av()), WendlandC2, &c),
+        check_scheme_conservation::<f32, _, _, 2>(|| Iisph::<f32, 2>::new(av()), QuinticSpline, &c),
+    ] {
+        println!("{}", report.unwrap());
+    }
+}
+
+/// IISPH's BiCGSTAB path with Wendland C2 beside the boundary integral does not hold a
+/// still column: its first solves kick the particles by the walls, and the kick grows
+/// (the cross product in `sph-cli/tests/registry.rs` lists it in `KNOWN_UNSTILL`). The
+/// suite must keep catching it until it is fixed; with dummy walls it holds.
+#[test]
+fn iisph_with_wendland_beside_the_boundary_integral_is_caught_unbalanced() {
+    let c = SchemeCheckConfig {
+        cases: 4,
+        ..SchemeCheckConfig::default()
+    };
+    let failure = check_scheme_conservation::<f64, _, _, 2>(bicgstab, WendlandC2, &c).unwrap_err();
+    println!("{failure}");
+    assert_eq!(
+        failure.property,
+        "a still column beside walls is in balance"
+    );
+    assert!(failure.detail.contains("BoundaryIntegral"), "{failure}");
 }
 
 /// A water column `a x 2a` (`a = 1`) at the left of a tank 4 wide and 3 tall, `g = 9.81`,

@@ -4,7 +4,9 @@
 
 use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
 use sph_core::operators::{ArtificialViscosity, ClusterLists, Interactions, LANES};
-use sph_core::{EquationOfState, Error as CoreError, Kernel, Particles, SmoothingLength, Vector};
+use sph_core::{
+    EquationOfState, Error as CoreError, Kernel, Particles, Real, SmoothingLength, Vector,
+};
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
     DeltaSph, DensityEvolution, DensityFilter, Error, Formulation, Integrator, Rates, RiemannSph,
@@ -15,8 +17,8 @@ use sph_tests::{
     CloudSpec, OperatorFixture, SchemeCheckConfig, check_operators, check_scheme_conservation,
 };
 
-fn av() -> Viscosity<f64> {
-    Viscosity::Artificial(ArtificialViscosity::new(0.1, 0.2))
+fn av<R: Real>() -> Viscosity<R> {
+    Viscosity::Artificial(ArtificialViscosity::new(R::of(0.1), R::of(0.2)))
 }
 
 fn config_3d() -> SchemeCheckConfig {
@@ -46,14 +48,9 @@ fn operators_are_consistent_and_skew_adjoint() {
 fn wcsph_conserves_momentum_and_is_galilean_invariant() {
     let c = SchemeCheckConfig::default();
     for report in [
-        check_scheme_conservation::<_, _, 2>(|| Wcsph::new(av()), WendlandC2, &c),
-        check_scheme_conservation::<_, _, 2>(|| Wcsph::new(av()), QuinticSpline, &c),
-        check_scheme_conservation::<_, _, 2>(
-            || Wcsph::new(av()).with_summation_density(),
-            WendlandC2,
-            &c,
-        ),
-        check_scheme_conservation::<_, _, 3>(|| Wcsph::new(av()), WendlandC2, &config_3d()),
+        check_scheme_conservation::<f64, _, _, 2>(|| Wcsph::new(av()), WendlandC2, &c),
+        check_scheme_conservation::<f64, _, _, 2>(|| Wcsph::new(av()), QuinticSpline, &c),
+        check_scheme_conservation::<f64, _, _, 3>(|| Wcsph::new(av()), WendlandC2, &config_3d()),
     ] {
         println!("{}", report.unwrap());
     }
@@ -62,7 +59,7 @@ fn wcsph_conserves_momentum_and_is_galilean_invariant() {
         central_forces: false,
         ..c
     };
-    let report = check_scheme_conservation::<_, _, 2>(
+    let report = check_scheme_conservation::<f64, _, _, 2>(
         || Wcsph::new(Viscosity::morris(1.0)),
         QuinticSpline,
         &morris,
@@ -76,16 +73,16 @@ fn delta_sph_conserves_momentum_and_is_galilean_invariant() {
     let make2 = || DeltaSph::<f64, 2>::new(0.02).unwrap();
     println!(
         "{}",
-        check_scheme_conservation::<_, _, 2>(make2, WendlandC2, &c).unwrap()
+        check_scheme_conservation::<f64, _, _, 2>(make2, WendlandC2, &c).unwrap()
     );
     println!(
         "{}",
-        check_scheme_conservation::<_, _, 2>(make2, QuinticSpline, &c).unwrap()
+        check_scheme_conservation::<f64, _, _, 2>(make2, QuinticSpline, &c).unwrap()
     );
     let make3 = || DeltaSph::<f64, 3>::new(0.02).unwrap();
     println!(
         "{}",
-        check_scheme_conservation::<_, _, 3>(make3, WendlandC2, &config_3d()).unwrap()
+        check_scheme_conservation::<f64, _, _, 3>(make3, WendlandC2, &config_3d()).unwrap()
     );
 }
 
@@ -95,16 +92,131 @@ fn riemann_sph_conserves_momentum_and_is_galilean_invariant() {
     let make = RiemannSph::<f64>::new;
     println!(
         "{}",
-        check_scheme_conservation::<_, _, 2>(make, WendlandC2, &c).unwrap()
+        check_scheme_conservation::<f64, _, _, 2>(make, WendlandC2, &c).unwrap()
     );
     println!(
         "{}",
-        check_scheme_conservation::<_, _, 2>(make, QuinticSpline, &c).unwrap()
+        check_scheme_conservation::<f64, _, _, 2>(make, QuinticSpline, &c).unwrap()
     );
     println!(
         "{}",
-        check_scheme_conservation::<_, _, 3>(make, QuinticSpline, &config_3d()).unwrap()
+        check_scheme_conservation::<f64, _, _, 3>(make, QuinticSpline, &config_3d()).unwrap()
     );
+}
+
+/// Summation density beside the boundary integral: by the walls the lattice's
+/// `sum_j m_j W_ij` differs from `gamma_i rho_i` by a lattice error (`MODELS.md`) that the
+/// equation of state multiplies by `c0^2`, far more than the hydrostatic pressure
+/// difference over a smoothing length. The suite must keep catching it; momentum, Galilean
+/// invariance and the uniform state (the properties before it) pass.
+#[test]
+fn wcsph_summation_density_beside_the_boundary_integral_is_caught_unbalanced() {
+    let c = SchemeCheckConfig {
+        cases: 8,
+        ..SchemeCheckConfig::default()
+    };
+    let failure = check_scheme_conservation::<f64, _, _, 2>(
+        || Wcsph::new(av()).with_summation_density(),
+        WendlandC2,
+        &c,
+    )
+    .unwrap_err();
+    println!("{failure}");
+    assert_eq!(
+        failure.property,
+        "a still column beside walls is in balance"
+    );
+    assert!(failure.detail.contains("BoundaryIntegral"), "{failure}");
+}
+
+/// Every formulation in single precision, where the suite's round-off bounds scale with
+/// `f32::EPSILON` and the still column holds to the same fraction of `g`.
+#[test]
+fn the_formulations_conserve_in_single_precision() {
+    let c = SchemeCheckConfig {
+        cases: 12,
+        ..SchemeCheckConfig::for_precision::<f32>()
+    };
+    for report in [
+        check_scheme_conservation::<f32, _, _, 2>(|| Wcsph::new(av()), WendlandC2, &c),
+        check_scheme_conservation::<f32, _, _, 2>(
+            || DeltaSph::<f32, 2>::new(0.02).unwrap(),
+            QuinticSpline,
+            &c,
+        ),
+        check_scheme_conservation::<f32, _, _, 2>(RiemannSph::<f32>::new, WendlandC2, &c),
+    ] {
+        println!("{}", report.unwrap());
+    }
+}
+
+/// WCSPH of Monaghan (1994) written without the boundary renormalisation: the pair sums
+/// used as they are, never divided by `gamma_i`. On free clouds (`gamma = 1`) it is WCSPH;
+/// beside the boundary integral a particle carries only `gamma_i` of its weight.
+#[derive(Clone, Copy, Debug)]
+struct WithoutGamma;
+
+impl<R: Real> Formulation<R, 2> for WithoutGamma {
+    fn name(&self) -> &'static str {
+        "WCSPH without gamma"
+    }
+    fn density_evolution(&self) -> DensityEvolution {
+        DensityEvolution::Continuity
+    }
+    fn kinematic_viscosity(&self, _: R, _: R, _: R) -> Option<R> {
+        None
+    }
+    fn rates<K: Kernel<R, 2>>(&self, it: &Interactions<'_, R, 2, K>, i: usize) -> Rates<R, 2> {
+        let (vi, rho_i) = (it.fluid.v[i], it.fluid.rho[i]);
+        let pi_over_rho2 = it.fluid.p[i] / (rho_i * rho_i);
+        let mut a = Vector::<R, 2>::zeros();
+        let mut drho = R::zero();
+        it.for_each_pair(i, |pair| {
+            let grad = pair.mass_gradient();
+            a -= grad * (pi_over_rho2 + pair.p / (pair.rho * pair.rho));
+            drho += grad.dot(&(vi - pair.v));
+        });
+        Rates {
+            acceleration: a,
+            density_rate: drho,
+        }
+    }
+}
+
+#[test]
+fn the_suite_rejects_a_formulation_that_skips_the_boundary_renormalisation() {
+    for precision in ["f64", "f32"] {
+        let failure = if precision == "f64" {
+            check_scheme_conservation::<f64, _, _, 2>(
+                || WithoutGamma,
+                WendlandC2,
+                &SchemeCheckConfig {
+                    cases: 8,
+                    ..SchemeCheckConfig::default()
+                },
+            )
+        } else {
+            check_scheme_conservation::<f32, _, _, 2>(
+                || WithoutGamma,
+                WendlandC2,
+                &SchemeCheckConfig {
+                    cases: 8,
+                    ..SchemeCheckConfig::for_precision::<f32>()
+                },
+            )
+        }
+        .unwrap_err();
+        println!("{failure}");
+        // Momentum, Galilean invariance and the uniform state pass: only the walls tell.
+        assert_eq!(
+            failure.property,
+            "a still column beside walls is in balance"
+        );
+        assert!(
+            failure.detail.contains("BoundaryIntegral"),
+            "{precision}: {failure}"
+        );
+    }
 }
 
 /// WCSPH with the non-symmetric pressure term `-sum_j m_j 2 p_i / rho_i^2 grad W_ij`: its
@@ -141,7 +253,7 @@ impl Formulation<f64, 2> for AsymmetricPressure {
 
 #[test]
 fn the_suite_rejects_a_non_conservative_formulation() {
-    let failure = check_scheme_conservation::<_, _, 2>(
+    let failure = check_scheme_conservation::<f64, _, _, 2>(
         || AsymmetricPressure,
         WendlandC2,
         &SchemeCheckConfig {
