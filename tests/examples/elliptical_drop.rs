@@ -9,9 +9,10 @@
 use sph_core::Kernel;
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{DeltaSph, RiemannSph, Viscosity, Wcsph};
+use sph_tests::SuiteError;
 use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
 
-fn run<K: Kernel<f64, 2>>(kernel: K, config: &EllipticalDropConfig) -> Result<(), String> {
+fn run<K: Kernel<f64, 2>>(kernel: K, config: &EllipticalDropConfig) -> Result<(), SuiteError> {
     println!(
         "elliptical drop: dx = {}, h = {} dx, c0 = {}, {}, {:?}, t = {}",
         config.dx,
@@ -21,7 +22,7 @@ fn run<K: Kernel<f64, 2>>(kernel: K, config: &EllipticalDropConfig) -> Result<()
         config.integrator,
         config.end_time
     );
-    let delta = DeltaSph::new(0.0).map_err(|e| e.to_string())?;
+    let delta = DeltaSph::new(0.0)?;
     println!(
         "{}",
         run_elliptical_drop(Wcsph::new(Viscosity::None), kernel, config)?
@@ -42,9 +43,9 @@ fn main() -> Result<(), String> {
     }
     let start = std::time::Instant::now();
     if args.iter().any(|a| a == "wendland") {
-        run(WendlandC2, &config)?;
+        run(WendlandC2, &config).map_err(|e| e.to_string())?;
     } else {
-        run(QuinticSpline, &config)?;
+        run(QuinticSpline, &config).map_err(|e| e.to_string())?;
     }
     println!("wall time {:.1} s", start.elapsed().as_secs_f64());
     Ok(())

@@ -19,7 +19,7 @@ use sph_core::operators::ArtificialViscosity;
 use sph_kernels::QuinticSpline;
 use sph_schemes::{DeltaSph, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{
-    HydrostaticReport, HydrostaticTankConfig, TankGeometry, lattice_gradient_moment,
+    HydrostaticReport, HydrostaticTankConfig, SuiteError, TankGeometry, lattice_gradient_moment,
     run_hydrostatic_tank,
 };
 
@@ -77,7 +77,7 @@ fn parse() -> Result<Study, String> {
     Ok(study)
 }
 
-fn run(name: &str, config: &HydrostaticTankConfig) -> Result<HydrostaticReport, String> {
+fn run(name: &str, config: &HydrostaticTankConfig) -> Result<HydrostaticReport, SuiteError> {
     match name {
         "wcsph" => run_hydrostatic_tank(
             Wcsph::new(Viscosity::Artificial(ArtificialViscosity::new(0.02, 0.0))),
@@ -85,12 +85,7 @@ fn run(name: &str, config: &HydrostaticTankConfig) -> Result<HydrostaticReport, 
             dummies,
             config,
         ),
-        "delta_sph" => run_hydrostatic_tank(
-            DeltaSph::new(0.02).map_err(|e| e.to_string())?,
-            QuinticSpline,
-            dummies,
-            config,
-        ),
+        "delta_sph" => run_hydrostatic_tank(DeltaSph::new(0.02)?, QuinticSpline, dummies, config),
         _ => run_hydrostatic_tank(RiemannSph::new(), QuinticSpline, dummies, config),
     }
 }
@@ -129,7 +124,7 @@ fn main() -> Result<(), String> {
                     h_over_dx,
                     ..HydrostaticTankConfig::default()
                 };
-                let r = run(name, &config)?;
+                let r = run(name, &config).map_err(|e| e.to_string())?;
                 let row = format!(
                     "| {} | {rows} | {} | {} | {:.4} % | {:.4} % | {:+.2e} | {:+.2e} | {:.3} % | {:.2e} | {:.3}-{:.3} |\n",
                     r.name,

@@ -7,7 +7,9 @@ use sph_core::operators::ArtificialViscosity;
 use sph_core::{BoundaryModel, Error};
 use sph_kernels::QuinticSpline;
 use sph_schemes::{Formulation, Iisph, IisphSolver, Pcisph, Viscosity};
-use sph_tests::{HydrostaticReport, HydrostaticTankConfig, TankGeometry, run_hydrostatic_tank};
+use sph_tests::{
+    HydrostaticReport, HydrostaticTankConfig, SuiteError, TankGeometry, run_hydrostatic_tank,
+};
 
 fn dummies(tank: &TankGeometry<2>) -> Result<DummyParticles<f64, 2>, Error> {
     let walls = WallBox::new(tank.lower, tank.upper)?.layers(tank.dx, tank.support)?;
@@ -56,7 +58,7 @@ fn main() {
     }
 }
 
-type Run = Box<dyn Fn() -> Result<HydrostaticReport, String>>;
+type Run = Box<dyn Fn() -> Result<HydrostaticReport, SuiteError>>;
 
 /// The tank run of `formulation` with the walls `boundary` builds, deferred.
 fn tank<F, B>(

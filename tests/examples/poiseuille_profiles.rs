@@ -31,7 +31,7 @@ fn integral(c: &ChannelGeometry, wall_shear: WallShear) -> Result<BoundaryIntegr
     )
 }
 
-fn main() -> Result<(), String> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let across = args
         .next()

@@ -6,6 +6,7 @@ use sph_core::{BoundaryModel, EquationOfState, Kernel, Particles, SmoothingLengt
 use sph_schemes::{BodyForce, Formulation, SimulationBuilder, StepKind};
 
 use crate::validation::{reference_table, settled_surface};
+use crate::{PropertyFailure, SuiteError};
 
 /// The hydrostatic tank: water depth `H = 0.9` on a lattice of `H / dx` rows, in a tank
 /// `widths` wide (2 in 2D, as in the paper) with a lid at height 1 (both rounded to whole
@@ -194,7 +195,7 @@ pub fn particles_at<const D: usize>(
     dx: f64,
     rho0: f64,
     h: f64,
-) -> Result<Particles<f64, D>, String> {
+) -> Result<Particles<f64, D>, sph_core::Error> {
     let n = x.len();
     Particles::new(
         x,
@@ -203,7 +204,6 @@ pub fn particles_at<const D: usize>(
         vec![rho0; n],
         SmoothingLength::Uniform(h),
     )
-    .map_err(|e| e.to_string())
 }
 
 /// The errors of one pressure field on the centre line: interior L-inf and L2, wall band
@@ -262,7 +262,7 @@ pub fn run_hydrostatic_tank<F, K, B, const D: usize>(
     kernel: K,
     boundary: impl FnOnce(&TankGeometry<D>) -> Result<B, sph_core::Error>,
     config: &HydrostaticTankConfig,
-) -> Result<HydrostaticReport, String>
+) -> Result<HydrostaticReport, SuiteError>
 where
     F: Formulation<f64, D>,
     K: Kernel<f64, D>,
@@ -302,9 +302,9 @@ where
         dx,
         support,
     };
-    let walls = boundary(&geometry).map_err(|e| e.to_string())?;
+    let walls = boundary(&geometry)?;
     let c0 = 10.0 * (g * depth).sqrt();
-    let eos = EquationOfState::cole(rho0, c0).map_err(|e| e.to_string())?;
+    let eos = EquationOfState::cole(rho0, c0)?;
     let name = format!("{} + {} + {}", formulation.name(), B::NAME, K::NAME);
     // An incompressible scheme's exact state is the linear profile under the surface at H;
     // a weakly compressible one's is the Tait profile under the settled surface.
@@ -316,8 +316,7 @@ where
         .kernel(kernel)
         .boundary(walls)
         .body_force(BodyForce::Ramped { g: gravity, t_damp })
-        .build()
-        .map_err(|e| e.to_string())?;
+        .build()?;
     let wall_distance = |x: &Vector<f64, D>| -> f64 {
         (0..D)
             .map(|k| x[k].min(upper[k] - x[k]))
@@ -332,10 +331,7 @@ where
     let mut steps = 0;
     let mut solves: Option<SolveSummary> = None;
     while sim.time() < config.end_time {
-        let dt = sim
-            .step_towards(config.end_time)
-            .map_err(|e| e.to_string())?
-            .dt;
+        let dt = sim.step_towards(config.end_time)?.dt;
         steps += 1;
         if let Some(r) = sim.last_solve() {
             let s = solves.get_or_insert(SolveSummary {
@@ -383,7 +379,7 @@ where
         (settled_surface(&table)? * depth, "p_tait7")
     };
     let p = sim.particles();
-    let errors = |pressure: &dyn Fn(usize) -> f64| -> Result<ProfileErrors, String> {
+    let errors = |pressure: &dyn Fn(usize) -> f64| -> Result<ProfileErrors, SuiteError> {
         let (mut linf, mut sum2, mut count, mut wall_linf) = (0.0_f64, 0.0, 0usize, 0.0_f64);
         let mut interior = Vec::new();
         for i in 0..n {
@@ -400,9 +396,7 @@ where
             // The table is a function of depth below the surface: read it at the settled
             // column's depth, 1 - (H' - y) / H.
             let at = (1.0 - (surface - y) / depth).clamp(0.0, 1.0);
-            let exact = table
-                .interpolate("y_over_H", column, at)
-                .map_err(|e| e.to_string())?;
+            let exact = table.interpolate("y_over_H", column, at)?;
             let signed = pressure(i) / (rho0 * g * depth) - exact;
             let e = signed.abs();
             if near_wall {
@@ -594,15 +588,15 @@ impl Default for HydrostaticBounds {
 }
 
 /// Runs the hydrostatic tank and checks `bounds` and that no fluid particle ever crosses a
-/// wall (every particle stays at least `dx / 4` inside the tank); the error names what
-/// failed, with the whole report.
+/// wall (every particle stays at least `dx / 4` inside the tank); a broken bound is a
+/// [`SuiteError::Property`] naming it, with the whole report.
 pub fn check_boundary_hydrostatic<F, K, B, const D: usize>(
     formulation: F,
     kernel: K,
     boundary: impl FnOnce(&TankGeometry<D>) -> Result<B, sph_core::Error>,
     config: &HydrostaticTankConfig,
     bounds: &HydrostaticBounds,
-) -> Result<HydrostaticReport, String>
+) -> Result<HydrostaticReport, SuiteError>
 where
     F: Formulation<f64, D>,
     K: Kernel<f64, D>,
@@ -616,14 +610,28 @@ where
         ("wall band L-inf", report.mean_wall_linf, bounds.wall_linf),
         ("E_k/(M g H)", report.kinetic_floor, bounds.kinetic_floor),
     ];
+    let failure = |property: &'static str, detail: String| {
+        SuiteError::Property(PropertyFailure {
+            component: report.name.clone(),
+            property,
+            detail,
+        })
+    };
     for (what, value, bound) in checks {
         if value.is_nan() || value > bound {
-            return Err(format!("{what} {value:.3e} above {bound:.3e}: {report}"));
+            return Err(failure(
+                what,
+                format!("{value:.3e} above {bound:.3e}: {report}"),
+            ));
         }
     }
     if report.min_wall_distance.is_nan() || report.min_wall_distance <= 0.25 * dx {
-        return Err(format!(
-            "a fluid particle came within dx/4 of a wall (or crossed it): {report}"
+        return Err(failure(
+            "no fluid particle within dx/4 of a wall",
+            format!(
+                "closest approach {:.3e}: {report}",
+                report.min_wall_distance
+            ),
         ));
     }
     Ok(report)
@@ -734,7 +742,7 @@ pub fn run_poiseuille<F, K, B>(
     kernel: K,
     boundary: impl FnOnce(&ChannelGeometry) -> Result<B, sph_core::Error>,
     config: &PoiseuilleConfig,
-) -> Result<PoiseuilleReport, String>
+) -> Result<PoiseuilleReport, SuiteError>
 where
     F: Formulation<f64, 2>,
     K: Kernel<f64, 2>,
@@ -754,46 +762,43 @@ where
         dx,
         support: kernel.support_radius(h),
     };
-    let walls = boundary(&geometry).map_err(|e| e.to_string())?;
-    let eos = EquationOfState::cole(rho0, 10.0 * u_max).map_err(|e| e.to_string())?;
+    let walls = boundary(&geometry)?;
+    let eos = EquationOfState::cole(rho0, 10.0 * u_max)?;
     let domain = sph_core::Domain::new([
         sph_core::Axis::Periodic {
             lower: 0.0,
             upper: length,
         },
         sph_core::Axis::Unbounded,
-    ])
-    .map_err(|e| e.to_string())?;
+    ])?;
     let name = format!("{} + {} + {}", formulation.name(), B::NAME, K::NAME);
     let mut sim = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
         .finder(sph_neighbors::CellGrid::new(domain))
         .boundary(walls)
         .body_force(BodyForce::Constant(Vector::<f64, 2>::new(force, 0.0)))
-        .build()
-        .map_err(|e| e.to_string())?;
+        .build()?;
     let table = reference_table("poiseuille_morris1997_series.csv")?;
-    let profile_error = |p: &Particles<f64, 2>, column: &str| -> Result<Vec<(f64, f64)>, String> {
-        let mut sum = vec![(0.0, 0.0, 0usize); config.across];
-        for (x, v) in p.x().iter().zip(p.v()) {
-            let row = ((x[1] / dx).floor().max(0.0) as usize).min(config.across - 1);
-            sum[row].0 += x[1];
-            sum[row].1 += v[0];
-            sum[row].2 += 1;
-        }
-        let mut rows = Vec::with_capacity(config.across);
-        for (y, u, count) in sum {
-            if count == 0 {
-                continue;
+    let profile_error =
+        |p: &Particles<f64, 2>, column: &str| -> Result<Vec<(f64, f64)>, SuiteError> {
+            let mut sum = vec![(0.0, 0.0, 0usize); config.across];
+            for (x, v) in p.x().iter().zip(p.v()) {
+                let row = ((x[1] / dx).floor().max(0.0) as usize).min(config.across - 1);
+                sum[row].0 += x[1];
+                sum[row].1 += v[0];
+                sum[row].2 += 1;
             }
-            let (y, u) = (y / count as f64, u / count as f64);
-            let exact = table
-                .interpolate_quadratic("y_m", column, y.clamp(0.0, width))
-                .map_err(|e| e.to_string())?;
-            rows.push((y / width, (u - exact) / u_max));
-        }
-        Ok(rows)
-    };
+            let mut rows = Vec::with_capacity(config.across);
+            for (y, u, count) in sum {
+                if count == 0 {
+                    continue;
+                }
+                let (y, u) = (y / count as f64, u / count as f64);
+                let exact = table.interpolate_quadratic("y_m", column, y.clamp(0.0, width))?;
+                rows.push((y / width, (u - exact) / u_max));
+            }
+            Ok(rows)
+        };
     let worst = |rows: &[(f64, f64)]| rows.iter().map(|&(_, e)| e.abs()).fold(0.0, f64::max);
     let mut start_up = Vec::new();
     let mut steady_rows = Vec::new();
@@ -807,7 +812,7 @@ where
         })
         .collect();
     for (t, column) in &times {
-        steps += sim.run_until(*t, |_| {}).map_err(|e| e.to_string())?;
+        steps += sim.run_until(*t, |_| {})?;
         start_up.push((*t, worst(&profile_error(sim.particles(), column)?)));
         steady_rows = profile_error(sim.particles(), "u_t_inf")?;
     }
@@ -981,7 +986,7 @@ pub fn run_sloped_tank<F, K, B>(
     kernel: K,
     boundary: impl FnOnce(&SlopedTankGeometry) -> Result<B, sph_core::Error>,
     config: &SlopedTankConfig,
-) -> Result<SlopedTankReport, String>
+) -> Result<SlopedTankReport, SuiteError>
 where
     F: Formulation<f64, 2>,
     K: Kernel<f64, 2>,
@@ -1012,8 +1017,8 @@ where
         dx,
         support: kernel.support_radius(h),
     };
-    let walls = boundary(&geometry).map_err(|e| e.to_string())?;
-    let eos = EquationOfState::cole(rho0, 10.0 * (g * depth).sqrt()).map_err(|e| e.to_string())?;
+    let walls = boundary(&geometry)?;
+    let eos = EquationOfState::cole(rho0, 10.0 * (g * depth).sqrt())?;
     let name = format!("{} + {} + {}", formulation.name(), B::NAME, K::NAME);
     let mut sim = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
@@ -1022,13 +1027,11 @@ where
             g: Vector::<f64, 2>::new(0.0, -g),
             t_damp: 1.0,
         })
-        .build()
-        .map_err(|e| e.to_string())?;
+        .build()?;
     let mut min_wall_distance = f64::MAX;
     let mut steps = 0;
     while sim.time() < config.end_time {
-        sim.step_towards(config.end_time)
-            .map_err(|e| e.to_string())?;
+        sim.step_towards(config.end_time)?;
         steps += 1;
         min_wall_distance = sim
             .particles()
@@ -1157,7 +1160,7 @@ pub fn run_collapsing_column<F, K, B>(
     kernel: K,
     boundary: impl FnOnce(&TankGeometry<2>) -> Result<B, sph_core::Error>,
     config: &CollapsingColumnConfig,
-) -> Result<CollapsingColumnReport, String>
+) -> Result<CollapsingColumnReport, SuiteError>
 where
     F: Formulation<f64, 2>,
     K: Kernel<f64, 2>,
@@ -1169,7 +1172,7 @@ where
     let x = lattice_points([config.columns, 2 * config.columns], dx);
     let n = x.len();
     let c0 = 10.0 * (2.0 * g * 2.0 * a).sqrt();
-    let eos = EquationOfState::cole(rho0, c0).map_err(|e| e.to_string())?;
+    let eos = EquationOfState::cole(rho0, c0)?;
     let p: Vec<f64> = x.iter().map(|x| rho0 * g * (2.0 * a - x[1])).collect();
     let rho: Vec<f64> = p.iter().map(|&p| eos.density(p)).collect();
     let p: Vec<f64> = rho.iter().map(|&r| eos.pressure(r)).collect();
@@ -1180,8 +1183,7 @@ where
         rho,
         SmoothingLength::Uniform(h),
     )
-    .and_then(|particles| particles.with_pressure(p))
-    .map_err(|e| e.to_string())?;
+    .and_then(|particles| particles.with_pressure(p))?;
     let upper = Vector::<f64, 2>::new(4.0 * a, 3.0 * a);
     let geometry = TankGeometry {
         lower: Vector::<f64, 2>::zeros(),
@@ -1189,14 +1191,13 @@ where
         dx,
         support: kernel.support_radius(h),
     };
-    let walls = boundary(&geometry).map_err(|e| e.to_string())?;
+    let walls = boundary(&geometry)?;
     let name = format!("{} + {} + {}", formulation.name(), B::NAME, K::NAME);
     let mut sim = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
         .boundary(walls)
         .body_force(BodyForce::Constant(Vector::<f64, 2>::new(0.0, -g)))
-        .build()
-        .map_err(|e| e.to_string())?;
+        .build()?;
     let wall_distance = |x: &Vector<f64, 2>| {
         (0..2)
             .map(|k| x[k].min(upper[k] - x[k]))
@@ -1209,7 +1210,7 @@ where
     let (mut min_wall_distance, mut min_wall_pressure) = (f64::MAX, f64::MAX);
     let mut steps = 0;
     while sim.time() < end_time {
-        sim.step_towards(end_time).map_err(|e| e.to_string())?;
+        sim.step_towards(end_time)?;
         steps += 1;
         let p = sim.particles();
         for ((x, &pressure), &original) in p.x().iter().zip(p.p()).zip(sim.original_indices()) {

@@ -52,6 +52,8 @@
 mod boundary;
 #[cfg(feature = "schemes")]
 mod boundary_model;
+#[cfg(feature = "schemes")]
+mod error;
 mod kernel;
 mod neighbors;
 mod point_sets;
@@ -70,6 +72,8 @@ pub use boundary::{
 };
 #[cfg(feature = "schemes")]
 pub use boundary_model::{BoundaryCheckConfig, BoundaryModelReport, check_boundary_model};
+#[cfg(feature = "schemes")]
+pub use error::SuiteError;
 pub use kernel::{KernelCheckConfig, KernelReport, check_kernel};
 pub use neighbors::{NeighborCheckConfig, NeighborReport, check_neighbor_search};
 pub use point_sets::{PointSet, PointSetKind, SplitMix64};

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use sph_core::{EquationOfState, Kernel, Particles, SmoothingLength, Vector};
 use sph_schemes::{Formulation, Integrator, SimulationBuilder};
 
+use crate::SuiteError;
+
 /// Where the published reference tables live: `$SPH_REFERENCE_DIR` if set; else the first
 /// `shared/reference` folder found beside the workspace or beside any folder above it (the
 /// workspace's sibling `../shared/reference` in the usual layout); else
@@ -25,10 +27,12 @@ pub fn reference_dir() -> PathBuf {
 pub use sph_io::ReferenceTable;
 
 /// Reads reference table `name` from [`reference_dir`].
-pub fn reference_table(name: &str) -> Result<ReferenceTable, String> {
+pub fn reference_table(name: &str) -> Result<ReferenceTable, SuiteError> {
     let path = reference_dir().join(name);
-    ReferenceTable::read(&path)
-        .map_err(|e| format!("{e}; set SPH_REFERENCE_DIR to the folder holding {name}"))
+    ReferenceTable::read(&path).map_err(|source| SuiteError::Reference {
+        name: name.to_string(),
+        source,
+    })
 }
 
 /// The evolving elliptical drop of Monaghan (1994): a unit-radius circular patch of
@@ -153,17 +157,12 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
     formulation: F,
     kernel: K,
     config: &EllipticalDropConfig,
-) -> Result<EllipticalDropReport, String> {
+) -> Result<EllipticalDropReport, SuiteError> {
     let table = reference_table("elliptical_drop_monaghan1994.csv")?;
-    let minor_reference = table
-        .interpolate("t", "semi_axis_x_a", config.end_time)
-        .map_err(|e| e.to_string())?;
-    let major_reference = table
-        .interpolate("t", "semi_axis_y_1_over_a", config.end_time)
-        .map_err(|e| e.to_string())?;
-    let eos = EquationOfState::cole(1.0, config.c0).map_err(|e| e.to_string())?;
-    let particles =
-        elliptical_drop_particles(config.dx, config.h_over_dx, &eos).map_err(|e| e.to_string())?;
+    let minor_reference = table.interpolate("t", "semi_axis_x_a", config.end_time)?;
+    let major_reference = table.interpolate("t", "semi_axis_y_1_over_a", config.end_time)?;
+    let eos = EquationOfState::cole(1.0, config.c0)?;
+    let particles = elliptical_drop_particles(config.dx, config.h_over_dx, &eos)?;
     let n = particles.len();
     let name = formulation.name().to_string();
     let second_moments = |x: &[Vector<f64, 2>]| {
@@ -177,14 +176,11 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
     let mut sim = SimulationBuilder::new(particles, formulation, eos)
         .kernel(kernel)
         .integrator(config.integrator)
-        .build()
-        .map_err(|e| e.to_string())?;
+        .build()?;
     let mut max_density_error = 0.0_f64;
-    let steps = sim
-        .run_until(config.end_time, |s| {
-            max_density_error = max_density_error.max(s.max_density_error)
-        })
-        .map_err(|e| e.to_string())?;
+    let steps = sim.run_until(config.end_time, |s| {
+        max_density_error = max_density_error.max(s.max_density_error)
+    })?;
     let x = sim.particles().x();
     let minor = x.iter().map(|p| p[0].abs()).fold(0.0, f64::max);
     let major = x.iter().map(|p| p[1].abs()).fold(0.0, f64::max);
@@ -212,8 +208,6 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
 /// The settled surface height `H' / H` of a column that starts at rest density with depth
 /// `H`, from the `rho_tait7` column of `hydrostatic_profiles.csv`: see
 /// [`ReferenceTable::settled_surface`].
-pub fn settled_surface(table: &ReferenceTable) -> Result<f64, String> {
-    table
-        .settled_surface("y_over_H", "rho_tait7")
-        .map_err(|e| e.to_string())
+pub fn settled_surface(table: &ReferenceTable) -> Result<f64, SuiteError> {
+    Ok(table.settled_surface("y_over_H", "rho_tait7")?)
 }

@@ -13,9 +13,9 @@ use sph_schemes::{DeltaSph, Formulation, RiemannSph, Viscosity, Wcsph};
 use sph_tests::{
     ChannelGeometry, CollapsingColumnConfig, CollapsingColumnReport, HydrostaticBounds,
     HydrostaticReport, HydrostaticTankConfig, PoiseuilleConfig, SlopedTankConfig,
-    SlopedTankGeometry, TankGeometry, check_boundary_hydrostatic, lattice_gradient_moment,
-    morris_lattice_response, run_collapsing_column, run_hydrostatic_tank, run_poiseuille,
-    run_sloped_tank,
+    SlopedTankGeometry, SuiteError, TankGeometry, check_boundary_hydrostatic,
+    lattice_gradient_moment, morris_lattice_response, run_collapsing_column, run_hydrostatic_tank,
+    run_poiseuille, run_sloped_tank,
 };
 
 fn dummies<const D: usize>(tank: &TankGeometry<D>) -> Result<DummyParticles<f64, D>, Error> {
@@ -1151,7 +1151,7 @@ fn walls_hold_a_collapsing_column_where_its_surface_meets_them() {
         end_time: 2.0,
         ..CollapsingColumnConfig::default()
     };
-    let run = |r: Result<CollapsingColumnReport, String>| {
+    let run = |r: Result<CollapsingColumnReport, SuiteError>| {
         let r = r.unwrap_or_else(|e| panic!("{e}"));
         println!("{r}");
         r

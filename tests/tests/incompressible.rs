@@ -122,7 +122,7 @@ fn dam_break_simulation<F: Formulation<f64, 2>>(
     let dx = a / 20.0;
     let h = 1.2 * dx;
     let x = lattice_points([20, 40], dx);
-    let particles = particles_at(x, dx, rho0, h)?;
+    let particles = particles_at(x, dx, rho0, h).map_err(|e| e.to_string())?;
     let upper = Vector::<f64, 2>::new(4.0 * a, 3.0 * a);
     let support = <QuinticSpline as Kernel<f64, 2>>::support_radius(&QuinticSpline, h);
     let walls = WallBox::new(Vector::<f64, 2>::zeros(), upper)
@@ -434,7 +434,8 @@ fn incompressible_schemes_run_a_3d_dam_break() {
         g: f64,
         rho0: f64,
     ) -> Result<(f64, u64, u64), String> {
-        let particles = particles_at(lattice_points([8, 16, 8], dx), dx, rho0, h)?;
+        let particles =
+            particles_at(lattice_points([8, 16, 8], dx), dx, rho0, h).map_err(|e| e.to_string())?;
         let upper = Vector::<f64, 3>::new(4.0, 3.0, 1.0);
         let support = <QuinticSpline as Kernel<f64, 3>>::support_radius(&QuinticSpline, h);
         let walls = WallBox::new(Vector::<f64, 3>::zeros(), upper)
