@@ -89,7 +89,6 @@ pub struct OperatorFixture<const D: usize> {
     pub eos: EquationOfState<f64>,
     /// The (unbounded) domain.
     pub domain: sph_core::Domain<f64, D>,
-    empty: NeighborList,
 }
 
 impl<const D: usize> OperatorFixture<D> {
@@ -118,34 +117,15 @@ impl<const D: usize> OperatorFixture<D> {
             c,
             eos,
             domain,
-            empty: NeighborList::new(),
         }
     }
 
-    /// The operators' view.
+    /// The operators' view ([`Interactions::fluid_only`]).
     pub fn interactions<K: Kernel<f64, D>>(&self, kernel: K) -> Interactions<'_, f64, D, K> {
-        Interactions {
-            kernel,
-            domain: &self.domain,
-            eos: &self.eos,
-            fluid: FluidFields {
-                x: self.particles.x(),
-                v: self.particles.v(),
-                m: self.particles.m(),
-                rho: self.particles.rho(),
-                p: self.particles.p(),
-                volume: &self.volume,
-                c: &self.c,
-                h: self.particles.smoothing_length(),
-            },
-            fluid_pairs: &self.list,
-            boundary: sph_core::boundary::Contributors::none(),
-            boundary_pairs: &self.empty,
-            gamma: None,
-            cutoff_squared: kernel.support_radius(self.particles.h_max()).powi(2),
-            boundary_c: &[],
-            clusters: None,
-        }
+        let fluid = FluidFields::new(&self.particles, &self.volume, &self.c)
+            .expect("the fixture keeps one volume and sound speed per particle");
+        Interactions::fluid_only(kernel, &self.domain, &self.eos, fluid, &self.list)
+            .expect("the fixture's list has a row per particle")
     }
 }
 

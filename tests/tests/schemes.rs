@@ -3,7 +3,7 @@
 //! errors and the elliptical-drop validation.
 
 use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
-use sph_core::operators::{ArtificialViscosity, ClusterLists, Interactions, LANES};
+use sph_core::operators::{ArtificialViscosity, ClusterLists, FluidFields, Interactions, LANES};
 use sph_core::{
     EquationOfState, Error as CoreError, Kernel, Particles, Real, SmoothingLength, Vector,
 };
@@ -298,6 +298,77 @@ fn cloud_fixture(seed: u64, jitter: f64) -> OperatorFixture<2> {
     OperatorFixture::new(cloud, QuinticSpline, eos)
 }
 
+/// The operator layer from its constructors, as a toolkit user builds it: fluid-only
+/// interactions give the summation density of a hand-written kernel sum, and mismatched
+/// inputs are errors naming the field.
+#[test]
+fn operator_constructors_give_the_hand_written_sums_and_reject_mismatched_inputs() {
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let fixture = cloud_fixture(3, 0.2);
+    let p = &fixture.particles;
+    let fluid = FluidFields::new(p, &fixture.volume, &fixture.c).unwrap();
+    let it = Interactions::fluid_only(QuinticSpline, &fixture.domain, &eos, fluid, &fixture.list)
+        .unwrap();
+    let h = 0.13;
+    let mut worst = 0.0_f64;
+    for i in 0..p.len() {
+        let by_hand: f64 = fixture
+            .list
+            .neighbors(i)
+            .iter()
+            .map(|&j| {
+                let r = (p.x()[i] - p.x()[j as usize]).norm();
+                p.m()[j as usize] * Kernel::<f64, 2>::w(&QuinticSpline, r, h)
+            })
+            .sum();
+        worst = worst.max((it.summation_density(i) / by_hand - 1.0).abs());
+    }
+    println!("fluid-only summation density against the hand-written sum: {worst:.1e}");
+    assert!(worst < 1e-13, "relative difference {worst:e}");
+    assert!(it.cutoff_squared > 0.0 && it.gamma(0) == 1.0 && it.boundary.is_empty());
+
+    let short = &fixture.volume[1..];
+    assert!(matches!(
+        FluidFields::new(p, short, &fixture.c),
+        Err(CoreError::LengthMismatch {
+            field: sph_core::Field::Volume,
+            ..
+        })
+    ));
+    let empty = sph_core::NeighborList::new();
+    let fluid = FluidFields::new(p, &fixture.volume, &fixture.c).unwrap();
+    let rows = Interactions::fluid_only(QuinticSpline, &fixture.domain, &eos, fluid, &empty);
+    assert!(matches!(
+        rows,
+        Err(CoreError::LengthMismatch {
+            field: sph_core::Field::NeighborRows,
+            ..
+        })
+    ));
+    let x = vec![Vector::<f64, 2>::zeros(); 3];
+    let scalars = vec![1.0; 3];
+    let normals = vec![Vector::<f64, 2>::new(0.0, -1.0); 2];
+    let surface = Contributors::surface(&x, &x, &scalars, &scalars, &scalars, &normals);
+    assert!(matches!(
+        surface,
+        Err(CoreError::LengthMismatch {
+            field: sph_core::Field::Normal,
+            expected: 3,
+            found: 2
+        })
+    ));
+    let volume = Contributors::volume(&x, &x, &scalars, &scalars[..2], &scalars);
+    assert!(matches!(
+        volume,
+        Err(CoreError::LengthMismatch {
+            field: sph_core::Field::Pressure,
+            ..
+        })
+    ));
+    let walls = Contributors::surface(&x, &x, &scalars, &scalars, &scalars, &x).unwrap();
+    assert_eq!((walls.kind, walls.len()), (ContributorKind::Surface, 3));
+}
+
 /// The row gradients the projection solves cache are the pair sums' own: the bits
 /// `for_each_pair` hands over for the partners it visits, zero for the entries it skips
 /// (`i` itself and, with a cutoff below the list's radius as a Verlet skin leaves it,
@@ -409,21 +480,10 @@ impl BoundaryModel<f64, 2> for FrozenParticles {
         Ok(())
     }
     fn contributors(&self) -> Contributors<'_, f64, 2> {
-        Contributors {
-            kind: ContributorKind::Volume,
-            x: &self.x,
-            v: &self.v,
-            v_viscous: &[],
-            rho: &self.rho,
-            p: &self.p,
-            measure: &self.volume,
-            normal: &[],
-            closure: sph_core::SurfaceClosure::Exact,
-            wall_shear: sph_core::WallShear::Continuous,
-            // Frozen fluid particles, not a wall: they pull as fluid does.
-            contact: sph_core::WallContact::Bilateral,
-            tangential: sph_core::TangentialRenormalisation::Geometric,
-        }
+        // Frozen fluid particles, not a wall: they pull as fluid does (bilateral contact,
+        // the default).
+        Contributors::volume(&self.x, &self.v, &self.rho, &self.p, &self.volume)
+            .expect("one entry per frozen particle")
     }
 }
 

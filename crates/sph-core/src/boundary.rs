@@ -20,7 +20,7 @@
 //! fraction inside the fluid, Ferrand et al. 2013), by which the gradient, divergence and
 //! density sums are divided; particle models leave it at 1.
 
-use crate::{EquationOfState, Error, Kernel, NeighborList, Particles, Real, Vector};
+use crate::{EquationOfState, Error, Field, Kernel, NeighborList, Particles, Real, Vector};
 
 /// How a set of contributors enters the pair sums.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,7 +198,75 @@ pub struct Contributors<'a, R: Real, const D: usize> {
     pub tangential: TangentialRenormalisation,
 }
 
-impl<R: Real, const D: usize> Contributors<'_, R, D> {
+impl<'a, R: Real, const D: usize> Contributors<'a, R, D> {
+    /// Particle-like contributors (dummy or ghost particles): partners `b` at `x` with
+    /// velocity `v`, density `rho`, pressure `p` and volume `V_b = volume`, entering the
+    /// sums as fluid particles do, `m_b = rho_b V_b`; the same velocity in the viscous
+    /// terms, bilateral contact. An error if a field has other than one entry per
+    /// contributor.
+    pub fn volume(
+        x: &'a [Vector<R, D>],
+        v: &'a [Vector<R, D>],
+        rho: &'a [R],
+        p: &'a [R],
+        volume: &'a [R],
+    ) -> Result<Self, Error> {
+        check_contributor_lengths(
+            x.len(),
+            &[
+                (Field::Velocity, v.len()),
+                (Field::Density, rho.len()),
+                (Field::Pressure, p.len()),
+                (Field::Volume, volume.len()),
+            ],
+        )?;
+        Ok(Contributors {
+            x,
+            v,
+            rho,
+            p,
+            measure: volume,
+            ..Contributors::none()
+        })
+    }
+
+    /// Surface contributors (the boundary integral of Ferrand et al. 2013): quadrature
+    /// points `s` at `x` with unit normals `normal` out of the fluid, weights `S_s = area`
+    /// (lengths in 2D), and the wall's velocity, density and pressure there; gradient sums
+    /// gain `S_s W_is n_s` terms and are divided by `gamma_i`. Exact closure, the same
+    /// velocity in the viscous terms, bilateral contact, geometric tangential
+    /// renormalisation (set the fields to change them). An error if a field has other than
+    /// one entry per point.
+    pub fn surface(
+        x: &'a [Vector<R, D>],
+        v: &'a [Vector<R, D>],
+        rho: &'a [R],
+        p: &'a [R],
+        area: &'a [R],
+        normal: &'a [Vector<R, D>],
+    ) -> Result<Self, Error> {
+        check_contributor_lengths(
+            x.len(),
+            &[
+                (Field::Velocity, v.len()),
+                (Field::Density, rho.len()),
+                (Field::Pressure, p.len()),
+                (Field::Area, area.len()),
+                (Field::Normal, normal.len()),
+            ],
+        )?;
+        Ok(Contributors {
+            kind: ContributorKind::Surface,
+            x,
+            v,
+            rho,
+            p,
+            measure: area,
+            normal,
+            ..Contributors::none()
+        })
+    }
+
     /// No contributors at all (integral neglect).
     pub fn none() -> Self {
         Contributors {
@@ -338,5 +406,17 @@ impl<R: Real, const D: usize> BoundaryModel<R, D> for IntegralNeglect {
 
     fn contributors_persist(&self) -> bool {
         true
+    }
+}
+
+/// An error naming the first field whose length is not `n`, the number of contributors.
+fn check_contributor_lengths(n: usize, lengths: &[(Field, usize)]) -> Result<(), Error> {
+    match lengths.iter().find(|(_, len)| *len != n) {
+        Some(&(field, found)) => Err(Error::LengthMismatch {
+            field,
+            expected: n,
+            found,
+        }),
+        None => Ok(()),
     }
 }

@@ -22,6 +22,16 @@ pub enum Field {
     QueryPoint,
     /// Per-query search radii.
     SearchRadius,
+    /// Volumes `m / rho`.
+    Volume,
+    /// Sound speeds `c(rho)`.
+    SoundSpeed,
+    /// Areas (lengths in 2D) of surface quadrature points.
+    Area,
+    /// Unit normals of surface quadrature points.
+    Normal,
+    /// The rows of a neighbour list.
+    NeighborRows,
 }
 
 impl fmt::Display for Field {
@@ -35,6 +45,11 @@ impl fmt::Display for Field {
             Field::SmoothingLength => "smoothing length",
             Field::QueryPoint => "query point",
             Field::SearchRadius => "search radius",
+            Field::Volume => "volume",
+            Field::SoundSpeed => "sound speed",
+            Field::Area => "area",
+            Field::Normal => "normal",
+            Field::NeighborRows => "neighbour list",
         })
     }
 }

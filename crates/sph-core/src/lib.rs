@@ -43,8 +43,8 @@ mod permutation;
 mod real;
 
 pub use boundary::{
-    BoundaryModel, IntegralNeglect, SurfaceClosure, TangentialRenormalisation, WallContact,
-    WallShear,
+    BoundaryContext, BoundaryModel, ContributorKind, Contributors, IntegralNeglect, SurfaceClosure,
+    TangentialRenormalisation, WallContact, WallShear,
 };
 pub use dim::{assert_supported_dim, determinant, try_inverse, unit_ball_volume};
 pub use domain::{Axis, Domain};

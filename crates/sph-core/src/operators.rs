@@ -30,10 +30,12 @@
 //! (Randles & Libersky 1996; Bonet & Lok 1999) is exact for linear fields. References:
 //! Monaghan (1992, 1994, 2005); Morris, Fox & Zhu (1997); Monaghan & Gingold (1983).
 
+use std::sync::LazyLock;
+
 use crate::boundary::{ContributorKind, Contributors, SurfaceClosure};
 use crate::{
-    Domain, EquationOfState, Kernel, Matrix, NeighborList, Real, SmoothingLength, Vector,
-    try_inverse,
+    Domain, EquationOfState, Error, Field, Kernel, Matrix, NeighborList, Particles, Real,
+    SmoothingLength, Vector, try_inverse,
 };
 
 /// How far [`TangentialRenormalisation::ParticleMoment`](crate::boundary::TangentialRenormalisation::ParticleMoment)
@@ -61,6 +63,42 @@ pub struct FluidFields<'a, R: Real, const D: usize> {
     pub c: &'a [R],
     /// Smoothing lengths.
     pub h: &'a SmoothingLength<R>,
+}
+
+impl<'a, R: Real, const D: usize> FluidFields<'a, R, D> {
+    /// The fields of `particles`, with the volumes `V_i = m_i / rho_i` and the sound speeds
+    /// `c_i = c(rho_i)` that the caller keeps (so no pair divides or evaluates the equation
+    /// of state): `particles.volumes()` and [`EquationOfState::sound_speed`] give them.
+    /// An error if either has other than one entry per particle.
+    pub fn new(particles: &'a Particles<R, D>, volume: &'a [R], c: &'a [R]) -> Result<Self, Error> {
+        for (field, len) in [(Field::Volume, volume.len()), (Field::SoundSpeed, c.len())] {
+            if len != particles.len() {
+                return Err(Error::LengthMismatch {
+                    field,
+                    expected: particles.len(),
+                    found: len,
+                });
+            }
+        }
+        Ok(FluidFields {
+            x: particles.x(),
+            v: particles.v(),
+            m: particles.m(),
+            rho: particles.rho(),
+            p: particles.p(),
+            volume,
+            c,
+            h: particles.smoothing_length(),
+        })
+    }
+
+    /// The largest smoothing length.
+    pub fn h_max(&self) -> R {
+        match self.h {
+            SmoothingLength::Uniform(h) => *h,
+            SmoothingLength::PerParticle(h) => h.iter().copied().fold(R::zero(), R::max),
+        }
+    }
 }
 
 /// Where a pair's partner comes from.
@@ -690,7 +728,47 @@ pub struct Interactions<'a, R: Real, const D: usize, K> {
     pub clusters: Option<ClusterLists<'a>>,
 }
 
+/// The boundary list of fluid-only interactions: never read, since there are no
+/// contributors.
+static NO_CONTRIBUTORS: LazyLock<NeighborList> = LazyLock::new(NeighborList::new);
+
 impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
+    /// The operators over fluid particles alone: no boundary contributors, `gamma_i = 1`,
+    /// cut off at the kernel's support at the largest smoothing length,
+    /// `r_c^2 = (kappa h_max)^2` ([`Kernel::support_radius`]). `fluid_pairs` holds row `i`
+    /// for every particle (built at `r_c` or beyond; partners beyond `r_c` are skipped).
+    /// `eos` gives `rho0` and `c0` to the formulations that read them. An error if the
+    /// list's rows do not match the particles.
+    pub fn fluid_only(
+        kernel: K,
+        domain: &'a Domain<R, D>,
+        eos: &'a EquationOfState<R>,
+        fluid: FluidFields<'a, R, D>,
+        fluid_pairs: &'a NeighborList,
+    ) -> Result<Self, Error> {
+        if fluid_pairs.len() != fluid.x.len() {
+            return Err(Error::LengthMismatch {
+                field: Field::NeighborRows,
+                expected: fluid.x.len(),
+                found: fluid_pairs.len(),
+            });
+        }
+        let cutoff = kernel.support_radius(fluid.h_max());
+        Ok(Interactions {
+            kernel,
+            domain,
+            eos,
+            fluid,
+            fluid_pairs,
+            boundary: Contributors::none(),
+            boundary_pairs: &NO_CONTRIBUTORS,
+            gamma: None,
+            cutoff_squared: cutoff * cutoff,
+            boundary_c: &[],
+            clusters: None,
+        })
+    }
+
     /// The number of fluid particles.
     #[inline]
     pub fn len(&self) -> usize {

@@ -203,9 +203,11 @@ pub(crate) fn squared_length<R: Real, const D: usize>(d: &Vector<R, D>) -> R {
     sph_core::operators::squared_norm(d)
 }
 
-/// The neighbour rule: squared separation at most the squared radius, in `R`.
+/// The neighbour rule every finder applies: `j` is a neighbour of a query at separation
+/// `d` when `d . d <= r^2`, summed left to right in `R` (so a point at exactly `r` is
+/// one). An outside finder that applies it agrees with [`BruteForce`] to the bit.
 #[inline(always)]
-pub(crate) fn is_neighbor<R: Real, const D: usize>(d: &Vector<R, D>, radius: R) -> bool {
+pub fn is_neighbor<R: Real, const D: usize>(d: &Vector<R, D>, radius: R) -> bool {
     squared_length(d) <= radius * radius
 }
 
@@ -320,8 +322,11 @@ fn copy_chunks(dst: &mut [u32], src: &[Vec<u32>]) {
     }
 }
 
-/// Checks the inputs of a build; shared by every finder so their errors agree.
-pub(crate) fn check_build<R: Real, const D: usize>(
+/// Checks the inputs of a build: a radius the domain accepts (positive, finite, at most
+/// half a period), at most `u32::MAX` points, every point finite and inside a bounded
+/// domain. Every finder calls it first, so their errors agree; an outside finder calls it
+/// to give the same errors.
+pub fn check_build<R: Real, const D: usize>(
     domain: &Domain<R, D>,
     points: &[Vector<R, D>],
     radius: R,
