@@ -557,19 +557,13 @@ fn slope_integral(tank: &SlopedTankGeometry) -> Result<BoundaryIntegral<f64, 2>,
 #[test]
 #[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn still_water_settles_beside_a_sloped_wall() {
-    // H/dx = 14 (540 particles), delta-SPH, t = 2. Fixed ghosts fill the wall region on
-    // the fluid's lattice behind the polyline, corners included. Measured:
-    // fixed ghosts closest approach 0.28 dx, E_k/(M g H) 1.7e-4; boundary integral
-    // 0.19 dx, 8.3e-4; mirrored ghosts let a particle reach the wall (0.000 dx; its image
-    // repulsion fades as a particle nears the wall, and particles arrive along the slope),
-    // so it is reported, not held to the bound. None sticks above the water. At H/dx = 20
-    // (five times the cost): 0.32 dx and 9.3e-5 (a weak current along the
-    // slope persists: 8.5e-5 still at t = 4, against 1e-7 in the rectangular tank), 0.17 dx
-    // and 4.7e-4, mirrored 0.09 dx behind the slope.
-    let config = SlopedTankConfig {
-        rows: 14,
-        ..SlopedTankConfig::default()
-    };
+    // H/dx = 20 (SlopedTankConfig's default), delta-SPH, t = 2. Fixed ghosts fill the wall
+    // region on the fluid's lattice behind the polyline, corners included. Mirrored ghosts
+    // let particles reach the wall (their image repulsion fades as a particle nears the
+    // wall, and particles arrive along the slope), so they are reported, not held to the
+    // bound. At H/dx = 14 the same checks pass at a fifth of the cost; the printed reports
+    // give the closest approaches and kinetic-energy floors.
+    let config = SlopedTankConfig::default();
     let fixed = run_sloped_tank(delta_sph::<2>(), QuinticSpline, slope_dummies, &config).unwrap();
     let mirrored =
         run_sloped_tank(delta_sph::<2>(), QuinticSpline, slope_mirrored, &config).unwrap();

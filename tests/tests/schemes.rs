@@ -741,12 +741,10 @@ fn a_blow_up_names_the_same_first_particle_on_any_thread_count() {
 #[test]
 #[ignore = "validation tier: cargo test --workspace -- --ignored"]
 fn elliptical_drop_semi_axes_match_the_ode_solution() {
-    // At 1/dx = 20, the suite's resolution; 1/dx = 40 and 60, across kernels, are the
-    // validation study's (`studies/validation/elliptical_drop.toml`, VALIDATION.md).
-    let config = EllipticalDropConfig {
-        dx: 0.05,
-        ..EllipticalDropConfig::default()
-    };
+    // At 1/dx = 40 (EllipticalDropConfig's default, 5025 particles); 1/dx = 40 and 60,
+    // across kernels, are the validation study's (`studies/validation/elliptical_drop.toml`,
+    // VALIDATION.md).
+    let config = EllipticalDropConfig::default();
     println!(
         "elliptical drop, dx = {}, h = {} dx, c0 = {}, quintic spline, {:?}",
         config.dx, config.h_over_dx, config.c0, config.integrator
@@ -759,13 +757,13 @@ fn elliptical_drop_semi_axes_match_the_ode_solution() {
     for r in &reports {
         println!("{r}");
     }
-    // Bounds from the runs at this resolution (1257 particles, measured): the
-    // major semi-axis (the tip particle's |y|) within 0.5 % (measured 0.05-0.20 %: the
-    // surface particles overshoot the affine motion slightly); from second moments, which
-    // average over all particles, within 0.3 % (measured 0.02-0.20 %). The minor axis is
-    // compressed to an x-spacing a quarter of the y-spacing at the end, an anisotropy
-    // that an isotropic kernel does not follow: within 1.2 % from moments (measured
-    // 0.76-0.95 %; 1.0-1.1 % at 1/dx = 40 and 0.1-0.6 % at 60, so not monotone in dx).
+    // Bounds from the runs at this resolution (measured): the major semi-axis (the tip
+    // particle's |y|) within 0.5 % (measured 0.22-0.39 %: the surface particles overshoot
+    // the affine motion slightly); from second moments, which average over all particles,
+    // within 0.3 % (measured 0.01-0.10 %). The minor axis is compressed to an x-spacing a
+    // quarter of the y-spacing at the end, an anisotropy that an isotropic kernel does not
+    // follow: within 1.2 % from moments (measured 1.0-1.1 %; 0.76-0.95 % at 1/dx = 20 and
+    // 0.1-0.6 % at 60, so not monotone in dx).
     for r in &reports {
         assert!(r.major_error < 5e-3, "major semi-axis: {r}");
         assert!(

@@ -108,7 +108,8 @@ pub trait Driver {
     fn wall_images(&self) -> u64;
     /// Neighbour-list builds since the driver was built (`Simulation::list_builds`).
     fn list_builds(&self) -> u64;
-    /// One controlled step, shortened to land on `end`.
+    /// One controlled step, shortened to land on `end`; call it while the time is below
+    /// [`crate::run::representable`]`(case, end)`.
     fn step_towards(&mut self, end: f64) -> Result<Globals, sph_schemes::Error>;
     /// The global quantities now.
     fn globals(&self) -> Globals;

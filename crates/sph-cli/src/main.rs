@@ -112,10 +112,18 @@ fn main() -> ExitCode {
         // The reader closed the pipe (`sph check CASE | head -1`): it has what it wanted.
         Err(CliError::Stdout(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("sph: error: {e}");
+            tell(format_args!("sph: error: {e}"));
             ExitCode::FAILURE
         }
     }
+}
+
+/// Writes one line of progress to standard error, where `eprintln!` would panic on a
+/// closed stream (`sph study ... 2>&1 | head`): the run's results go to files, and a
+/// reader that stopped listening must not stop it.
+fn tell(line: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
 /// Writes one line to standard output, returning the error where `println!` would panic.
@@ -146,7 +154,9 @@ fn stop_flag() -> Arc<AtomicBool> {
         if flag.swap(true, Ordering::SeqCst) {
             std::process::exit(130);
         }
-        eprintln!("\nsph: stopping after this step (frame and checkpoint follow)");
+        tell(format_args!(
+            "\nsph: stopping after this step (frame and checkpoint follow)"
+        ));
     });
     stop
 }
@@ -321,22 +331,22 @@ fn run_one_study(
         let k = done.fetch_add(1, Ordering::SeqCst) + 1;
         let what = row.combination.labels.join(" / ");
         match (&row.error, &row.summary) {
-            (Some(e), _) => eprintln!("[{k}/{total}] {what}: FAILED: {e}"),
+            (Some(e), _) => tell(format_args!("[{k}/{total}] {what}: FAILED: {e}")),
             (None, Some(s)) => {
                 let scores: Vec<String> = row
                     .scores
                     .iter()
                     .map(|s| format!("{} {:.4}", s.name, s.value))
                     .collect();
-                eprintln!(
+                tell(format_args!(
                     "[{k}/{total}] {what}: {} particles, {} steps, {:.1} s; {}",
                     s.particles,
                     s.steps,
                     s.wall_seconds,
                     scores.join(", ")
-                );
+                ));
             }
-            (None, None) => eprintln!("[{k}/{total}] {what}: not run"),
+            (None, None) => tell(format_args!("[{k}/{total}] {what}: not run")),
         }
     };
     let outcome = sph_cli::study::run_study(parsed, out, jobs, stop_flag(), &log)?;

@@ -116,6 +116,39 @@ fn a_study_runs_every_combination_and_keeps_failures_as_rows() {
     assert!(out.join("runs/delta-SPH/series.csv").is_file());
 }
 
+/// `sph study FILE 2>&1 | head`: the reader closes the pipe before the first run ends; the
+/// study still runs to the end and writes its summary, and the command succeeds.
+#[test]
+fn a_closed_stderr_pipe_does_not_stop_a_study() {
+    use std::process::Stdio;
+    let dir = scratch("closed-stderr");
+    let study = one_run_study(
+        &dir,
+        "cases/dam_break_martin_moyce.toml",
+        r#""output.formats=[]", "fluid.dx=0.005715", "simulation.end_time=0.02""#,
+        METRIC,
+        "",
+    );
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sph"))
+        .args(["study", study.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "status {:?}, stdout:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2, "{csv}");
+}
+
 #[test]
 fn every_bundled_study_checks() {
     let mut names: Vec<_> = std::fs::read_dir(workspace().join("studies"))
