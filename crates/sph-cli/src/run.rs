@@ -544,11 +544,9 @@ pub fn run(
 }
 
 /// `t` rounded to the run's precision: the time a step towards `t` lands on (an f32 run
-/// cannot land on the f64 value of 0.05).
-/// `t` as the case's precision holds it. A driver loop runs
-/// [`Driver::step_towards`](crate::driver::Driver::step_towards)`(end)` while the time is
-/// below `representable(case, end)`: in f32 the time lands on `end as f32`, below an f64
-/// `end`, and one more step would have no time left.
+/// cannot land on the f64 value of 0.05). A driver loop runs
+/// [`Driver::step_towards`]`(end)` while the time is below `representable(case, end)`:
+/// against the f64 `end` an f32 run would take one more step with no time left.
 pub fn representable(case: &Case, t: f64) -> f64 {
     match case.simulation.precision {
         sph_io::Precision::F32 => f64::from(t as f32),
