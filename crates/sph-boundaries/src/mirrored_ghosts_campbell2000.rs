@@ -35,6 +35,7 @@
 //! under gravity. The swap keeps mass, the tangential momentum and the kinetic energy; the
 //! normal momentum goes to the wall, as at a rigid wall.
 
+use serde::{Deserialize, Serialize};
 use sph_core::boundary::{
     BoundaryContext, BoundaryModel, ContributorKind, Contributors, SurfaceClosure, WallContact,
 };
@@ -43,21 +44,25 @@ use sph_core::{Error, Kernel, Particles, Real, Vector};
 use crate::geometry::Plane;
 
 /// The velocity the ghosts carry into viscous terms.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum WallSlip {
     /// The mirrored velocity: no shear stress at the wall.
     FreeSlip,
-    /// The reversed velocity `-v_f`: zero velocity at the wall.
+    /// The reversed velocity `-v_f`: zero velocity at the wall (the default).
+    #[default]
     NoSlip,
 }
 
 /// How a ghost's pressure follows from its source particle's.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum GhostPressure {
     /// `p_g = p_f` (`dp/dn = 0` at the wall), the classic mirror.
     Copied,
     /// `p_g = p_f + rho_f g . (x_g - x_f)`, the hydrostatic correction of Adami et al.
-    /// (2012) applied to the mirror image.
+    /// (2012) applied to the mirror image (the default).
+    #[default]
     Hydrostatic,
 }
 

@@ -9,9 +9,7 @@
 
 use sph_core::operators::{ArtificialViscosity, Interactions};
 use sph_core::{Kernel, Real};
-use sph_io::{
-    DensityKind, ErrorMeasureKind, FormulationSection, IisphSolverSection, ViscositySection,
-};
+use sph_io::{FormulationSection, IisphSolverSection, ViscositySection};
 use sph_schemes::projection::{PressureProblem, ProjectionOutput};
 use sph_schemes::{
     DeltaSph, DensityErrorMeasure, DensityEvolution, Error, Formulation, Iisph, IisphSolver,
@@ -52,17 +50,14 @@ fn tolerance<R: Real>(
     default: PressureTolerance<R>,
     eta: Option<f64>,
     max_iterations: Option<u32>,
-    measure: ErrorMeasureKind,
+    measure: DensityErrorMeasure,
 ) -> PressureTolerance<R> {
     let max_iterations = max_iterations.unwrap_or(default.max_iterations);
     PressureTolerance {
         average: eta.map_or(default.average, R::of),
         max_iterations,
         min_iterations: default.min_iterations.min(max_iterations),
-        measure: match measure {
-            ErrorMeasureKind::Complementarity => DensityErrorMeasure::Complementarity,
-            ErrorMeasureKind::AverageDensity => DensityErrorMeasure::AverageDensity,
-        },
+        measure,
         ..default
     }
 }
@@ -77,8 +72,8 @@ impl<R: Real, const D: usize> AnyFormulation<R, D> {
             } => {
                 let f = Wcsph::new(viscosity(v));
                 AnyFormulation::Wcsph(match density {
-                    DensityKind::Continuity => f,
-                    DensityKind::Summation => f.with_summation_density(),
+                    DensityEvolution::Continuity => f,
+                    DensityEvolution::Summation => f.with_summation_density(),
                 })
             }
             FormulationSection::DeltaSph { delta, alpha } => {

@@ -2,19 +2,17 @@
 //! finder, boundary model, equation of state, body force, time control.
 
 use sph_boundaries::{
-    BoundaryIntegral, DummyParticles, GhostPressure, MirroredGhosts, Plane, Polyline,
-    SurfaceQuadrature, TriangleMesh, WallBox, WallSlip,
+    BoundaryIntegral, DummyParticles, MirroredGhosts, Plane, Polyline, SurfaceQuadrature,
+    TriangleMesh, WallBox,
 };
 use sph_core::boundary::{BoundaryContext, Contributors};
 use sph_core::{
     Axis, BoundaryModel, Domain, EquationOfState, IntegralNeglect, Kernel, Particles, Permutation,
-    Real, SmoothingLength, SurfaceClosure, TangentialRenormalisation, Vector, WallContact,
-    WallShear,
+    Real, SmoothingLength, Vector,
 };
 use sph_io::{
-    BlockShape, BoundarySection, Case, ClosureKind, ContactKind, EosKind, FaceSide,
-    GhostPressureKind, InitialPressure, IntegratorKind, NeighborKind, ParticleVolume, SlipKind,
-    TangentialKind, Wall, WallShearKind,
+    BlockShape, BoundarySection, Case, EosKind, FaceSide, InitialPressure, NeighborKind,
+    ParticleVolume, Wall,
 };
 use sph_kernels::lattice_sums;
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
@@ -204,11 +202,7 @@ pub fn time_step<R: Real>(case: &Case, formulation_default: TimeStep<R>) -> Time
 
 /// The integrator.
 pub fn integrator(case: &Case) -> Integrator {
-    match case.time.integrator {
-        IntegratorKind::KickDriftKick => Integrator::KickDriftKick,
-        IntegratorKind::PositionVerlet => Integrator::PositionVerlet,
-        IntegratorKind::PredictorCorrector => Integrator::PredictorCorrector,
-    }
+    case.time.integrator
 }
 
 /// The density filter and its interval, if any.
@@ -524,7 +518,7 @@ where
             } else {
                 DummyParticles::sliding(positions, volume, velocities)?
             };
-            AnyBoundary::Dummy(walls.with_contact(wall_contact(contact)))
+            AnyBoundary::Dummy(walls.with_contact(contact))
         }
         BoundarySection::MirroredGhosts {
             slip,
@@ -535,17 +529,8 @@ where
             for w in &case.walls {
                 planes.extend(<Dim as WallGeometry<R, D>>::planes(case, w)?);
             }
-            let slip = match slip {
-                SlipKind::NoSlip => WallSlip::NoSlip,
-                SlipKind::FreeSlip => WallSlip::FreeSlip,
-            };
-            let pressure = match pressure {
-                GhostPressureKind::Hydrostatic => GhostPressure::Hydrostatic,
-                GhostPressureKind::Copied => GhostPressure::Copied,
-            };
             AnyBoundary::Mirrored(
-                MirroredGhosts::new(planes, R::of(support), slip, pressure)?
-                    .with_contact(wall_contact(contact)),
+                MirroredGhosts::new(planes, R::of(support), slip, pressure)?.with_contact(contact),
             )
         }
         BoundarySection::BoundaryIntegral {
@@ -563,30 +548,13 @@ where
             for w in walls {
                 surface.extend(<Dim as WallGeometry<R, D>>::quadrature(case, w, element)?);
             }
-            let closure = match closure {
-                ClosureKind::Exact => SurfaceClosure::Exact,
-                ClosureKind::LatticeCorrected => SurfaceClosure::LatticeCorrected,
-            };
             AnyBoundary::Integral(
                 BoundaryIntegral::new(surface)?
                     .with_closure(closure)
-                    .with_wall_shear(match wall_shear {
-                        WallShearKind::Continuous => WallShear::Continuous,
-                        WallShearKind::ParticleClosed => WallShear::ParticleClosed,
-                    })
-                    .with_tangential(match tangential {
-                        TangentialKind::Geometric => TangentialRenormalisation::Geometric,
-                        TangentialKind::ParticleMoment => TangentialRenormalisation::ParticleMoment,
-                    })
-                    .with_contact(wall_contact(contact)),
+                    .with_wall_shear(wall_shear)
+                    .with_tangential(tangential)
+                    .with_contact(contact),
             )
         }
     })
-}
-
-fn wall_contact(contact: ContactKind) -> WallContact {
-    match contact {
-        ContactKind::Unilateral => WallContact::Unilateral,
-        ContactKind::Bilateral => WallContact::Bilateral,
-    }
 }

@@ -20,6 +20,8 @@
 //! fraction inside the fluid, Ferrand et al. 2013), by which the gradient, divergence and
 //! density sums are divided; particle models leave it at 1.
 
+use serde::{Deserialize, Serialize};
+
 use crate::{EquationOfState, Error, Field, Kernel, NeighborList, Particles, Real, Vector};
 
 /// How a set of contributors enters the pair sums.
@@ -41,7 +43,8 @@ pub enum ContributorKind {
 /// 2.0 % in a 3D corner) and `sum_j V_j grad W_ij` exceeds `grad gamma_i` by 4 %. Summed
 /// over the axes, the error is the Laplacian's: `sum_j V_j W_ij = gamma_i - (dx^2 / 24)
 /// lap gamma_i + O(dx^4)`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SurfaceClosure {
     /// The exact wall terms: `gamma_i` the kernel volume on the fluid side, the pair term
     /// `S_s W_is n_s` (Ferrand et al. 2013).
@@ -75,7 +78,8 @@ impl SurfaceClosure {
 /// shear is a large term (`nu v_i / delta`, against the viscous force `nu v_i / L^2`) the
 /// difference acts as a slip that slows a Poiseuille flow's steady profile (VALIDATION.md,
 /// "Start-up Poiseuille flow").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum WallShear {
     /// Ferrand et al.'s wall shear, closed against the exact kernel integral.
     #[default]
@@ -103,7 +107,8 @@ pub enum WallShear {
 /// where the horizontal forces balance, and there `t . B_i t != gamma_i`: the column's
 /// weight is not carried, it sinks, and the fluid circulates along the wall with a kinetic
 /// energy that grows in time (`MODELS.md` in `sph-boundaries` compares the two choices).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum TangentialRenormalisation {
     /// Every direction divided by `gamma_i` (Ferrand et al. 2013).
     #[default]
@@ -138,7 +143,8 @@ pub enum TangentialRenormalisation {
 /// not free: a fluid layer in tension is still pulled away from the wall by the fluid and
 /// no longer towards it, so it leaves the wall, which worsens the collapsing column's
 /// back-wall height and takes the still 3D tank's pressure error beyond its bound.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum WallContact {
     /// A wall pair carries only compression: with fluid particle `i`, the contributor's
     /// pressure enters the pair as `p_b' = max(p_b, 0) + max(-p_i, 0)`, so that

@@ -29,6 +29,9 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
+pub use sph_boundaries::{GhostPressure, WallSlip};
+pub use sph_core::{SurfaceClosure, TangentialRenormalisation, WallContact, WallShear};
+pub use sph_schemes::{DensityErrorMeasure, DensityEvolution, Integrator};
 use toml_edit::{Document, DocumentMut, Item};
 
 use crate::error::{Error, Location};
@@ -309,7 +312,7 @@ pub enum FormulationSection {
     Wcsph {
         /// `"continuity"` (default) or `"summation"`.
         #[serde(default)]
-        density: DensityKind,
+        density: DensityEvolution,
         /// Viscosity (default artificial, alpha 0.02).
         #[serde(default)]
         viscosity: ViscositySection,
@@ -345,7 +348,7 @@ pub enum FormulationSection {
         /// is clamped) or `"average_density"` (Ihmsen et al.'s `rho_avg - rho0` over the
         /// pressurised particles, signed, as SPlisHSPlasH's IISPH counts it).
         #[serde(default)]
-        error_measure: ErrorMeasureKind,
+        error_measure: DensityErrorMeasure,
         /// The factor on the prototype's `delta`, in `(0, 1]` (default 0.5).
         #[serde(default = "default_relaxation")]
         relaxation: f64,
@@ -367,7 +370,7 @@ pub enum FormulationSection {
         /// is clamped) or `"average_density"` (Ihmsen et al.'s `rho_avg - rho0` over the
         /// pressurised particles, signed, as SPlisHSPlasH's IISPH counts it).
         #[serde(default)]
-        error_measure: ErrorMeasureKind,
+        error_measure: DensityErrorMeasure,
         /// How the system is solved (default relaxed Jacobi, omega 0.25).
         #[serde(default)]
         solver: IisphSolverSection,
@@ -399,17 +402,6 @@ impl FormulationSection {
             FormulationSection::Pcisph { .. } | FormulationSection::Iisph { .. }
         )
     }
-}
-
-/// `error_measure` of the projection formulations.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ErrorMeasureKind {
-    /// `|rho/rho0 - 1|` where `p > 0`, compression where `p = 0` (default).
-    #[default]
-    Complementarity,
-    /// `sum_{p > 0} (rho/rho0 - 1) / N`, signed.
-    AverageDensity,
 }
 
 /// `solver = { kind = ... }` of IISPH.
@@ -482,17 +474,6 @@ impl Default for FormulationSection {
             alpha: default_alpha(),
         }
     }
-}
-
-/// How WCSPH evolves density.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DensityKind {
-    /// The continuity equation (default).
-    #[default]
-    Continuity,
-    /// Summation density.
-    Summation,
 }
 
 /// `viscosity = { kind = ..., ... }` of WCSPH.
@@ -569,20 +550,20 @@ pub enum BoundarySection {
         /// `"bilateral"` (default: the paper's pair term) or `"unilateral"` (the walls
         /// push, never pull; `sph_core::WallContact`).
         #[serde(default)]
-        contact: ContactKind,
+        contact: WallContact,
     },
     /// Mirrored ghosts (Campbell, Vignjevic & Libersky 2000).
     MirroredGhosts {
         /// `"no_slip"` (default) or `"free_slip"`.
         #[serde(default)]
-        slip: SlipKind,
+        slip: WallSlip,
         /// `"hydrostatic"` (default) or `"copied"`.
         #[serde(default)]
-        pressure: GhostPressureKind,
+        pressure: GhostPressure,
         /// `"bilateral"` (default: the paper's pair term) or `"unilateral"` (the walls
         /// push, never pull; `sph_core::WallContact`).
         #[serde(default)]
-        contact: ContactKind,
+        contact: WallContact,
     },
     /// The boundary integral (Ferrand et al. 2013).
     BoundaryIntegral {
@@ -592,21 +573,21 @@ pub enum BoundarySection {
         /// `"exact"` (default, Ferrand et al.'s wall terms) or `"lattice_corrected"` (closed
         /// for the particle lattice; `sph_core::SurfaceClosure`).
         #[serde(default)]
-        closure: ClosureKind,
+        closure: SurfaceClosure,
         /// `"continuous"` (default, Ferrand et al.'s wall shear) or `"particle_closed"`
         /// (the wall shear of the Morris viscous term closed against the fluid particles;
         /// `sph_core::WallShear`).
         #[serde(default)]
-        wall_shear: WallShearKind,
+        wall_shear: WallShear,
         /// `"geometric"` (default, every direction divided by `gamma_i`) or
         /// `"particle_moment"` (along the walls by the particles' own moment;
         /// `sph_core::TangentialRenormalisation`).
         #[serde(default)]
-        tangential: TangentialKind,
+        tangential: TangentialRenormalisation,
         /// `"bilateral"` (default: the paper's pair term) or `"unilateral"` (the walls
         /// push, never pull; `sph_core::WallContact`).
         #[serde(default)]
-        contact: ContactKind,
+        contact: WallContact,
     },
 }
 
@@ -631,74 +612,8 @@ impl BoundarySection {
     }
 }
 
-/// How the boundary integral's wall shear enters the Morris viscous term.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum WallShearKind {
-    /// Ferrand et al.'s, closed against the exact kernel integral (default).
-    #[default]
-    Continuous,
-    /// Closed against the fluid particles present.
-    ParticleClosed,
-}
-
-/// How the boundary integral renormalises gradient sums along the walls.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TangentialKind {
-    /// By `gamma_i`, as in the normal direction (default).
-    #[default]
-    Geometric,
-    /// By the fluid particles' moment.
-    ParticleMoment,
-}
-
-/// Whether walls may pull fluid under tension.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ContactKind {
-    /// Wall pairs use the model's pressures as published (default).
-    #[default]
-    Bilateral,
-    /// Wall pairs carry compression only.
-    Unilateral,
-}
-
-/// How the boundary integral's wall terms are closed.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ClosureKind {
-    /// The exact kernel volume and surface term (default).
-    #[default]
-    Exact,
-    /// Corrected for the particle lattice's midpoint-rule error.
-    LatticeCorrected,
-}
-
 fn default_one() -> f64 {
     1.0
-}
-
-/// Wall slip of mirrored ghosts.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SlipKind {
-    /// Tangential velocity reversed (default).
-    #[default]
-    NoSlip,
-    /// Tangential velocity kept.
-    FreeSlip,
-}
-
-/// Pressure of mirrored ghosts.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GhostPressureKind {
-    /// Copied plus `rho g . (x_g - x_f)` (default).
-    #[default]
-    Hydrostatic,
-    /// Copied.
-    Copied,
 }
 
 /// `[[wall]]`, chosen by `kind`.
@@ -789,7 +704,7 @@ pub struct BodyForceSection {
 pub struct TimeSection {
     /// `"kick_drift_kick"` (default), `"position_verlet"` or `"predictor_corrector"`.
     #[serde(default)]
-    pub integrator: IntegratorKind,
+    pub integrator: Integrator,
     /// A fixed step, s. Default: adaptive.
     #[serde(default)]
     pub dt: Option<f64>,
@@ -827,7 +742,7 @@ fn default_eighth() -> f64 {
 impl Default for TimeSection {
     fn default() -> Self {
         TimeSection {
-            integrator: IntegratorKind::default(),
+            integrator: Integrator::default(),
             dt: None,
             cfl: None,
             force: default_quarter(),
@@ -836,19 +751,6 @@ impl Default for TimeSection {
             gravity_wave: true,
         }
     }
-}
-
-/// Integrators.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum IntegratorKind {
-    /// Kick-drift-kick leapfrog (default).
-    #[default]
-    KickDriftKick,
-    /// Position Verlet.
-    PositionVerlet,
-    /// Predictor-corrector.
-    PredictorCorrector,
 }
 
 /// `[output]`.

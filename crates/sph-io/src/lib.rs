@@ -9,13 +9,13 @@ mod case;
 mod error;
 
 pub use case::{
-    BlockShape, BodyForceSection, BoundarySection, Case, ClosureKind, ContactKind, DensityKind,
-    DomainSection, EosKind, EosSection, ErrorMeasureKind, Estimate, FaceSide, FilterKind,
-    FilterSection, FluidBlock, FluidSection, FormulationSection, FrameFormat, GhostPressureKind,
-    IisphSolverSection, InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES,
-    NeighborKind, NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
-    SimulationSection, SlidingFace, SlipKind, TangentialKind, TimeSection, ViscositySection, Wall,
-    WallShearKind, apply_overrides,
+    BlockShape, BodyForceSection, BoundarySection, Case, DensityErrorMeasure, DensityEvolution,
+    DomainSection, EosKind, EosSection, Estimate, FaceSide, FilterKind, FilterSection, FluidBlock,
+    FluidSection, FormulationSection, FrameFormat, GhostPressure, IisphSolverSection,
+    InitialPressure, Integrator, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
+    NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
+    SimulationSection, SlidingFace, SurfaceClosure, TangentialRenormalisation, TimeSection,
+    ViscositySection, Wall, WallContact, WallShear, WallSlip, apply_overrides,
 };
 pub use error::{Error, InvalidValue, Location};
 mod checkpoint;

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use proptest::prelude::*;
 use sph_core::{Particles, SmoothingLength, Vector};
 use sph_io::{
-    BoundarySection, Case, Checkpoint, ContactKind, Error, FaceSide, FormulationSection,
-    KernelKind, OutputState, Series, SlidingFace, ViscositySection, Wall,
+    BoundarySection, Case, Checkpoint, Error, FaceSide, FormulationSection, KernelKind,
+    OutputState, Series, SlidingFace, ViscositySection, Wall, WallContact,
 };
 use sph_schemes::{CachedRates, SimulationState};
 
@@ -211,10 +211,10 @@ fn wall_contact_defaults_to_bilateral_and_names_a_bad_value() {
         BoundarySection::DummyParticles { contact, .. } => contact,
         other => panic!("{other:?}"),
     };
-    assert_eq!(contact(walls("").unwrap()), ContactKind::Bilateral);
+    assert_eq!(contact(walls("").unwrap()), WallContact::Bilateral);
     assert_eq!(
         contact(walls("contact = \"unilateral\"").unwrap()),
-        ContactKind::Unilateral
+        WallContact::Unilateral
     );
     let e = walls("contact = \"sticky\"").unwrap_err();
     assert!(e.to_string().contains("sticky"), "{e}");

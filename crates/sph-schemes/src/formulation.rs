@@ -18,10 +18,11 @@ pub struct Rates<R: Real, const D: usize> {
 }
 
 /// How densities evolve.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DensityEvolution {
-    /// Integrated from the continuity equation `drho_i/dt`.
+    /// Integrated from the continuity equation `drho_i/dt` (the default).
+    #[default]
     Continuity,
     /// Recomputed at every evaluation by summation, `rho_i = sum_j m_j W_ij`.
     Summation,
