@@ -251,25 +251,15 @@ impl<'a, R: Real, const D: usize> Contributors<'a, R, D> {
         area: &'a [R],
         normal: &'a [Vector<R, D>],
     ) -> Result<Self, Error> {
+        // Area and normals first, so that `volume` never reports the areas as volumes.
         check_contributor_lengths(
             x.len(),
-            &[
-                (Field::Velocity, v.len()),
-                (Field::Density, rho.len()),
-                (Field::Pressure, p.len()),
-                (Field::Area, area.len()),
-                (Field::Normal, normal.len()),
-            ],
+            &[(Field::Area, area.len()), (Field::Normal, normal.len())],
         )?;
         Ok(Contributors {
             kind: ContributorKind::Surface,
-            x,
-            v,
-            rho,
-            p,
-            measure: area,
             normal,
-            ..Contributors::none()
+            ..Contributors::volume(x, v, rho, p, area)?
         })
     }
 
