@@ -91,14 +91,6 @@ impl<'a, R: Real, const D: usize> FluidFields<'a, R, D> {
             h: particles.smoothing_length(),
         })
     }
-
-    /// The largest smoothing length.
-    pub fn h_max(&self) -> R {
-        match self.h {
-            SmoothingLength::Uniform(h) => *h,
-            SmoothingLength::PerParticle(h) => h.iter().copied().fold(R::zero(), R::max),
-        }
-    }
 }
 
 /// Where a pair's partner comes from.
@@ -753,7 +745,7 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
                 found: fluid_pairs.len(),
             });
         }
-        let cutoff = kernel.support_radius(fluid.h_max());
+        let cutoff = kernel.support_radius(fluid.h.max());
         Ok(Interactions {
             kernel,
             domain,
@@ -784,10 +776,7 @@ impl<'a, R: Real, const D: usize, K: Kernel<R, D>> Interactions<'a, R, D, K> {
     /// The smoothing length of fluid particle `i`.
     #[inline(always)]
     pub fn h(&self, i: usize) -> R {
-        match self.fluid.h {
-            SmoothingLength::Uniform(h) => *h,
-            SmoothingLength::PerParticle(h) => h[i],
-        }
+        self.fluid.h.at(i)
     }
 
     /// `gamma_i` (1 without a renormalising boundary).

@@ -12,6 +12,25 @@ pub enum SmoothingLength<R> {
     PerParticle(Vec<R>),
 }
 
+impl<R: Real> SmoothingLength<R> {
+    /// `h_i`.
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> R {
+        match self {
+            SmoothingLength::Uniform(h) => *h,
+            SmoothingLength::PerParticle(h) => h[i],
+        }
+    }
+
+    /// The largest `h_i`, which sizes a neighbour search.
+    pub fn max(&self) -> R {
+        match self {
+            SmoothingLength::Uniform(h) => *h,
+            SmoothingLength::PerParticle(h) => h.iter().copied().fold(R::zero(), R::max),
+        }
+    }
+}
+
 /// Disjoint borrows of the fields of [`Particles`] (from [`Particles::fields_mut`]).
 #[derive(Debug)]
 pub struct FieldsMut<'a, R: Real, const D: usize> {
@@ -284,18 +303,12 @@ impl<R: Real, const D: usize> Particles<R, D> {
     /// The smoothing length of particle `i`.
     #[inline(always)]
     pub fn h(&self, i: usize) -> R {
-        match &self.h {
-            SmoothingLength::Uniform(h) => *h,
-            SmoothingLength::PerParticle(h) => h[i],
-        }
+        self.h.at(i)
     }
 
     /// The largest smoothing length, which sizes a neighbour search.
     pub fn h_max(&self) -> R {
-        match &self.h {
-            SmoothingLength::Uniform(h) => *h,
-            SmoothingLength::PerParticle(h) => h.iter().copied().fold(R::zero(), R::max),
-        }
+        self.h.max()
     }
 
     /// Volumes `V_i = m_i / rho_i`.
