@@ -3,6 +3,7 @@
 use std::cell::RefCell;
 
 use proptest::prelude::*;
+use sph_core::lane::{Lane, WithLanes, on_every_lanes};
 use sph_core::{Real, Vector, unit_ball_volume};
 use sph_kernels::{Kernel, lattice_sums};
 
@@ -159,8 +160,8 @@ fn unit_vector<const D: usize>(angles: &[f64]) -> [f64; D] {
 /// `compact support` (`W = dW/dr = 0` for `r >= SUPPORT h`), `non-increasing`,
 /// `derivative` (`dW/dr` against a central difference of `W`), `gradient`
 /// (antisymmetric to the bit, along `r_ij`, magnitude `|dW/dr|`), `gradient factor`
-/// (`df_dq_over_q` is `df_dq / q` to 16 ulp), `branchless`
-/// (`w_and_grad_branchless` has the bits of `w_and_grad`), `Shepard sum`,
+/// (`df_dq_over_q` is `df_dq / q` to 16 ulp), `lanes`
+/// (`w_and_grad_lanes` has the bits of `w_and_grad` on every instruction set), `Shepard sum`,
 /// `lattice gradient sum` and `node gradient sum` on regular lattices.
 pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
     kernel: K,
@@ -341,33 +342,44 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
 
     run_property(
         name,
-        "branchless",
+        "lanes",
         config.cases,
         (
             h_range.clone(),
-            0.0..1.5 * support,
+            proptest::collection::vec(0.0..1.5 * support, 12),
             -1.0..1.0f64,
             -1.0..1.0f64,
         ),
-        |(h, q, a, b)| {
+        |(h, qs, a, b)| {
             let u = unit_vector::<D>(&[a, b]);
             let hr = R::of(h);
-            // The sampled distance, and the edges where `w_and_grad` returns early: r = 0,
-            // the r -> 0 guard, the support radius.
-            for r in [
-                R::of(q * h),
-                R::zero(),
-                R::EPSILON * hr,
-                R::of(support) * hr,
-            ] {
-                let r_ij = Vector::<R, D>::from_fn(|k, _| R::of(u[k]) * r);
-                let r = r_ij.norm();
-                let (w, g) = kernel.w_and_grad(&r_ij, r, hr);
-                let (wb, gb) = kernel.w_and_grad_branchless(&r_ij, r, hr);
-                prop_assert!(
-                    w.bits() == wb.bits() && (0..D).all(|k| g[k].bits() == gb[k].bits()),
-                    "at r = {r}: w_and_grad gives ({w}, {g:?}), w_and_grad_branchless ({wb}, {gb:?})"
-                );
+            // Sampled distances, and the edges where `w_and_grad` returns early: r = 0,
+            // the r -> 0 guard, the support radius; one per lane, repeated.
+            let mut rs: Vec<R> = vec![R::zero(), R::EPSILON * hr, R::of(support) * hr];
+            rs.extend(qs.iter().map(|&q| R::of(q * h)));
+            let pairs: Vec<(Vector<R, D>, R)> = rs
+                .iter()
+                .map(|&r| {
+                    let r_ij = Vector::<R, D>::from_fn(|k, _| R::of(u[k]) * r);
+                    (r_ij, r_ij.norm())
+                })
+                .collect();
+            let reference: Vec<(R, Vector<R, D>)> = pairs
+                .iter()
+                .map(|(r_ij, r)| kernel.w_and_grad(r_ij, *r, hr))
+                .collect();
+            for (isa, lanes) in on_every_lanes(KernelLanes {
+                kernel,
+                pairs: &pairs,
+                h: hr,
+            }) {
+                for (k, ((w, g), (wl, gl))) in reference.iter().zip(&lanes).enumerate() {
+                    prop_assert!(
+                        w.bits() == wl.bits() && (0..D).all(|d| g[d].bits() == gl[d].bits()),
+                        "{isa}, at r = {}: w_and_grad gives ({w}, {g:?}), w_and_grad_lanes ({wl}, {gl:?})",
+                        pairs[k].1
+                    );
+                }
             }
             Ok(())
         },
@@ -444,4 +456,37 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
 fn with_worst(mut failure: PropertyFailure, what: &str, worst: f64) -> PropertyFailure {
     failure.detail = format!("{}; worst {what} seen: {worst:.3e}", failure.detail);
     failure
+}
+
+/// `w_and_grad_lanes` over `pairs`, a vector of lanes at a time (the last padded with the
+/// first pair), for the `lanes` property.
+#[derive(Clone, Copy)]
+struct KernelLanes<'p, K, R: Real, const D: usize> {
+    kernel: K,
+    pairs: &'p [(Vector<R, D>, R)],
+    h: R,
+}
+
+impl<R: Real, K: Kernel<R, D>, const D: usize> WithLanes<R> for KernelLanes<'_, K, R, D> {
+    type Output = Vec<(R, Vector<R, D>)>;
+
+    fn with<L: Lane<R>>(self) -> Self::Output {
+        let n = self.pairs.len();
+        let mut out = Vec::with_capacity(n);
+        for first in (0..n).step_by(L::WIDTH) {
+            let at = |l: usize| &self.pairs[if first + l < n { first + l } else { 0 }];
+            let r_ij: [L; D] = core::array::from_fn(|d| L::from_fn(|l| at(l).0[d]));
+            let r = L::from_fn(|l| at(l).1);
+            let (w, g) = self.kernel.w_and_grad_lanes(
+                &r_ij,
+                r,
+                L::splat(self.h),
+                L::splat(R::one() / self.h),
+            );
+            for l in 0..L::WIDTH.min(n - first) {
+                out.push((w.lane(l), Vector::<R, D>::from_fn(|d, _| g[d].lane(l))));
+            }
+        }
+        out
+    }
 }

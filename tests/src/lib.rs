@@ -53,6 +53,8 @@ mod boundary;
 #[cfg(feature = "schemes")]
 mod boundary_model;
 #[cfg(feature = "schemes")]
+mod equation;
+#[cfg(feature = "schemes")]
 mod error;
 mod kernel;
 mod neighbors;
@@ -72,6 +74,8 @@ pub use boundary::{
 };
 #[cfg(feature = "schemes")]
 pub use boundary_model::{BoundaryCheckConfig, BoundaryModelReport, check_boundary_model};
+#[cfg(feature = "schemes")]
+pub use equation::{OutputBits, check_equation_paths};
 #[cfg(feature = "schemes")]
 pub use error::SuiteError;
 pub use kernel::{KernelCheckConfig, KernelReport, check_kernel};

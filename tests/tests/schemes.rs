@@ -3,18 +3,23 @@
 //! errors and the elliptical-drop validation.
 
 use sph_core::boundary::{BoundaryContext, BoundaryModel, ContributorKind, Contributors};
-use sph_core::operators::{ArtificialViscosity, ClusterLists, FluidFields, Interactions, LANES};
+use sph_core::equation::{LanePair, PairEquation, ParticleLanes, evaluate};
+use sph_core::lane::Lane;
+use sph_core::operators::{ArtificialViscosity, ClusterLists, FluidFields, Interactions};
 use sph_core::{
     EquationOfState, Error as CoreError, Kernel, Particles, Real, SmoothingLength, Vector,
 };
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
-    DeltaSph, DensityEvolution, DensityFilter, Error, Formulation, Integrator, Rates, RiemannSph,
-    SimulationBuilder, TimeStep, Viscosity, Wcsph,
+    DeltaSph, DeltaSphEquation, DensityEvolution, DensityFilter, Error, Formulation, Integrator,
+    PairViscosity, Rates, RenormalisedDensityGradient, RiemannEquation, RiemannSph,
+    SimulationBuilder, TimeStep, Viscosity, ViscousAcceleration, Wcsph, WcsphEquation,
+    WithPairViscosity, WithWcsphEquation,
 };
 use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
 use sph_tests::{
-    CloudSpec, OperatorFixture, SchemeCheckConfig, check_operators, check_scheme_conservation,
+    CloudSpec, OperatorFixture, SchemeCheckConfig, check_equation_paths, check_operators,
+    check_scheme_conservation,
 };
 
 fn av<R: Real>() -> Viscosity<R> {
@@ -166,18 +171,44 @@ impl<R: Real> Formulation<R, 2> for WithoutGamma {
     fn kinematic_viscosity(&self, _: R, _: R, _: R) -> Option<R> {
         None
     }
-    fn rates<K: Kernel<R, 2>>(&self, it: &Interactions<'_, R, 2, K>, i: usize) -> Rates<R, 2> {
-        let (vi, rho_i) = (it.fluid.v[i], it.fluid.rho[i]);
-        let pi_over_rho2 = it.fluid.p[i] / (rho_i * rho_i);
-        let mut a = Vector::<R, 2>::zeros();
-        let mut drho = R::zero();
-        it.for_each_pair(i, |pair| {
-            let grad = pair.mass_gradient();
-            a -= grad * (pi_over_rho2 + pair.p / (pair.rho * pair.rho));
-            drho += grad.dot(&(vi - pair.v));
-        });
+    fn rates<K: Kernel<R, 2>>(&self, it: &Interactions<'_, R, 2, K>, out: &mut [Rates<R, 2>]) {
+        evaluate(self, it, out);
+    }
+}
+
+/// The pair equation of [`WithoutGamma`]: Monaghan's pressure term and the continuity
+/// equation, finished without `renormalise` and `gamma`.
+impl<R: Real> PairEquation<R, 2> for WithoutGamma {
+    type Own<L: Lane<R>> = ([L; 2], L);
+    type Sum<L: Lane<R>> = (L, [L; 2]);
+    type Output = Rates<R, 2>;
+
+    fn own<L: Lane<R>>(&self, i: &ParticleLanes<L, 2>) -> ([L; 2], L) {
+        (i.v, i.p / (i.rho * i.rho))
+    }
+
+    fn pair<L: Lane<R>>(
+        &self,
+        (v, p_over_rho2): &([L; 2], L),
+        pair: &LanePair<L, 2>,
+    ) -> (L, [L; 2]) {
+        let grad = pair.mass_gradient();
+        let ratio = *p_over_rho2 + pair.p / (pair.rho * pair.rho);
+        let dv = sph_core::lane::sub(v, &pair.v);
+        (
+            sph_core::lane::dot(&grad, &dv),
+            core::array::from_fn(|k| -(grad[k] * ratio)),
+        )
+    }
+
+    fn finish<K: Kernel<R, 2>>(
+        &self,
+        _: &Interactions<'_, R, 2, K>,
+        _: usize,
+        (drho, a): (R, [R; 2]),
+    ) -> Rates<R, 2> {
         Rates {
-            acceleration: a,
+            acceleration: Vector::<R, 2>::from(a),
             density_rate: drho,
         }
     }
@@ -237,16 +268,39 @@ impl Formulation<f64, 2> for AsymmetricPressure {
     fn rates<K: Kernel<f64, 2>>(
         &self,
         it: &Interactions<'_, f64, 2, K>,
-        i: usize,
+        out: &mut [Rates<f64, 2>],
+    ) {
+        evaluate(self, it, out);
+    }
+}
+
+/// `-sum_j m_j 2 p_i / rho_i^2 grad W_ij` and the continuity equation.
+impl PairEquation<f64, 2> for AsymmetricPressure {
+    type Own<L: Lane<f64>> = ([L; 2], L);
+    type Sum<L: Lane<f64>> = (L, [L; 2]);
+    type Output = Rates<f64, 2>;
+
+    fn own<L: Lane<f64>>(&self, i: &ParticleLanes<L, 2>) -> ([L; 2], L) {
+        (i.v, L::splat(2.0) * i.p / (i.rho * i.rho))
+    }
+
+    fn pair<L: Lane<f64>>(&self, (v, ratio): &([L; 2], L), pair: &LanePair<L, 2>) -> (L, [L; 2]) {
+        let g = pair.mass_gradient();
+        (
+            sph_core::terms::continuity(pair, v),
+            core::array::from_fn(|k| -(g[k] * *ratio)),
+        )
+    }
+
+    fn finish<K: Kernel<f64, 2>>(
+        &self,
+        _: &Interactions<'_, f64, 2, K>,
+        _: usize,
+        (drho, a): (f64, [f64; 2]),
     ) -> Rates<f64, 2> {
-        let (rho, p) = (it.fluid.rho[i], it.fluid.p[i]);
-        let mut a = Vector::<f64, 2>::zeros();
-        it.for_each_pair(i, |pair| {
-            a -= pair.mass_gradient() * (2.0 * p / (rho * rho))
-        });
         Rates {
-            acceleration: a,
-            density_rate: -rho * it.divergence(i),
+            acceleration: Vector::<f64, 2>::from(a),
+            density_rate: drho,
         }
     }
 }
@@ -1161,8 +1215,8 @@ fn lanes_against_pairs<const D: usize>(
     it.boundary_c = &wall_c;
     let (mut fluid_clusters, mut wall_clusters) =
         (sph_core::NeighborList::new(), sph_core::NeighborList::new());
-    fluid_list.block_unions_into::<LANES>(&mut fluid_clusters);
-    wall_list.block_unions_into::<LANES>(&mut wall_clusters);
+    fluid_list.block_unions_into::<8>(&mut fluid_clusters);
+    wall_list.block_unions_into::<8>(&mut wall_clusters);
     it.clusters = Some(ClusterLists {
         fluid: &fluid_clusters,
         boundary: &wall_clusters,
@@ -1172,21 +1226,6 @@ fn lanes_against_pairs<const D: usize>(
     (0..it.len())
         .map(|i| fluid_list.neighbors(i).len() + wall_list.neighbors(i).len())
         .sum()
-}
-
-/// Rates to be overwritten: NaN, so that a lane a cluster leaves unwritten fails.
-fn unwritten_rates<const D: usize>() -> Rates<f64, D> {
-    Rates {
-        acceleration: Vector::<f64, D>::repeat(f64::NAN),
-        density_rate: f64::NAN,
-    }
-}
-
-/// The rates' bits: acceleration components, then the density rate.
-fn rate_bits<const D: usize>(r: &Rates<f64, D>) -> Vec<u64> {
-    let mut b: Vec<u64> = r.acceleration.iter().map(|a| a.to_bits()).collect();
-    b.push(r.density_rate.to_bits());
-    b
 }
 
 /// Calls `run` for every cloud of the lane tests: 3 seeds, `h / dx` of 1, 1.3 and 1.7,
@@ -1207,6 +1246,27 @@ fn for_lane_clouds(
     entries
 }
 
+/// Checks a formulation's pair equation on every path ([`check_equation_paths`]).
+struct CheckPaths<'i, 'a, const D: usize> {
+    it: &'i Interactions<'a, f64, D, WendlandC2>,
+    name: String,
+}
+
+impl<const D: usize> WithWcsphEquation<f64, D> for CheckPaths<'_, '_, D> {
+    type Output = usize;
+    fn with<V: PairViscosity<f64, D>>(self, equation: WcsphEquation<V>) -> usize {
+        check_equation_paths(&self.name, &equation, self.it).unwrap_or_else(|e| panic!("{e}"))
+    }
+}
+
+impl<const D: usize> WithPairViscosity<f64, D> for CheckPaths<'_, '_, D> {
+    type Output = usize;
+    fn with<V: PairViscosity<f64, D>>(self, viscosity: V) -> usize {
+        let equation = ViscousAcceleration { viscosity };
+        check_equation_paths(&self.name, &equation, self.it).unwrap_or_else(|e| panic!("{e}"))
+    }
+}
+
 fn wcsph_lanes_against_pairs<const D: usize>(it: &Interactions<'_, f64, D, WendlandC2>, h: f64)
 where
     Wcsph<f64>: Formulation<f64, D>,
@@ -1220,92 +1280,48 @@ where
         Viscosity::morris(1.0),
     ];
     for viscosity in viscosities {
-        let wcsph = Wcsph::new(viscosity);
-        for i in 0..it.len() {
-            let lanes = Formulation::<f64, D>::rates(&wcsph, it, i);
-            let pairwise = wcsph.pairwise_rates(it, i);
-            assert_eq!(
-                rate_bits(&lanes),
-                rate_bits(&pairwise),
-                "{D}D, h = {h}, {viscosity:?}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
-            );
-        }
-        for c in 0..it.cluster_count() {
-            let first = c * LANES;
-            let mut clusters = vec![unwritten_rates::<D>(); (it.len() - first).min(LANES)];
-            wcsph.cluster_rates(it, c, &mut clusters);
-            for (l, lane) in clusters.iter().enumerate() {
-                let pairwise = wcsph.pairwise_rates(it, first + l);
-                assert_eq!(
-                    rate_bits(lane),
-                    rate_bits(&pairwise),
-                    "{D}D, h = {h}, {viscosity:?}, particle {} (cluster {c}, lane {l}): cluster lanes {lane:?}, pair by pair {pairwise:?}",
-                    first + l
-                );
-            }
-        }
+        let name = format!("WCSPH {D}D, h = {h}, {viscosity:?}");
+        let runs = Wcsph::new(viscosity).with_equation(it, CheckPaths { it, name });
+        // Pair lanes and cluster lanes on the baseline at least.
+        assert!(runs >= 2, "{runs} runs");
+        let name = format!("viscous acceleration {D}D, h = {h}, {viscosity:?}");
+        viscosity.dispatch(it.closes_wall_shear(), CheckPaths { it, name });
     }
+    let riemann = RiemannEquation { eta: 3.0 };
+    check_equation_paths(&format!("Riemann-SPH {D}D, h = {h}"), &riemann, it)
+        .unwrap_or_else(|e| panic!("{e}"));
 }
 
 fn delta_sph_lanes_against_pairs<const D: usize>(it: &Interactions<'_, f64, D, WendlandC2>, h: f64)
 where
     DeltaSph<f64, D>: Formulation<f64, D>,
 {
+    let name = format!("delta-SPH gradient {D}D, h = {h}");
+    check_equation_paths(&name, &RenormalisedDensityGradient, it).unwrap_or_else(|e| panic!("{e}"));
+    let mut gradients = vec![Vector::<f64, D>::zeros(); it.len()];
+    sph_core::equation::evaluate_on(
+        sph_core::equation::Path::Pairwise,
+        &RenormalisedDensityGradient,
+        it,
+        &mut gradients,
+    );
+    for (i, one_pass) in gradients.iter().enumerate() {
+        // The equation's one pass against the operators' two.
+        let correction = it.correction_matrix(i);
+        let two_passes = it.renormalised_gradient(i, &correction, it.fluid.rho[i], |p| p.rho);
+        assert!(
+            (0..D).all(|k| one_pass[k].to_bits() == two_passes[k].to_bits()),
+            "{D}D, h = {h}, particle {i}: density gradient {one_pass:?} in one pass, {two_passes:?} in two"
+        );
+    }
     for alpha in [0.0, 0.02] {
-        let mut delta_sph = DeltaSph::<f64, D>::new(alpha).unwrap();
-        // The per-particle lanes first: without cluster lists.
-        let mut per_particle_it = *it;
-        per_particle_it.clusters = None;
-        delta_sph.pre_pass(&per_particle_it);
-        for i in 0..it.len() {
-            // The pre-pass's one pass in lanes against the two operator passes.
-            let correction = it.correction_matrix(i);
-            let two_passes = it.renormalised_gradient(i, &correction, it.fluid.rho[i], |p| p.rho);
-            let lanes = delta_sph.density_gradients()[i];
-            assert!(
-                (0..D).all(|k| lanes[k].to_bits() == two_passes[k].to_bits()),
-                "{D}D, h = {h}, particle {i}: density gradient {lanes:?} in lanes, {two_passes:?} in two passes"
-            );
-        }
-        for i in 0..it.len() {
-            let lanes = delta_sph.rates(it, i);
-            let pairwise = delta_sph.pairwise_rates(it, i);
-            assert_eq!(
-                rate_bits(&lanes),
-                rate_bits(&pairwise),
-                "{D}D, h = {h}, alpha {alpha}, particle {i}: lanes {lanes:?}, pair by pair {pairwise:?}"
-            );
-        }
-        // The cluster lanes: the pre-pass over clusters against the per-particle lanes'
-        // gradients just checked, then the rates.
-        let per_particle = delta_sph.density_gradients().to_vec();
-        let mut in_clusters = delta_sph.clone();
-        in_clusters.pre_pass(it);
-        for (i, (a, b)) in in_clusters
-            .density_gradients()
-            .iter()
-            .zip(&per_particle)
-            .enumerate()
-        {
-            assert!(
-                (0..D).all(|k| a[k].to_bits() == b[k].to_bits()),
-                "{D}D, h = {h}, particle {i}: density gradient {a:?} in clusters, {b:?} per particle"
-            );
-        }
-        for c in 0..it.cluster_count() {
-            let first = c * LANES;
-            let mut clusters = vec![unwritten_rates::<D>(); (it.len() - first).min(LANES)];
-            in_clusters.cluster_rates(it, c, &mut clusters);
-            for (l, lane) in clusters.iter().enumerate() {
-                let pairwise = delta_sph.pairwise_rates(it, first + l);
-                assert_eq!(
-                    rate_bits(lane),
-                    rate_bits(&pairwise),
-                    "{D}D, h = {h}, alpha {alpha}, particle {} (cluster {c}, lane {l}): cluster lanes {lane:?}, pair by pair {pairwise:?}",
-                    first + l
-                );
-            }
-        }
+        let equation = DeltaSphEquation {
+            delta: 0.1,
+            alpha,
+            density_gradient: &gradients,
+        };
+        let name = format!("delta-SPH {D}D, h = {h}, alpha {alpha}");
+        check_equation_paths(&name, &equation, it).unwrap_or_else(|e| panic!("{e}"));
     }
 }
 

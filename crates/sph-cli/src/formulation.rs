@@ -156,23 +156,9 @@ impl<R: Real, const D: usize> Formulation<R, D> for AnyFormulation<R, D> {
     fn rates<K: Kernel<R, D>>(
         &self,
         interactions: &Interactions<'_, R, D, K>,
-        i: usize,
-    ) -> Rates<R, D> {
-        each!(self, f => f.rates(interactions, i))
-    }
-
-    #[inline]
-    fn cluster_rates<K: Kernel<R, D>>(
-        &self,
-        interactions: &Interactions<'_, R, D, K>,
-        c: usize,
         out: &mut [Rates<R, D>],
     ) {
-        each!(self, f => f.cluster_rates(interactions, c, out))
-    }
-
-    fn uses_cluster_lists(&self) -> bool {
-        each!(self, f => Formulation::<R, D>::uses_cluster_lists(f))
+        each!(self, f => f.rates(interactions, out))
     }
 
     fn step_kind(&self) -> StepKind {

@@ -1,6 +1,7 @@
 //! The smoothing-kernel trait. Kernels themselves live in `sph-kernels`; the trait is here
 //! so that the discrete operators and boundary models of this crate can be generic over it.
 
+use crate::lane::Lane;
 use crate::{Real, Vector};
 
 /// A radially symmetric smoothing kernel `W(r, h) = sigma_D / h^D f(r / h)` in `D`
@@ -94,7 +95,7 @@ pub trait Kernel<R: Real, const D: usize>:
         }
         let inv_h = R::one() / h;
         let q = r * inv_h;
-        let norm = R::of(Self::sigma()) * inv_h.powi(D as i32);
+        let norm = R::of(Self::sigma()) * inv_h.powi_small(D);
         let w = norm * Self::f(q);
         if r <= R::EPSILON * h {
             return (w, Vector::<R, D>::zeros());
@@ -102,39 +103,37 @@ pub trait Kernel<R: Real, const D: usize>:
         (w, r_ij * (norm * inv_h * inv_h * Self::df_dq_over_q(q)))
     }
 
-    /// [`Kernel::w_and_grad`] to the bit, written with selects instead of early returns,
-    /// so that a loop evaluating it for several pairs at once compiles to vector
-    /// instructions. `f` and `df_dq` are called at `q = 0` beyond the support.
+    /// [`Kernel::f`] lane by lane. Kernels whose shape is written over lanes (the Wendland
+    /// family) override it with that shape, which has the scalar bits by construction; the
+    /// default calls `f` once per lane.
     #[inline(always)]
-    // `!(r >= limit)` is not `r < limit` for a NaN `r`, which must give NaN as in
-    // `w_and_grad`, not zero.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    fn w_and_grad_branchless(&self, r_ij: &Vector<R, D>, r: R, h: R) -> (R, Vector<R, D>) {
-        self.w_and_grad_branchless_scaled(r_ij, r, h, R::one() / h)
+    fn f_lanes<L: Lane<R>>(q: L) -> L {
+        q.map(Self::f)
     }
 
-    /// [`Kernel::w_and_grad_branchless`] with `inv_h = 1 / h` passed in, the same bits
-    /// when it is `R::one() / h`: for lanes of pairs that share `h`, which then pay one
-    /// division for all of them instead of one per pair (a division is as slow as the
-    /// square root on the divider that both use).
+    /// [`Kernel::df_dq_over_q`] lane by lane (see [`Kernel::f_lanes`]).
     #[inline(always)]
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    fn w_and_grad_branchless_scaled(
-        &self,
-        r_ij: &Vector<R, D>,
-        r: R,
-        h: R,
-        inv_h: R,
-    ) -> (R, Vector<R, D>) {
-        let inside = !(r >= R::of(Self::SUPPORT) * h);
-        let directed = inside && !(r <= R::EPSILON * h);
-        let q = if inside { r * inv_h } else { R::zero() };
-        let norm = R::of(Self::sigma()) * inv_h.powi(D as i32);
-        let w = norm * Self::f(q);
-        let slope = norm * inv_h * inv_h * Self::df_dq_over_q(q);
+    fn df_dq_over_q_lanes<L: Lane<R>>(q: L) -> L {
+        q.map(Self::df_dq_over_q)
+    }
+
+    /// [`Kernel::w_and_grad`] for a lane of pairs, without branches (selects for its early
+    /// returns; `!(r >= limit)` rather than `r < limit`, so that a NaN `r` gives NaN as
+    /// there): the same operations in the same order, so each lane has the bits of
+    /// `w_and_grad`. `inv_h = 1 / h` is passed in (the evaluator computes it once for a
+    /// uniform `h`).
+    #[inline(always)]
+    fn w_and_grad_lanes<L: Lane<R>>(&self, r_ij: &[L; D], r: L, h: L, inv_h: L) -> (L, [L; D]) {
+        let inside = !r.greater_or_equal(L::splat(R::of(Self::SUPPORT)) * h);
+        let directed = inside & !r.less_or_equal(L::splat(R::EPSILON) * h);
+        let zero = L::empty();
+        let q = L::select(inside, r * inv_h, zero);
+        let norm = L::splat(R::of(Self::sigma())) * inv_h.powi_small(D);
+        let w = norm * Self::f_lanes(q);
+        let slope = norm * inv_h * inv_h * Self::df_dq_over_q_lanes(q);
         (
-            if inside { w } else { R::zero() },
-            Vector::<R, D>::from_fn(|k, _| if directed { r_ij[k] * slope } else { R::zero() }),
+            L::select(inside, w, zero),
+            core::array::from_fn(|k| L::select(directed, r_ij[k] * slope, zero)),
         )
     }
 }

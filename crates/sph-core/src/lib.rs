@@ -33,14 +33,17 @@ pub mod boundary;
 mod dim;
 mod domain;
 mod eos;
+pub mod equation;
 mod error;
 mod kernel;
+pub mod lane;
 mod neighbor_list;
 pub mod operators;
 pub mod parallel;
 mod particles;
 mod permutation;
 mod real;
+pub mod terms;
 
 pub use boundary::{
     BoundaryContext, BoundaryModel, ContributorKind, Contributors, IntegralNeglect, SurfaceClosure,

@@ -2,13 +2,32 @@ use std::fmt::{Debug, Display};
 
 use nalgebra::RealField;
 
+use crate::lane::{F32Lanes, F64Lanes, Isa, Lane, Terms};
+
 /// The floating-point scalar of a simulation: implemented for `f32` and `f64` only.
 ///
 /// On top of nalgebra's [`RealField`] it adds the conversions SPH code needs in every
 /// formula: [`Real::of`] for literals and [`Real::to_f64`] for reporting and error values.
 pub trait Real:
-    RealField + Copy + Default + Debug + Display + Send + Sync + PartialOrd + sealed::Sealed + 'static
+    RealField
+    + Copy
+    + Default
+    + Debug
+    + Display
+    + Send
+    + Sync
+    + PartialOrd
+    + Lane<Self>
+    + Terms<Mask = bool, Scalar = Self>
+    + sealed::Sealed
+    + 'static
 {
+    /// The lanes of one 512-bit vector: 8 for `f64`, 16 for `f32`.
+    const VECTOR_LANES: usize;
+
+    /// One 512-bit vector of this type on instruction set `I` ([`crate::lane`]).
+    type Lanes<I: Isa>: Lane<Self>;
+
     /// Machine epsilon of the type.
     const EPSILON: Self;
 
@@ -32,6 +51,8 @@ mod sealed {
 }
 
 impl Real for f32 {
+    const VECTOR_LANES: usize = 16;
+    type Lanes<I: Isa> = F32Lanes<I>;
     const EPSILON: Self = f32::EPSILON;
 
     #[inline(always)]
@@ -56,6 +77,8 @@ impl Real for f32 {
 }
 
 impl Real for f64 {
+    const VECTOR_LANES: usize = 8;
+    type Lanes<I: Isa> = F64Lanes<I>;
     const EPSILON: Self = f64::EPSILON;
 
     #[inline(always)]

@@ -6,18 +6,95 @@
 //! `D` at compile time.
 
 use sph_core::Real;
+use sph_core::lane::Lane;
 
 use crate::{Kernel, per_dim};
 
-/// `(1 - u)^n` by repeated squaring for the small fixed exponents used here.
+/// `(1 - u)^n` by repeated multiplication for the small fixed exponents used here.
 #[inline(always)]
-fn one_minus_pow<R: Real>(u: R, n: u32) -> R {
-    let t = R::one() - u;
-    let mut acc = R::one();
+fn one_minus_pow<R: Real, L: Lane<R>>(u: L, n: u32) -> L {
+    let t = L::splat(R::one()) - u;
+    let mut acc = L::splat(R::one());
     for _ in 0..n {
-        acc *= t;
+        acc = acc * t;
     }
     acc
+}
+
+/// A literal in lanes.
+#[inline(always)]
+fn c<R: Real, L: Lane<R>>(x: f64) -> L {
+    L::splat(R::of(x))
+}
+
+// The shapes below are written once over lanes: the scalar `f` and `df_dq_over_q` of each
+// kernel are them at `L = R`, so a lane holds the scalar bits.
+
+#[inline(always)]
+fn c2_f<R: Real, L: Lane<R>, const D: usize>(q: L) -> L {
+    let u = q * c(0.5);
+    if D == 1 {
+        one_minus_pow(u, 3) * (c::<R, L>(1.0) + c::<R, L>(3.0) * u)
+    } else {
+        one_minus_pow(u, 4) * (c::<R, L>(1.0) + c::<R, L>(4.0) * u)
+    }
+}
+
+#[inline(always)]
+fn c2_df_dq_over_q<R: Real, L: Lane<R>, const D: usize>(q: L) -> L {
+    let u = q * c(0.5);
+    if D == 1 {
+        c::<R, L>(-3.0) * one_minus_pow(u, 2)
+    } else {
+        c::<R, L>(-5.0) * one_minus_pow(u, 3)
+    }
+}
+
+#[inline(always)]
+fn c4_f<R: Real, L: Lane<R>, const D: usize>(q: L) -> L {
+    let u = q * c(0.5);
+    if D == 1 {
+        one_minus_pow(u, 5) * (c::<R, L>(1.0) + u * (c::<R, L>(5.0) + c::<R, L>(8.0) * u))
+    } else {
+        one_minus_pow(u, 6) * (c::<R, L>(1.0) + u * (c::<R, L>(6.0) + c::<R, L>(35.0 / 3.0) * u))
+    }
+}
+
+#[inline(always)]
+fn c4_df_dq_over_q<R: Real, L: Lane<R>, const D: usize>(q: L) -> L {
+    let u = q * c(0.5);
+    if D == 1 {
+        c::<R, L>(-3.5) * one_minus_pow(u, 4) * (c::<R, L>(1.0) + c::<R, L>(4.0) * u)
+    } else {
+        c::<R, L>(-14.0 / 3.0) * one_minus_pow(u, 5) * (c::<R, L>(1.0) + c::<R, L>(5.0) * u)
+    }
+}
+
+#[inline(always)]
+fn c6_f<R: Real, L: Lane<R>, const D: usize>(q: L) -> L {
+    let u = q * c(0.5);
+    let one = c::<R, L>(1.0);
+    if D == 1 {
+        one_minus_pow(u, 7)
+            * (one + u * (c::<R, L>(7.0) + u * (c::<R, L>(19.0) + c::<R, L>(21.0) * u)))
+    } else {
+        one_minus_pow(u, 8)
+            * (one + u * (c::<R, L>(8.0) + u * (c::<R, L>(25.0) + c::<R, L>(32.0) * u)))
+    }
+}
+
+#[inline(always)]
+fn c6_df_dq_over_q<R: Real, L: Lane<R>, const D: usize>(q: L) -> L {
+    let u = q * c(0.5);
+    if D == 1 {
+        c::<R, L>(-1.5)
+            * one_minus_pow(u, 6)
+            * (c::<R, L>(3.0) + u * (c::<R, L>(18.0) + c::<R, L>(35.0) * u))
+    } else {
+        c::<R, L>(-5.5)
+            * one_minus_pow(u, 7)
+            * (c::<R, L>(1.0) + u * (c::<R, L>(7.0) + c::<R, L>(16.0) * u))
+    }
 }
 
 /// Wendland C2, support `2h` (Wendland 1995; Dehnen & Aly 2012), `u = q / 2`:
@@ -43,12 +120,7 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC2 {
 
     #[inline(always)]
     fn f(q: R) -> R {
-        let u = q * R::of(0.5);
-        if D == 1 {
-            one_minus_pow(u, 3) * (R::one() + R::of(3.0) * u)
-        } else {
-            one_minus_pow(u, 4) * (R::one() + R::of(4.0) * u)
-        }
+        c2_f::<R, R, D>(q)
     }
 
     #[inline(always)]
@@ -64,12 +136,17 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC2 {
 
     #[inline(always)]
     fn df_dq_over_q(q: R) -> R {
-        let u = q * R::of(0.5);
-        if D == 1 {
-            R::of(-3.0) * one_minus_pow(u, 2)
-        } else {
-            R::of(-5.0) * one_minus_pow(u, 3)
-        }
+        c2_df_dq_over_q::<R, R, D>(q)
+    }
+
+    #[inline(always)]
+    fn f_lanes<L: Lane<R>>(q: L) -> L {
+        c2_f::<R, L, D>(q)
+    }
+
+    #[inline(always)]
+    fn df_dq_over_q_lanes<L: Lane<R>>(q: L) -> L {
+        c2_df_dq_over_q::<R, L, D>(q)
     }
 }
 
@@ -94,12 +171,7 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC4 {
 
     #[inline(always)]
     fn f(q: R) -> R {
-        let u = q * R::of(0.5);
-        if D == 1 {
-            one_minus_pow(u, 5) * (R::one() + u * (R::of(5.0) + R::of(8.0) * u))
-        } else {
-            one_minus_pow(u, 6) * (R::one() + u * (R::of(6.0) + R::of(35.0 / 3.0) * u))
-        }
+        c4_f::<R, R, D>(q)
     }
 
     #[inline(always)]
@@ -116,12 +188,17 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC4 {
 
     #[inline(always)]
     fn df_dq_over_q(q: R) -> R {
-        let u = q * R::of(0.5);
-        if D == 1 {
-            R::of(-3.5) * one_minus_pow(u, 4) * (R::one() + R::of(4.0) * u)
-        } else {
-            R::of(-14.0 / 3.0) * one_minus_pow(u, 5) * (R::one() + R::of(5.0) * u)
-        }
+        c4_df_dq_over_q::<R, R, D>(q)
+    }
+
+    #[inline(always)]
+    fn f_lanes<L: Lane<R>>(q: L) -> L {
+        c4_f::<R, L, D>(q)
+    }
+
+    #[inline(always)]
+    fn df_dq_over_q_lanes<L: Lane<R>>(q: L) -> L {
+        c4_df_dq_over_q::<R, L, D>(q)
     }
 }
 
@@ -146,14 +223,7 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC6 {
 
     #[inline(always)]
     fn f(q: R) -> R {
-        let u = q * R::of(0.5);
-        if D == 1 {
-            one_minus_pow(u, 7)
-                * (R::one() + u * (R::of(7.0) + u * (R::of(19.0) + R::of(21.0) * u)))
-        } else {
-            one_minus_pow(u, 8)
-                * (R::one() + u * (R::of(8.0) + u * (R::of(25.0) + R::of(32.0) * u)))
-        }
+        c6_f::<R, R, D>(q)
     }
 
     #[inline(always)]
@@ -173,11 +243,16 @@ impl<R: Real, const D: usize> Kernel<R, D> for WendlandC6 {
 
     #[inline(always)]
     fn df_dq_over_q(q: R) -> R {
-        let u = q * R::of(0.5);
-        if D == 1 {
-            R::of(-1.5) * one_minus_pow(u, 6) * (R::of(3.0) + u * (R::of(18.0) + R::of(35.0) * u))
-        } else {
-            R::of(-5.5) * one_minus_pow(u, 7) * (R::one() + u * (R::of(7.0) + R::of(16.0) * u))
-        }
+        c6_df_dq_over_q::<R, R, D>(q)
+    }
+
+    #[inline(always)]
+    fn f_lanes<L: Lane<R>>(q: L) -> L {
+        c6_f::<R, L, D>(q)
+    }
+
+    #[inline(always)]
+    fn df_dq_over_q_lanes<L: Lane<R>>(q: L) -> L {
+        c6_df_dq_over_q::<R, L, D>(q)
     }
 }

@@ -21,13 +21,13 @@
 //! [`Formulation::pre_pass`] with the correction matrix `L_i` of every particle; where `L_i`
 //! does not exist (a particle with too few neighbours) the uncorrected gradient is used.
 
-use rayon::prelude::*;
-use sph_core::operators::{Interactions, LANES, Pair, Partner, correction_from_moments};
-use sph_core::parallel::PARTICLES_PER_TASK;
+use sph_core::equation::{LanePair, PairEquation, ParticleLanes, evaluate};
+use sph_core::lane::{Lane, dot, sub};
+use sph_core::operators::{Interactions, correction_from_moments};
 use sph_core::{Kernel, Matrix, Real, Vector};
 
 use crate::Error;
-use crate::formulation::{DensityEvolution, Formulation, Rates, on_widest_simd};
+use crate::formulation::{DensityEvolution, Formulation, Rates};
 
 /// The delta-SPH scheme of Antuono et al. (2010) with the momentum equation of Marrone et
 /// al. (2011).
@@ -90,468 +90,146 @@ impl<R: Real, const D: usize> Formulation<R, D> for DeltaSph<R, D> {
     fn pre_pass<K: Kernel<R, D>>(&mut self, it: &Interactions<'_, R, D, K>) {
         self.density_gradient
             .resize(it.len(), Vector::<R, D>::zeros());
-        self.density_gradient
-            .par_chunks_mut(LANES)
-            .enumerate()
-            .with_min_len(PARTICLES_PER_TASK / LANES)
-            .for_each(|(c, out)| {
-                if it.has_clusters() {
-                    on_widest_simd(ClusterDensityGradient { it, c, out });
-                    return;
-                }
-                for (l, g) in out.iter_mut().enumerate() {
-                    let i = c * LANES + l;
-                    *g = if it.has_pair_lanes() {
-                        on_widest_simd(LaneDensityGradient { it, i })
-                    } else {
-                        pairwise_density_gradient(it, i)
-                    };
-                }
-            });
+        evaluate(&RenormalisedDensityGradient, it, &mut self.density_gradient);
     }
 
-    /// The rates of a cluster in lanes, one lane per particle
-    /// ([`Interactions::cluster_partners`]) where cluster lists are given, else particle
-    /// by particle; the same bits either way.
-    #[inline]
-    fn cluster_rates<K: Kernel<R, D>>(
-        &self,
-        it: &Interactions<'_, R, D, K>,
-        c: usize,
-        out: &mut [Rates<R, D>],
-    ) {
-        if it.has_clusters() {
-            on_widest_simd(ClusterRates {
-                delta_sph: self,
-                it,
-                c,
-                out,
-            });
-            return;
-        }
-        for (l, rates) in out.iter_mut().enumerate() {
-            *rates = Formulation::<R, D>::rates(self, it, c * LANES + l);
-        }
-    }
-
-    /// Yes: the pre-pass and the rates run in cluster lanes.
-    fn uses_cluster_lists(&self) -> bool {
-        true
-    }
-
-    /// The rates from the pair loop in lanes ([`Interactions::pair_lanes`]) where the
-    /// partners are particles, else from [`DeltaSph::pairwise_rates`]; the same bits
-    /// either way.
-    #[inline]
-    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
-        if it.has_pair_lanes() {
-            return on_widest_simd(LaneRates {
-                delta_sph: self,
-                it,
-                i,
-            });
-        }
-        self.pairwise_rates(it, i)
+    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, out: &mut [Rates<R, D>]) {
+        let equation = DeltaSphEquation {
+            delta: self.delta,
+            alpha: self.alpha,
+            density_gradient: &self.density_gradient,
+        };
+        evaluate(&equation, it, out);
     }
 }
 
-impl<R: Real, const D: usize> DeltaSph<R, D> {
-    /// The rates of particle `i` from its partners one pair at a time
-    /// ([`Interactions::for_each_pair`]): the reference that the lanes of
-    /// [`Formulation::rates`] reproduce to the bit, and the path for surface contributors.
-    /// Needs the density gradients of this evaluation's [`Formulation::pre_pass`].
-    #[inline]
-    pub fn pairwise_rates<K: Kernel<R, D>>(
-        &self,
-        it: &Interactions<'_, R, D, K>,
-        i: usize,
-    ) -> Rates<R, D> {
-        let f = &it.fluid;
-        let (vi, rho_i, pi) = (f.v[i], f.rho[i], f.p[i]);
-        let gi = self.density_gradient[i];
-        let two = R::of(2.0);
-        let mut div = R::zero();
-        let mut diffusion = R::zero();
-        let mut pressure = Vector::<R, D>::zeros();
-        let mut viscous = Vector::<R, D>::zeros();
-        it.for_each_pair(i, |pair| {
-            let vg = pair.volume_gradient();
-            let v_ji = pair.v - vi;
-            div += v_ji.dot(&vg);
-            pressure += vg * (pi + pair.p);
-            let r2 = pair.r * pair.r;
-            if r2 > R::zero() {
-                // r_ji = -r_ij. A boundary contributor has no gradient of its own: it
-                // takes i's, which is the mirror-consistent choice for particle walls.
-                let gj = match pair.partner {
-                    sph_core::operators::Partner::Fluid(j) => self.density_gradient[j as usize],
-                    sph_core::operators::Partner::Boundary(_) => gi,
-                };
-                let psi = -pair.r_ij * (two * (pair.rho - rho_i) / r2) - (gi + gj);
-                // h enters per pair as the symmetric h_ij: with per-particle smoothing
-                // lengths a factor h_i outside the sum would break the antisymmetry of the
-                // viscous pair force (and momentum conservation).
-                diffusion += psi.dot(&vg) * pair.h;
-                let v_ji_viscous = pair.v_viscous - vi;
-                viscous += vg * (pair.h * v_ji_viscous.dot(&-pair.r_ij) / r2);
-            }
-        });
-        self.combine(
-            it,
-            i,
-            PairSums {
-                div,
-                diffusion,
-                pressure,
-                viscous,
-            },
-        )
-    }
+/// `<grad rho>^L_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j` with the correction matrix
+/// `L_i = (-sum_j r_ij (x) grad_i W_ij V_j)^-1` (the uncorrected gradient where `L_i`
+/// does not exist), both sums in one pass.
+#[derive(Clone, Copy, Debug)]
+pub struct RenormalisedDensityGradient;
 
-    /// The rates of particle `i` from its four pair sums.
-    #[inline(always)]
-    fn combine<K: Kernel<R, D>>(
-        &self,
-        it: &Interactions<'_, R, D, K>,
-        i: usize,
-        sums: PairSums<R, D>,
-    ) -> Rates<R, D> {
-        let (rho_i, c0, rho0) = (it.fluid.rho[i], it.eos.c0(), it.eos.rho0());
-        let acceleration = it.renormalise(
-            i,
-            -sums.pressure / rho_i + sums.viscous * (self.alpha * c0 * rho0 / rho_i),
-        );
-        Rates {
-            acceleration,
-            density_rate: (-rho_i * sums.div + self.delta * c0 * sums.diffusion) / it.gamma(i),
-        }
-    }
-}
-
-/// `<grad rho>^L_i` from [`Interactions::correction_matrix`] and
-/// [`Interactions::renormalised_gradient`], two passes over the pairs: the reference that
-/// [`LaneDensityGradient`] reproduces to the bit in one pass, and the path for surface
-/// contributors.
-fn pairwise_density_gradient<R: Real, const D: usize, K: Kernel<R, D>>(
-    it: &Interactions<'_, R, D, K>,
-    i: usize,
-) -> Vector<R, D> {
-    let rho_i = it.fluid.rho[i];
-    let correction = it.correction_matrix(i);
-    it.renormalised_gradient(i, &correction, rho_i, |pair| pair.rho)
-}
-
-/// `<grad rho>^L_i` with the moment matrix and the gradient sum of
-/// [`pairwise_density_gradient`] summed in one pass over the pairs in lanes: the same
-/// terms, each sum in row order, so the same bits.
-struct LaneDensityGradient<'a, 'b, R: Real, const D: usize, K> {
-    it: &'a Interactions<'b, R, D, K>,
-    i: usize,
-}
-
-impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
-    for LaneDensityGradient<'_, '_, R, D, K>
-{
+impl<R: Real, const D: usize> PairEquation<R, D> for RenormalisedDensityGradient {
+    type Own<L: Lane<R>> = L;
+    type Sum<L: Lane<R>> = ([[L; D]; D], [L; D]);
     type Output = Vector<R, D>;
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vector<R, D> {
-        let (it, i) = (self.it, self.i);
-        let rho_i = it.fluid.rho[i];
-        let mut moment = Matrix::<R, D>::zeros();
-        let mut sum = Vector::<R, D>::zeros();
-        let mut blocks = it.pair_lanes(i);
-        while let Some(lanes) = blocks.next_block() {
-            let mut t_moment = [[[R::zero(); LANES]; D]; D];
-            let mut t_sum = [[R::zero(); LANES]; D];
-            for l in 0..LANES {
-                let pair = lanes.pair(l);
-                let active = lanes.active[l];
-                // The terms of `moment_matrix` and `renormalised_gradient`.
-                let m = pair.r_ij * pair.volume_gradient().transpose();
-                let g = pair.volume_gradient() * (pair.rho - rho_i);
-                for r in 0..D {
-                    for c in 0..D {
-                        t_moment[r][c][l] = if active { m[(r, c)] } else { R::zero() };
-                    }
-                    t_sum[r][l] = if active { g[r] } else { R::zero() };
-                }
-            }
-            for l in 0..LANES {
-                for r in 0..D {
-                    for c in 0..D {
-                        moment[(r, c)] -= t_moment[r][c][l];
-                    }
-                    sum[r] += t_sum[r][l];
-                }
-            }
-        }
-        correction_from_moments(&moment).tr_mul(&sum)
+    fn own<L: Lane<R>>(&self, i: &ParticleLanes<L, D>) -> L {
+        i.rho
+    }
+
+    #[inline(always)]
+    fn pair<L: Lane<R>>(&self, rho_i: &L, pair: &LanePair<L, D>) -> Self::Sum<L> {
+        let vg = pair.volume_gradient();
+        // The moment is summed as `-(r_ij (x) V_j grad W_ij)`: `a + (-m)` is `a - m`.
+        let moment = core::array::from_fn(|r| core::array::from_fn(|c| -(pair.r_ij[r] * vg[c])));
+        let drho = pair.rho - *rho_i;
+        (moment, core::array::from_fn(|k| vg[k] * drho))
+    }
+
+    #[inline(always)]
+    fn finish<K: Kernel<R, D>>(
+        &self,
+        _: &Interactions<'_, R, D, K>,
+        _: usize,
+        (moment, sum): Self::Sum<R>,
+    ) -> Vector<R, D> {
+        let moment = Matrix::<R, D>::from_fn(|r, c| moment[r][c]);
+        correction_from_moments(&moment).tr_mul(&Vector::<R, D>::from(sum))
     }
 }
 
-/// The four pair sums of one particle's delta-SPH rates.
+/// The rates of delta-SPH (the equations of the module documentation) given this
+/// evaluation's renormalised density gradients. A boundary contributor has no gradient of
+/// its own: it takes `i`'s, the mirror-consistent choice for particle walls. The
+/// diffusive and viscous terms drop pairs at `r = 0`.
 #[derive(Clone, Copy, Debug)]
-struct PairSums<R: Real, const D: usize> {
-    /// `sum_j (v_j - v_i) . grad_i W_ij V_j`.
-    div: R,
-    /// `sum_j h_ij psi_ij . grad_i W_ij V_j`.
-    diffusion: R,
-    /// `sum_j (p_i + p_j) grad_i W_ij V_j`.
-    pressure: Vector<R, D>,
-    /// `sum_j h_ij pi_ij grad_i W_ij V_j`.
-    viscous: Vector<R, D>,
+pub struct DeltaSphEquation<'g, R: Real, const D: usize> {
+    /// `delta`.
+    pub delta: R,
+    /// `alpha`.
+    pub alpha: R,
+    /// `<grad rho>^L` per fluid particle.
+    pub density_gradient: &'g [Vector<R, D>],
 }
 
-/// What a lane's pair terms read of particle `i`.
+/// What delta-SPH's pairs read of particle `i`.
 #[derive(Clone, Copy, Debug)]
-struct Own<R: Real, const D: usize> {
-    v: Vector<R, D>,
-    rho: R,
-    p: R,
-    density_gradient: Vector<R, D>,
+pub struct DeltaSphOwn<L, const D: usize> {
+    v: [L; D],
+    rho: L,
+    p: L,
+    density_gradient: [L; D],
 }
 
-/// One lane's terms of the four sums of [`DeltaSph::pairwise_rates`] (where the comments
-/// are), partner density gradient `g_j`: `+0` where the lane is inactive, and for the
-/// diffusive and viscous terms also where `r = 0`.
-#[inline(always)]
-fn lane_terms<R: Real, const D: usize>(
-    pair: &Pair<R, D>,
-    active: bool,
-    own: &Own<R, D>,
-    g_j: &Vector<R, D>,
-) -> PairSums<R, D> {
-    let two = R::of(2.0);
-    let vg = pair.volume_gradient();
-    let d = (pair.v - own.v).dot(&vg);
-    let p = vg * (own.p + pair.p);
-    let r2 = pair.r * pair.r;
-    let psi = -pair.r_ij * (two * (pair.rho - own.rho) / r2) - (own.density_gradient + g_j);
-    let diff = psi.dot(&vg) * pair.h;
-    let visc = vg * (pair.h * (pair.v_viscous - own.v).dot(&-pair.r_ij) / r2);
-    let apart = active && r2 > R::zero();
-    PairSums {
-        div: if active { d } else { R::zero() },
-        diffusion: if apart { diff } else { R::zero() },
-        pressure: Vector::<R, D>::from_fn(|k, _| if active { p[k] } else { R::zero() }),
-        viscous: Vector::<R, D>::from_fn(|k, _| if apart { visc[k] } else { R::zero() }),
-    }
-}
-
-/// The rates of particle `i` from its partners in lanes: the terms of
-/// [`DeltaSph::pairwise_rates`] for [`LANES`] partners at once, summed in row order, so
-/// the same bits.
-struct LaneRates<'a, 'b, R: Real, const D: usize, K> {
-    delta_sph: &'a DeltaSph<R, D>,
-    it: &'a Interactions<'b, R, D, K>,
-    i: usize,
-}
-
-impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd for LaneRates<'_, '_, R, D, K> {
+impl<R: Real, const D: usize> PairEquation<R, D> for DeltaSphEquation<'_, R, D> {
+    type Own<L: Lane<R>> = DeltaSphOwn<L, D>;
+    /// `sum_j (v_j - v_i) . grad_i W_ij V_j`, `sum_j h_ij psi_ij . grad_i W_ij V_j`,
+    /// `sum_j (p_i + p_j) grad_i W_ij V_j`, `sum_j h_ij pi_ij grad_i W_ij V_j`.
+    type Sum<L: Lane<R>> = (L, L, [L; D], [L; D]);
     type Output = Rates<R, D>;
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Rates<R, D> {
-        let (it, i, gradients) = (self.it, self.i, &self.delta_sph.density_gradient);
-        let f = &it.fluid;
-        let (vi, rho_i, pi) = (f.v[i], f.rho[i], f.p[i]);
-        let gi = gradients[i];
-        let mut div = R::zero();
-        let mut diffusion = R::zero();
-        let mut pressure = Vector::<R, D>::zeros();
-        let mut viscous = Vector::<R, D>::zeros();
-        let mut blocks = it.pair_lanes(i);
-        while let Some(lanes) = blocks.next_block() {
-            // The partners' density gradients: indexed loads, kept out of the vector loop.
-            let mut gj = [[R::zero(); LANES]; D];
-            for (l, partner) in lanes.partner.iter().enumerate() {
-                let g = match *partner {
-                    Partner::Fluid(j) => gradients[j as usize],
-                    Partner::Boundary(_) => gi,
-                };
-                for k in 0..D {
-                    gj[k][l] = g[k];
-                }
-            }
-            let mut t_div = [R::zero(); LANES];
-            let mut t_diffusion = [R::zero(); LANES];
-            let mut t_pressure = [[R::zero(); LANES]; D];
-            let mut t_viscous = [[R::zero(); LANES]; D];
-            for l in 0..LANES {
-                let g_j = Vector::<R, D>::from_fn(|k, _| gj[k][l]);
-                let own = Own {
-                    v: vi,
-                    rho: rho_i,
-                    p: pi,
-                    density_gradient: gi,
-                };
-                let t = lane_terms(&lanes.pair(l), lanes.active[l], &own, &g_j);
-                t_div[l] = t.div;
-                t_diffusion[l] = t.diffusion;
-                for k in 0..D {
-                    t_pressure[k][l] = t.pressure[k];
-                    t_viscous[k][l] = t.viscous[k];
-                }
-            }
-            for l in 0..LANES {
-                div += t_div[l];
-                diffusion += t_diffusion[l];
-                for k in 0..D {
-                    pressure[k] += t_pressure[k][l];
-                    viscous[k] += t_viscous[k][l];
-                }
-            }
+    fn own<L: Lane<R>>(&self, i: &ParticleLanes<L, D>) -> DeltaSphOwn<L, D> {
+        DeltaSphOwn {
+            v: i.v,
+            rho: i.rho,
+            p: i.p,
+            density_gradient: core::array::from_fn(|k| i.gather(|j| self.density_gradient[j][k])),
         }
-        self.delta_sph.combine(
-            it,
-            i,
-            PairSums {
-                div,
-                diffusion,
-                pressure,
-                viscous,
-            },
+    }
+
+    #[inline(always)]
+    fn pair<L: Lane<R>>(&self, own: &DeltaSphOwn<L, D>, pair: &LanePair<L, D>) -> Self::Sum<L> {
+        let zero = L::empty();
+        let two = L::splat(R::of(2.0));
+        let vg = pair.volume_gradient();
+        let div = dot(&sub(&pair.v, &own.v), &vg);
+        let pressure_sum = own.p + pair.p;
+        let pressure = core::array::from_fn(|k| vg[k] * pressure_sum);
+        let r2 = pair.r * pair.r;
+        let g_j: [L; D] = core::array::from_fn(|k| {
+            L::select(
+                pair.contributor,
+                own.density_gradient[k],
+                pair.gather(|j| self.density_gradient[j][k], |_| R::zero()),
+            )
+        });
+        let scale = two * (pair.rho - own.rho) / r2;
+        let psi: [L; D] =
+            core::array::from_fn(|k| -pair.r_ij[k] * scale - (own.density_gradient[k] + g_j[k]));
+        let diffusion = dot(&psi, &vg) * pair.h;
+        let minus_r: [L; D] = core::array::from_fn(|k| -pair.r_ij[k]);
+        let pi = pair.h * dot(&sub(&pair.v_viscous, &own.v), &minus_r) / r2;
+        let apart = r2.greater_than(zero);
+        (
+            div,
+            L::select(apart, diffusion, zero),
+            pressure,
+            core::array::from_fn(|k| L::select(apart, vg[k] * pi, zero)),
         )
     }
-}
-
-/// `<grad rho>^L_i` of the [`LANES`] particles of cluster `c`, one per lane
-/// ([`Interactions::cluster_partners`]): the terms of [`LaneDensityGradient`], each lane's
-/// sums in its own row order, so the same bits.
-struct ClusterDensityGradient<'a, 'b, 'o, R: Real, const D: usize, K> {
-    it: &'a Interactions<'b, R, D, K>,
-    c: usize,
-    out: &'o mut [Vector<R, D>],
-}
-
-impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
-    for ClusterDensityGradient<'_, '_, '_, R, D, K>
-{
-    type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        let it = self.it;
-        let mut partners = it.cluster_partners(self.c);
-        let own = *partners.particles();
-        let mut moment = [[[R::zero(); LANES]; D]; D];
-        let mut sum = [[R::zero(); LANES]; D];
-        while let Some(lanes) = partners.next_partner() {
-            let mut t_moment = [[[R::zero(); LANES]; D]; D];
-            let mut t_sum = [[R::zero(); LANES]; D];
-            for l in 0..LANES {
-                let pair = lanes.pair(l);
-                let active = lanes.active[l];
-                let m = pair.r_ij * pair.volume_gradient().transpose();
-                let g = pair.volume_gradient() * (pair.rho - own.rho[l]);
-                for r in 0..D {
-                    for c in 0..D {
-                        t_moment[r][c][l] = if active { m[(r, c)] } else { R::zero() };
-                    }
-                    t_sum[r][l] = if active { g[r] } else { R::zero() };
-                }
-            }
-            for l in 0..LANES {
-                for r in 0..D {
-                    for c in 0..D {
-                        moment[r][c][l] -= t_moment[r][c][l];
-                    }
-                    sum[r][l] += t_sum[r][l];
-                }
-            }
-        }
-        for (l, g) in self.out.iter_mut().enumerate().take(own.count) {
-            let m = Matrix::<R, D>::from_fn(|r, c| moment[r][c][l]);
-            let s = Vector::<R, D>::from_fn(|r, _| sum[r][l]);
-            *g = correction_from_moments(&m).tr_mul(&s);
-        }
-    }
-}
-
-/// The rates of the [`LANES`] particles of cluster `c`, one per lane
-/// ([`Interactions::cluster_partners`]): the terms of [`DeltaSph::pairwise_rates`], each
-/// lane's sums in its own row order, so the same bits.
-struct ClusterRates<'a, 'b, 'o, R: Real, const D: usize, K> {
-    delta_sph: &'a DeltaSph<R, D>,
-    it: &'a Interactions<'b, R, D, K>,
-    c: usize,
-    out: &'o mut [Rates<R, D>],
-}
-
-impl<R: Real, const D: usize, K: Kernel<R, D>> pulp::WithSimd
-    for ClusterRates<'_, '_, '_, R, D, K>
-{
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        let (it, gradients) = (self.it, &self.delta_sph.density_gradient);
-        let mut partners = it.cluster_partners(self.c);
-        let own = *partners.particles();
-        let first = own.first;
-        let at = |l: usize| if l < own.count { first + l } else { first };
-        // Plain loops, not `array::from_fn`: where the compiler leaves `from_fn` out of
-        // line, the lane function calls it for every partner and runs at about half speed
-        // (timings in docs/2026-12-23-benchmarks-history.md).
-        let mut gi = [[R::zero(); LANES]; D];
-        for (l, g) in (0..LANES).map(|l| (l, gradients[at(l)])) {
-            for k in 0..D {
-                gi[k][l] = g[k];
-            }
-        }
-        let mut div = [R::zero(); LANES];
-        let mut diffusion = [R::zero(); LANES];
-        let mut pressure = [[R::zero(); LANES]; D];
-        let mut viscous = [[R::zero(); LANES]; D];
-        while let Some(lanes) = partners.next_partner() {
-            // The partner's density gradient: its own, or, for a boundary contributor,
-            // each particle's.
-            let fluid_gradient = match lanes.partner {
-                Partner::Fluid(j) => Some(gradients[j as usize]),
-                Partner::Boundary(_) => None,
-            };
-            let mut t_div = [R::zero(); LANES];
-            let mut t_diffusion = [R::zero(); LANES];
-            let mut t_pressure = [[R::zero(); LANES]; D];
-            let mut t_viscous = [[R::zero(); LANES]; D];
-            for l in 0..LANES {
-                let gi_l = Vector::<R, D>::from_fn(|k, _| gi[k][l]);
-                let g_j = fluid_gradient.unwrap_or(gi_l);
-                let lane = Own {
-                    v: own.v(l),
-                    rho: own.rho[l],
-                    p: own.p[l],
-                    density_gradient: gi_l,
-                };
-                let t = lane_terms(&lanes.pair(l), lanes.active[l], &lane, &g_j);
-                t_div[l] = t.div;
-                t_diffusion[l] = t.diffusion;
-                for k in 0..D {
-                    t_pressure[k][l] = t.pressure[k];
-                    t_viscous[k][l] = t.viscous[k];
-                }
-            }
-            for l in 0..LANES {
-                div[l] += t_div[l];
-                diffusion[l] += t_diffusion[l];
-                for k in 0..D {
-                    pressure[k][l] += t_pressure[k][l];
-                    viscous[k][l] += t_viscous[k][l];
-                }
-            }
-        }
-        for (l, rates) in self.out.iter_mut().enumerate().take(own.count) {
-            *rates = self.delta_sph.combine(
-                it,
-                first + l,
-                PairSums {
-                    div: div[l],
-                    diffusion: diffusion[l],
-                    pressure: Vector::<R, D>::from_fn(|k, _| pressure[k][l]),
-                    viscous: Vector::<R, D>::from_fn(|k, _| viscous[k][l]),
-                },
-            );
+    fn finish<K: Kernel<R, D>>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        i: usize,
+        (div, diffusion, pressure, viscous): Self::Sum<R>,
+    ) -> Rates<R, D> {
+        let (rho_i, c0, rho0) = (it.fluid.rho[i], it.eos.c0(), it.eos.rho0());
+        let (pressure, viscous) = (
+            Vector::<R, D>::from(pressure),
+            Vector::<R, D>::from(viscous),
+        );
+        let acceleration = it.renormalise(
+            i,
+            -pressure / rho_i + viscous * (self.alpha * c0 * rho0 / rho_i),
+        );
+        Rates {
+            acceleration,
+            density_rate: (-rho_i * div + self.delta * c0 * diffusion) / it.gamma(i),
         }
     }
 }

@@ -1,8 +1,10 @@
 //! The trait every formulation implements, and the choices they share.
 
 use serde::{Deserialize, Serialize};
+use sph_core::equation::LanePair;
+use sph_core::lane::{Lane, NoSums, Terms};
 use sph_core::operators::{ArtificialViscosity, ClosedWallShear, Interactions, Pair};
-use sph_core::{Kernel, Real, Vector};
+use sph_core::{Kernel, Real, Vector, terms};
 
 use crate::Error;
 use crate::integrator::TimeStep;
@@ -15,6 +17,16 @@ pub struct Rates<R: Real, const D: usize> {
     pub acceleration: Vector<R, D>,
     /// `drho_i/dt` (ignored under [`DensityEvolution::Summation`]).
     pub density_rate: R,
+}
+
+impl<R: Real, const D: usize> Rates<R, D> {
+    /// No acceleration, no density rate.
+    pub fn zero() -> Self {
+        Rates {
+            acceleration: Vector::<R, D>::zeros(),
+            density_rate: R::zero(),
+        }
+    }
 }
 
 /// How densities evolve.
@@ -81,44 +93,58 @@ impl<R: Real> Viscosity<R> {
         c_i: R,
     ) -> Vector<R, D> {
         match *self {
-            Viscosity::None => Inviscid.pair_acceleration(pair, v_i, rho_i, c_i),
-            Viscosity::Artificial(av) => av.pair_acceleration(pair, v_i, rho_i, c_i),
+            Viscosity::None => Vector::<R, D>::zeros(),
+            Viscosity::Artificial(av) => -pair.mass_gradient() * av.pi(pair, v_i, rho_i, c_i),
             Viscosity::Morris { mu, regularisation } => {
-                MorrisTerm { mu, regularisation }.pair_acceleration(pair, v_i, rho_i, c_i)
+                sph_core::operators::morris_term(pair, v_i, rho_i, mu, regularisation)
             }
         }
     }
 
-    /// Calls `op` with this term as its own type, so that a loop over pairs inside `op`
-    /// chooses the term once, not per pair (a choice per pair keeps a lane loop from
-    /// being vectorised).
+    /// Calls `op` with this term as its own type ([`PairViscosity`]), so that a pair
+    /// equation is compiled for one term rather than matching on it per pair. `closed`
+    /// selects the Morris term with the wall shear closed against the particles
+    /// ([`Interactions::closes_wall_shear`]).
     #[inline(always)]
-    pub(crate) fn dispatch<const D: usize, Op: WithPairViscosity<R, D>>(
+    pub fn dispatch<const D: usize, Op: WithPairViscosity<R, D>>(
         &self,
+        closed: bool,
         op: Op,
     ) -> Op::Output {
         match *self {
             Viscosity::None => op.with(Inviscid),
             Viscosity::Artificial(av) => op.with(av),
+            Viscosity::Morris { mu, regularisation } if closed => {
+                op.with(ClosedMorris { mu, regularisation })
+            }
             Viscosity::Morris { mu, regularisation } => op.with(MorrisTerm { mu, regularisation }),
         }
     }
 }
 
-/// One of [`Viscosity`]'s terms as a type of its own (see [`Viscosity::dispatch`]).
-pub(crate) trait PairViscosity<R: Real, const D: usize>: Copy {
-    /// The viscous acceleration of one pair, as [`Viscosity::pair_acceleration`].
-    fn pair_acceleration(
+/// A viscous pair term over lanes: one of [`Viscosity`]'s terms as a type of its own
+/// ([`Viscosity::dispatch`]), for use inside a [`PairEquation`](sph_core::equation::PairEquation).
+pub trait PairViscosity<R: Real, const D: usize>: Copy + Send + Sync {
+    /// What the term sums besides the acceleration (`()` for all but the closed wall
+    /// shear).
+    type Sums<L: Lane<R>>: Terms<Mask = L::Mask, Scalar = Self::Sums<R>>;
+
+    /// The viscous acceleration of one pair of particle `i` (velocity `v_i`, density
+    /// `rho_i`, sound speed `c_i`), and the pair's share of the term's own sums.
+    fn pair<L: Lane<R>>(
         &self,
-        pair: &Pair<R, D>,
-        v_i: &Vector<R, D>,
-        rho_i: R,
-        c_i: R,
-    ) -> Vector<R, D>;
+        pair: &LanePair<L, D>,
+        v_i: &[L; D],
+        rho_i: L,
+        c_i: L,
+    ) -> ([L; D], Self::Sums<L>);
+
+    /// What the term adds to particle `i`'s finished acceleration sum `a`.
+    fn finish(&self, a: Vector<R, D>, sums: &Self::Sums<R>) -> Vector<R, D>;
 }
 
 /// An operation generic over the viscous term ([`Viscosity::dispatch`]).
-pub(crate) trait WithPairViscosity<R: Real, const D: usize> {
+pub trait WithPairViscosity<R: Real, const D: usize> {
     /// What the operation returns.
     type Output;
     /// Runs it with the term `viscosity`.
@@ -127,46 +153,94 @@ pub(crate) trait WithPairViscosity<R: Real, const D: usize> {
 
 /// [`Viscosity::None`].
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Inviscid;
+pub struct Inviscid;
 
 impl<R: Real, const D: usize> PairViscosity<R, D> for Inviscid {
+    type Sums<L: Lane<R>> = NoSums<L>;
     #[inline(always)]
-    fn pair_acceleration(&self, _: &Pair<R, D>, _: &Vector<R, D>, _: R, _: R) -> Vector<R, D> {
-        Vector::<R, D>::zeros()
+    fn pair<L: Lane<R>>(&self, _: &LanePair<L, D>, _: &[L; D], _: L, _: L) -> ([L; D], NoSums<L>) {
+        ([L::empty(); D], NoSums::empty())
+    }
+    #[inline(always)]
+    fn finish(&self, a: Vector<R, D>, _: &NoSums<R>) -> Vector<R, D> {
+        a
     }
 }
 
 /// [`Viscosity::Artificial`]: `-m_j Pi_ij grad W_ij`.
 impl<R: Real, const D: usize> PairViscosity<R, D> for ArtificialViscosity<R> {
+    type Sums<L: Lane<R>> = NoSums<L>;
     #[inline(always)]
-    fn pair_acceleration(
+    fn pair<L: Lane<R>>(
         &self,
-        pair: &Pair<R, D>,
-        v_i: &Vector<R, D>,
-        rho_i: R,
-        c_i: R,
-    ) -> Vector<R, D> {
-        -pair.mass_gradient() * self.pi(pair, v_i, rho_i, c_i)
+        pair: &LanePair<L, D>,
+        v_i: &[L; D],
+        rho_i: L,
+        c_i: L,
+    ) -> ([L; D], NoSums<L>) {
+        (
+            terms::artificial_acceleration(self, pair, v_i, rho_i, c_i),
+            NoSums::empty(),
+        )
+    }
+    #[inline(always)]
+    fn finish(&self, a: Vector<R, D>, _: &NoSums<R>) -> Vector<R, D> {
+        a
     }
 }
 
-/// [`Viscosity::Morris`]: [`sph_core::operators::morris_term`].
+/// [`Viscosity::Morris`]: [`sph_core::terms::morris`].
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct MorrisTerm<R> {
+pub struct MorrisTerm<R> {
     mu: R,
     regularisation: R,
 }
 
 impl<R: Real, const D: usize> PairViscosity<R, D> for MorrisTerm<R> {
+    type Sums<L: Lane<R>> = NoSums<L>;
     #[inline(always)]
-    fn pair_acceleration(
+    fn pair<L: Lane<R>>(
         &self,
-        pair: &Pair<R, D>,
-        v_i: &Vector<R, D>,
-        rho_i: R,
-        _: R,
-    ) -> Vector<R, D> {
-        sph_core::operators::morris_term(pair, v_i, rho_i, self.mu, self.regularisation)
+        pair: &LanePair<L, D>,
+        v_i: &[L; D],
+        rho_i: L,
+        _: L,
+    ) -> ([L; D], NoSums<L>) {
+        (
+            terms::morris(pair, v_i, rho_i, self.mu, self.regularisation),
+            NoSums::empty(),
+        )
+    }
+    #[inline(always)]
+    fn finish(&self, a: Vector<R, D>, _: &NoSums<R>) -> Vector<R, D> {
+        a
+    }
+}
+
+/// [`Viscosity::Morris`] beside walls whose shear is closed against the particles
+/// ([`WallShear::ParticleClosed`](sph_core::WallShear::ParticleClosed),
+/// [`sph_core::terms::closed_shear`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ClosedMorris<R> {
+    mu: R,
+    regularisation: R,
+}
+
+impl<R: Real, const D: usize> PairViscosity<R, D> for ClosedMorris<R> {
+    type Sums<L: Lane<R>> = terms::ClosedShearSums<L, D>;
+    #[inline(always)]
+    fn pair<L: Lane<R>>(
+        &self,
+        pair: &LanePair<L, D>,
+        v_i: &[L; D],
+        rho_i: L,
+        _: L,
+    ) -> ([L; D], terms::ClosedShearSums<L, D>) {
+        terms::closed_shear(pair, v_i, rho_i, self.mu, self.regularisation)
+    }
+    #[inline(always)]
+    fn finish(&self, a: Vector<R, D>, sums: &terms::ClosedShearSums<R, D>) -> Vector<R, D> {
+        a + terms::closed_shear_finish(sums)
     }
 }
 
@@ -220,17 +294,6 @@ impl<R: Real, const D: usize> ViscousSum<R, D> {
     }
 }
 
-/// Runs `op` compiled for the widest vector instruction set this CPU has (AVX-512, AVX2
-/// or the baseline, chosen at run time by `pulp`), so that the lane loops of
-/// [`Interactions::pair_lanes`](sph_core::operators::Interactions::pair_lanes)
-/// inlined into it use full-width registers. Every path does the same IEEE operations in
-/// the same order (Rust never contracts `a * b + c` into a fused multiply-add), so the
-/// results are the same bits on every path.
-#[inline]
-pub(crate) fn on_widest_simd<Op: pulp::WithSimd>(op: Op) -> Op::Output {
-    pulp::Arch::new().dispatch(op)
-}
-
 /// A weakly compressible formulation: the pair sums that give each particle's rates.
 ///
 /// The driver ([`crate::Simulation`]) refreshes neighbours, densities (by summation where
@@ -256,38 +319,15 @@ pub trait Formulation<R: Real, const D: usize>: Send + Sync {
     /// renormalised density gradients here). Buffers are kept between calls.
     fn pre_pass<K: Kernel<R, D>>(&mut self, _interactions: &Interactions<'_, R, D, K>) {}
 
-    /// The rates of particle `i` (for a [`StepKind::Projection`] formulation, the
-    /// non-pressure rates: the viscous acceleration, no density rate).
+    /// The rates of every fluid particle into `out` (one entry per particle; for a
+    /// [`StepKind::Projection`] formulation, the non-pressure rates: the viscous
+    /// acceleration, no density rate). The built-in formulations run their pair
+    /// equations through [`sph_core::equation::evaluate`].
     fn rates<K: Kernel<R, D>>(
         &self,
         interactions: &Interactions<'_, R, D, K>,
-        i: usize,
-    ) -> Rates<R, D>;
-
-    /// The rates of the cluster of particles `c LANES .. c LANES + out.len()`, into `out`
-    /// (`out.len()` is [`LANES`](sph_core::operators::LANES), or fewer for the last
-    /// cluster). The same bits as [`Formulation::rates`] for each particle, which is what
-    /// the default does; a formulation that reads cluster lists
-    /// ([`Formulation::uses_cluster_lists`],
-    /// [`Interactions::cluster_partners`]) evaluates the cluster's particles as the lanes
-    /// of a vector.
-    fn cluster_rates<K: Kernel<R, D>>(
-        &self,
-        interactions: &Interactions<'_, R, D, K>,
-        c: usize,
         out: &mut [Rates<R, D>],
-    ) {
-        let first = c * sph_core::operators::LANES;
-        for (l, rates) in out.iter_mut().enumerate() {
-            *rates = self.rates(interactions, first + l);
-        }
-    }
-
-    /// Whether [`Formulation::cluster_rates`] reads cluster lists, so that the driver
-    /// builds them with the neighbour lists (default: no).
-    fn uses_cluster_lists(&self) -> bool {
-        false
-    }
+    );
 
     /// How the formulation advances a step (default [`StepKind::Explicit`]).
     fn step_kind(&self) -> StepKind {

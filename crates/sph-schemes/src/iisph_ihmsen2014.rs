@@ -99,11 +99,12 @@ use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
-use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
+use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
 use crate::projection::{
     DensityErrorMeasure, DensityErrors, FluidGradients, PressureProblem, PressureTolerance,
     ProjectionOutput, SolveReport, StepKind, WallPressure, advected_density, boundary_kernel,
-    fill_predicted_density, fill_pressure_acceleration, fill_rest_wall_density, partner_mass,
+    fill_predicted_density, fill_pressure_acceleration, fill_rest_wall_density, non_pressure_rates,
+    partner_mass,
 };
 
 /// How the IISPH pressure system is solved.
@@ -326,8 +327,8 @@ impl<R: Real, const D: usize> Formulation<R, D> for Iisph<R, D> {
         self.viscosity.kinematic::<D>(rho0, h, c0)
     }
 
-    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
-        non_pressure_rates(&self.viscosity, it, i)
+    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, out: &mut [Rates<R, D>]) {
+        non_pressure_rates(&self.viscosity, it, out);
     }
 
     fn project<K: Kernel<R, D>>(
@@ -421,26 +422,6 @@ fn without_faer() -> Error {
         name: "IISPH solver",
         value: 0.0,
         expected: "relaxed Jacobi: BiCGSTAB needs sph-schemes' `faer` feature",
-    }
-}
-
-/// The non-pressure pair rates of the incompressible schemes: the viscous term only.
-pub(crate) fn non_pressure_rates<R: Real, const D: usize, K: Kernel<R, D>>(
-    viscosity: &Viscosity<R>,
-    it: &Interactions<'_, R, D, K>,
-    i: usize,
-) -> Rates<R, D> {
-    let f = &it.fluid;
-    let (vi, rho_i, ci) = (f.v[i], f.rho[i], f.c[i]);
-    let mut a = Vector::<R, D>::zeros();
-    if !matches!(viscosity, Viscosity::None) {
-        let mut sum = ViscousSum::new(viscosity, it);
-        it.for_each_pair(i, |pair| a += sum.add(pair, &vi, rho_i, ci));
-        a += sum.finish();
-    }
-    Rates {
-        acceleration: a / it.gamma(i),
-        density_rate: R::zero(),
     }
 }
 

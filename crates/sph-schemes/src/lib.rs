@@ -38,19 +38,23 @@ mod simulation;
 mod verlet_skin;
 mod wcsph_monaghan1994;
 
-pub use delta_sph_antuono2010::DeltaSph;
+pub use delta_sph_antuono2010::{DeltaSph, DeltaSphEquation, RenormalisedDensityGradient};
 pub use error::{BlowUpCause, Error};
 pub use filters_colagrossi2003::{DensityFilter, FilterSchedule};
-pub use formulation::{DensityEvolution, Formulation, Rates, Viscosity, ViscousSum};
+pub use formulation::{
+    ClosedMorris, DensityEvolution, Formulation, Inviscid, MorrisTerm, PairViscosity, Rates,
+    Viscosity, ViscousSum, WithPairViscosity,
+};
 pub use iisph_ihmsen2014::{Iisph, IisphSolver};
 pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
 pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
 pub use projection::{
     DensityErrorMeasure, DensityErrors, PressureTolerance, SolveReport, StepKind,
+    ViscousAcceleration,
 };
-pub use riemann_zhang2017::RiemannSph;
+pub use riemann_zhang2017::{RiemannEquation, RiemannSph};
 pub use simulation::{
     CachedRates, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState, StepStats,
     global_quantities,
 };
-pub use wcsph_monaghan1994::Wcsph;
+pub use wcsph_monaghan1994::{Wcsph, WcsphEquation, WithWcsphEquation};

@@ -31,11 +31,10 @@ use sph_core::{Kernel, Real, SmoothingLength, Vector};
 
 use crate::Error;
 use crate::formulation::{DensityEvolution, Formulation, Rates, Viscosity};
-use crate::iisph_ihmsen2014::non_pressure_rates;
 use crate::projection::{
     DensityErrorMeasure, DensityErrors, FluidGradients, PressureProblem, PressureTolerance,
     ProjectionOutput, SolveReport, StepKind, WallPressure, fill_pressure_acceleration,
-    wall_volume_fraction,
+    non_pressure_rates, wall_volume_fraction,
 };
 
 /// Solenthaler & Pajarola's (2009) PCISPH.
@@ -187,8 +186,8 @@ impl<R: Real, const D: usize> Formulation<R, D> for Pcisph<R, D> {
         self.viscosity.kinematic::<D>(rho0, h, c0)
     }
 
-    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
-        non_pressure_rates(&self.viscosity, it, i)
+    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, out: &mut [Rates<R, D>]) {
+        non_pressure_rates(&self.viscosity, it, out);
     }
 
     fn project<K: Kernel<R, D>>(

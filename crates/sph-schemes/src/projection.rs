@@ -71,6 +71,9 @@ use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Kernel, Real, Vector};
 
 use crate::Error;
+use crate::formulation::{PairViscosity, Rates, Viscosity, WithPairViscosity};
+use sph_core::equation::{LanePair, PairEquation, ParticleLanes, evaluate};
+use sph_core::lane::Lane;
 
 /// How a formulation advances a step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -643,5 +646,75 @@ mod tests {
             measure: DensityErrorMeasure::AverageDensity,
         };
         assert!(tolerance.met(&e));
+    }
+}
+
+/// The non-pressure rates of the incompressible schemes, the viscous term alone:
+/// `dv_i/dt = sum_j viscous_ij / gamma_i`, no density rate.
+#[derive(Clone, Copy, Debug)]
+pub struct ViscousAcceleration<V> {
+    /// The viscous term.
+    pub viscosity: V,
+}
+
+impl<R: Real, const D: usize, V: PairViscosity<R, D>> PairEquation<R, D>
+    for ViscousAcceleration<V>
+{
+    type Own<L: Lane<R>> = ([L; D], L, L);
+    type Sum<L: Lane<R>> = ([L; D], V::Sums<L>);
+    type Output = Rates<R, D>;
+
+    #[inline(always)]
+    fn own<L: Lane<R>>(&self, i: &ParticleLanes<L, D>) -> ([L; D], L, L) {
+        (i.v, i.rho, i.c)
+    }
+
+    #[inline(always)]
+    fn pair<L: Lane<R>>(
+        &self,
+        (v, rho, c): &([L; D], L, L),
+        pair: &LanePair<L, D>,
+    ) -> Self::Sum<L> {
+        self.viscosity.pair(pair, v, *rho, *c)
+    }
+
+    #[inline(always)]
+    fn finish<K: Kernel<R, D>>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        i: usize,
+        (a, sums): Self::Sum<R>,
+    ) -> Rates<R, D> {
+        Rates {
+            acceleration: self.viscosity.finish(Vector::<R, D>::from(a), &sums) / it.gamma(i),
+            density_rate: R::zero(),
+        }
+    }
+}
+
+/// [`ViscousAcceleration`] for every particle into `out` (zero without a viscous term).
+pub(crate) fn non_pressure_rates<R: Real, const D: usize, K: Kernel<R, D>>(
+    viscosity: &Viscosity<R>,
+    it: &Interactions<'_, R, D, K>,
+    out: &mut [Rates<R, D>],
+) {
+    if matches!(viscosity, Viscosity::None) {
+        out.fill(Rates::zero());
+        return;
+    }
+    viscosity.dispatch(it.closes_wall_shear(), NonPressure { it, out });
+}
+
+struct NonPressure<'i, 'a, 'o, R: Real, const D: usize, K> {
+    it: &'i Interactions<'a, R, D, K>,
+    out: &'o mut [Rates<R, D>],
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> WithPairViscosity<R, D>
+    for NonPressure<'_, '_, '_, R, D, K>
+{
+    type Output = ();
+    fn with<V: PairViscosity<R, D>>(self, viscosity: V) {
+        evaluate(&ViscousAcceleration { viscosity }, self.it, self.out);
     }
 }

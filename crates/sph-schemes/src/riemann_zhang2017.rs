@@ -17,6 +17,8 @@
 //! with pair means `rho_bar`, `c_bar`, `v_bar`, `U_bar` and `eta = 3`. Dissipation acts only
 //! in compression (`U_L > U_R`); `P*` is symmetric in `i, j`, so momentum is conserved.
 
+use sph_core::equation::{LanePair, PairEquation, ParticleLanes, evaluate};
+use sph_core::lane::{Lane, dot};
 use sph_core::operators::Interactions;
 use sph_core::{Kernel, Real, Vector};
 
@@ -73,33 +75,90 @@ impl<R: Real, const D: usize> Formulation<R, D> for RiemannSph<R> {
         None
     }
 
-    #[inline]
-    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, i: usize) -> Rates<R, D> {
-        let f = &it.fluid;
-        let (vi, rho_i, pi, ci) = (f.v[i], f.rho[i], f.p[i], f.c[i]);
-        let half = R::of(0.5);
-        let mut drho = R::zero();
-        let mut a = Vector::<R, D>::zeros();
-        it.for_each_pair(i, |pair| {
-            // The one-dimensional Riemann problem along the pair's direction (a wall
-            // element's normal for the boundary integral).
-            let Some(e) = pair.direction() else {
-                return;
-            };
-            let (ul, ur) = (vi.dot(&e), pair.v.dot(&e));
-            let rho_bar = (rho_i + pair.rho) * half;
-            let c_bar = (ci + pair.c) * half;
-            let u_bar = (ul + ur) * half;
-            let u_star = u_bar + (pi - pair.p) / (R::of(2.0) * rho_bar * c_bar);
-            let beta = (self.eta * (ul - ur).max(R::zero())).min(c_bar);
-            let p_star = (pi + pair.p) * half + rho_bar * beta * (ul - ur) * half;
-            let v_star = e * (u_star - u_bar) + (vi + pair.v) * half;
-            drho += (vi - v_star).dot(&pair.volume_gradient());
-            a -= pair.mass_gradient() * (p_star / pair.rho);
+    fn rates<K: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K>, out: &mut [Rates<R, D>]) {
+        evaluate(&RiemannEquation { eta: self.eta }, it, out);
+    }
+}
+
+/// The pair equation of Riemann-SPH (the module documentation's equations). The Riemann
+/// problem is solved along the pair's direction: `-r_ij / r` for a particle, a wall
+/// element's normal for the boundary integral; pairs without one (`r = 0`, an element
+/// beyond the support) add nothing.
+#[derive(Clone, Copy, Debug)]
+pub struct RiemannEquation<R> {
+    /// The limiter coefficient.
+    pub eta: R,
+}
+
+/// What Riemann-SPH's pairs read of particle `i`.
+#[derive(Clone, Copy, Debug)]
+pub struct RiemannOwn<L, const D: usize> {
+    v: [L; D],
+    rho: L,
+    p: L,
+    c: L,
+}
+
+impl<R: Real, const D: usize> PairEquation<R, D> for RiemannEquation<R> {
+    type Own<L: Lane<R>> = RiemannOwn<L, D>;
+    /// `sum_j (v_i - v*) . grad_i W_ij V_j` and `-sum_j m_j P* / rho_j grad_i W_ij`.
+    type Sum<L: Lane<R>> = (L, [L; D]);
+    type Output = Rates<R, D>;
+
+    #[inline(always)]
+    fn own<L: Lane<R>>(&self, i: &ParticleLanes<L, D>) -> RiemannOwn<L, D> {
+        RiemannOwn {
+            v: i.v,
+            rho: i.rho,
+            p: i.p,
+            c: i.c,
+        }
+    }
+
+    #[inline(always)]
+    fn pair<L: Lane<R>>(&self, own: &RiemannOwn<L, D>, pair: &LanePair<L, D>) -> Self::Sum<L> {
+        let zero = L::empty();
+        let half = L::splat(R::of(0.5));
+        // `Pair::direction`: `-r_ij / r`, or `grad_w / |grad_w|` for a wall element.
+        let g = dot(&pair.grad_w, &pair.grad_w).square_root();
+        let length = L::select(pair.surface, g, pair.r);
+        let defined = length.greater_than(zero);
+        let e: [L; D] = core::array::from_fn(|k| {
+            L::select(pair.surface, pair.grad_w[k] / g, -pair.r_ij[k] / pair.r)
         });
+        let (ul, ur) = (dot(&own.v, &e), dot(&pair.v, &e));
+        let rho_bar = (own.rho + pair.rho) * half;
+        let c_bar = (own.c + pair.c) * half;
+        let u_bar = (ul + ur) * half;
+        let u_star = u_bar + (own.p - pair.p) / (L::splat(R::of(2.0)) * rho_bar * c_bar);
+        let jump = ul - ur;
+        let compression = L::select(jump.greater_than(zero), jump, zero);
+        let limited = L::splat(self.eta) * compression;
+        let beta = L::select(limited.less_than(c_bar), limited, c_bar);
+        let p_star = (own.p + pair.p) * half + rho_bar * beta * jump * half;
+        let vg = pair.volume_gradient();
+        let mg = pair.mass_gradient();
+        let du = u_star - u_bar;
+        let dv: [L; D] =
+            core::array::from_fn(|k| own.v[k] - (e[k] * du + (own.v[k] + pair.v[k]) * half));
+        let force = p_star / pair.rho;
+        (
+            L::select(defined, dot(&dv, &vg), zero),
+            core::array::from_fn(|k| L::select(defined, -(mg[k] * force), zero)),
+        )
+    }
+
+    #[inline(always)]
+    fn finish<K: Kernel<R, D>>(
+        &self,
+        it: &Interactions<'_, R, D, K>,
+        i: usize,
+        (drho, a): Self::Sum<R>,
+    ) -> Rates<R, D> {
         let two = R::of(2.0);
+        let rho_i = it.fluid.rho[i];
         Rates {
-            acceleration: it.renormalise(i, a * (two / rho_i)),
+            acceleration: it.renormalise(i, Vector::<R, D>::from(a) * (two / rho_i)),
             density_rate: drho * (two * rho_i / it.gamma(i)),
         }
     }

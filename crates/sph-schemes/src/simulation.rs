@@ -4,7 +4,8 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
-use sph_core::operators::{ClusterLists, FluidFields, Interactions, LANES};
+use sph_core::equation::clusters_pay;
+use sph_core::operators::{ClusterLists, FluidFields, Interactions};
 use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
     Axis, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList, Particles, Permutation,
@@ -415,6 +416,8 @@ struct OperatorInputs<R: Real, const D: usize> {
 #[derive(Clone, Debug)]
 struct Buffers<R: Real, const D: usize> {
     inputs: OperatorInputs<R, D>,
+    /// The formulation's rates, before the body force.
+    rates: Vec<Rates<R, D>>,
     acceleration: Vec<Vector<R, D>>,
     density_rate: Vec<R>,
     density_rate0: Vec<R>,
@@ -496,6 +499,7 @@ impl<R: Real, const D: usize> Buffers<R, D> {
                 cutoff_squared: R::zero(),
                 boundary_c: Vec::new(),
             },
+            rates: Vec::new(),
             acceleration: vec![Vector::<R, D>::zeros(); n],
             density_rate: vec![R::zero(); n],
             density_rate0: vec![R::zero(); n],
@@ -821,37 +825,21 @@ where
         let contributors = self.boundary.contributors();
         let particle_partners = contributors.is_empty()
             || contributors.kind == sph_core::boundary::ContributorKind::Volume;
-        if self.formulation.uses_cluster_lists() && particle_partners {
+        if particle_partners {
             let walls = !positions.is_empty();
-            cluster_unions_into(&b.inputs.fluid_pairs, &mut b.inputs.fluid_clusters);
+            cluster_unions_into::<R>(&b.inputs.fluid_pairs, &mut b.inputs.fluid_clusters);
             if walls {
-                cluster_unions_into(
+                cluster_unions_into::<R>(
                     &b.inputs.contributors_near_fluid,
                     &mut b.inputs.boundary_clusters,
                 );
             }
-            // A cluster lane costs about a quarter of a block of per-particle lanes, so the
-            // clusters pay while their unions stay within four blocks' worth of partners.
-            // Clusters of particles far apart (no locality order) have unions far longer
-            // than their rows, and the per-particle lanes are then cheaper.
-            let rows = |list: &NeighborList, i: usize| list.neighbors(i).len();
-            let blocks: usize = (0..self.particles.len())
-                .map(|i| {
-                    let wall_row = if walls {
-                        rows(&b.inputs.contributors_near_fluid, i)
-                    } else {
-                        0
-                    };
-                    (rows(&b.inputs.fluid_pairs, i) + wall_row).div_ceil(LANES)
-                })
-                .sum();
-            let partners = b.inputs.fluid_clusters.num_pairs()
-                + if walls {
-                    b.inputs.boundary_clusters.num_pairs()
-                } else {
-                    0
-                };
-            b.inputs.clusters_built = partners <= 4 * blocks;
+            b.inputs.clusters_built = clusters_pay::<R>(
+                &b.inputs.fluid_pairs,
+                walls.then_some(&b.inputs.contributors_near_fluid),
+                &b.inputs.fluid_clusters,
+                walls.then_some(&b.inputs.boundary_clusters),
+            );
         }
         if reuse {
             self.verlet
@@ -965,23 +953,16 @@ where
             &self.boundary,
         );
         self.formulation.pre_pass(&it);
-        let formulation = &self.formulation;
+        b.rates.resize(self.particles.len(), Rates::zero());
+        self.formulation.rates(&it, &mut b.rates);
         b.acceleration
-            .par_chunks_mut(LANES)
-            .zip(b.density_rate.par_chunks_mut(LANES))
-            .enumerate()
-            .with_min_len(PARTICLES_PER_TASK / LANES)
-            .for_each(|(c, (a, drho))| {
-                let mut rates = [Rates {
-                    acceleration: Vector::<R, D>::zeros(),
-                    density_rate: R::zero(),
-                }; LANES];
-                let rates = &mut rates[..a.len()];
-                formulation.cluster_rates(&it, c, rates);
-                for ((a, drho), r) in a.iter_mut().zip(drho.iter_mut()).zip(rates.iter()) {
-                    *a = r.acceleration + g;
-                    *drho = r.density_rate;
-                }
+            .par_iter_mut()
+            .zip(b.density_rate.par_iter_mut())
+            .zip(b.rates.par_iter())
+            .with_min_len(ELEMENTS_PER_TASK)
+            .for_each(|((a, drho), r)| {
+                *a = r.acceleration + g;
+                *drho = r.density_rate;
             });
         self.rates_valid = true;
         Ok(())
@@ -1477,8 +1458,17 @@ fn confine_particle<R: Real, const D: usize, B: BoundaryModel<R, D>>(
 /// particles ([`NeighborList::block_unions_into`]), clusters in parallel: the unions'
 /// lengths first, then each union written in place, so no copy of the lists is kept and
 /// the same lists come out for any thread count.
-fn cluster_unions_into(list: &NeighborList, out: &mut NeighborList) {
-    let clusters = list.len().div_ceil(LANES);
+fn cluster_unions_into<R: Real>(list: &NeighborList, out: &mut NeighborList) {
+    match R::VECTOR_LANES {
+        8 => cluster_unions_of::<8>(list, out),
+        16 => cluster_unions_of::<16>(list, out),
+        n => unreachable!("a vector of {n} lanes"),
+    }
+}
+
+/// [`cluster_unions_into`] for clusters of `N` particles.
+fn cluster_unions_of<const N: usize>(list: &NeighborList, out: &mut NeighborList) {
+    let clusters = list.len().div_ceil(N);
     let (offsets, indices) = out.raw_parts_mut();
     offsets.clear();
     offsets.resize(clusters + 1, 0);
@@ -1486,7 +1476,7 @@ fn cluster_unions_into(list: &NeighborList, out: &mut NeighborList) {
         .par_iter_mut()
         .enumerate()
         .with_min_len(CLUSTERS_PER_TASK)
-        .for_each(|(c, length)| *length = list.block_union_len::<LANES>(c * LANES) as u32);
+        .for_each(|(c, length)| *length = list.block_union_len::<N>(c * N) as u32);
     for c in 0..clusters {
         offsets[c + 1] += offsets[c];
     }
@@ -1496,7 +1486,7 @@ fn cluster_unions_into(list: &NeighborList, out: &mut NeighborList) {
         indices.reserve(total + total / 4 - indices.len());
     }
     indices.resize(total, 0);
-    write_cluster_unions(list, offsets, 0..clusters, indices);
+    write_cluster_unions::<N>(list, offsets, 0..clusters, indices);
 }
 
 /// How many clusters a task of [`cluster_unions_into`] takes at least.
@@ -1504,7 +1494,7 @@ const CLUSTERS_PER_TASK: usize = 64;
 
 /// Writes the unions of `clusters` into `indices`, which starts at `offsets[clusters.start]`,
 /// halving the range between two tasks until it is small.
-fn write_cluster_unions(
+fn write_cluster_unions<const N: usize>(
     list: &NeighborList,
     offsets: &[u32],
     clusters: std::ops::Range<usize>,
@@ -1514,14 +1504,14 @@ fn write_cluster_unions(
         let base = offsets[clusters.start] as usize;
         for c in clusters {
             let row = offsets[c] as usize - base..offsets[c + 1] as usize - base;
-            list.write_block_union::<LANES>(c * LANES, &mut indices[row]);
+            list.write_block_union::<N>(c * N, &mut indices[row]);
         }
         return;
     }
     let mid = clusters.start + clusters.len() / 2;
     let (low, high) = indices.split_at_mut((offsets[mid] - offsets[clusters.start]) as usize);
     rayon::join(
-        || write_cluster_unions(list, offsets, clusters.start..mid, low),
-        || write_cluster_unions(list, offsets, mid..clusters.end, high),
+        || write_cluster_unions::<N>(list, offsets, clusters.start..mid, low),
+        || write_cluster_unions::<N>(list, offsets, mid..clusters.end, high),
     );
 }
