@@ -13,8 +13,8 @@ use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
     DeltaSph, DeltaSphEquation, DensityEvolution, DensityFilter, Error, Formulation, Integrator,
     PairViscosity, Rates, RenormalisedDensityGradient, RiemannEquation, RiemannSph,
-    SimulationBuilder, TimeStep, Viscosity, ViscousAcceleration, Wcsph, WcsphEquation,
-    WithPairViscosity, WithWcsphEquation,
+    SimulationBuilder, TensileCorrection, TimeStep, Viscosity, ViscousAcceleration, Wcsph,
+    WcsphEquation, WithPairViscosity, WithTerms, WithWcsphEquation,
 };
 use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
 use sph_tests::{
@@ -88,6 +88,93 @@ fn delta_sph_conserves_momentum_and_is_galilean_invariant() {
     println!(
         "{}",
         check_scheme_conservation::<f64, _, _, 3>(make3, WendlandC2, &config_3d()).unwrap()
+    );
+}
+
+/// A pair term added from outside the crate that defines the formulation: delta-SPH plus
+/// Monaghan's (2000) artificial pressure, through the conservation suite in f64 (2D, 3D)
+/// and f32, with its vector paths against the pairwise reference, and a check that the
+/// term acts.
+#[test]
+fn delta_sph_with_an_added_pair_term_passes_the_conservation_suite() {
+    // The suite's clouds: spacing 0.1, h / dx drawn from 1.2 to 1.6.
+    let (dx, h) = (0.1, 0.13);
+    let make2 = || {
+        let tensile = TensileCorrection::new::<_, 2>(&WendlandC2, dx, h).unwrap();
+        WithTerms::new(DeltaSph::<f64, 2>::new(0.02).unwrap(), tensile)
+    };
+    let report =
+        check_scheme_conservation::<f64, _, _, 2>(make2, WendlandC2, &SchemeCheckConfig::default());
+    println!("{}", report.unwrap());
+    let make3 = || {
+        let tensile = TensileCorrection::new::<_, 3>(&WendlandC2, dx, h).unwrap();
+        WithTerms::new(DeltaSph::<f64, 3>::new(0.02).unwrap(), tensile)
+    };
+    println!(
+        "{}",
+        check_scheme_conservation::<f64, _, _, 3>(make3, WendlandC2, &config_3d()).unwrap()
+    );
+    let make32 = || {
+        let tensile = TensileCorrection::new::<_, 2>(&WendlandC2, dx as f32, h as f32).unwrap();
+        WithTerms::new(DeltaSph::<f32, 2>::new(0.02).unwrap(), tensile)
+    };
+    let c32 = SchemeCheckConfig {
+        cases: 8,
+        ..SchemeCheckConfig::for_precision::<f32>()
+    };
+    println!(
+        "{}",
+        check_scheme_conservation::<f32, _, _, 2>(make32, WendlandC2, &c32).unwrap()
+    );
+    // The term's own paths, on the lane clouds (walls included).
+    let entries = for_lane_clouds(
+        |it, h| {
+            let t = TensileCorrection::new::<_, 2>(&WendlandC2, h / 1.3, h).unwrap();
+            check_equation_paths("tensile correction 2D", &t, it).unwrap_or_else(|e| panic!("{e}"));
+        },
+        |it, h| {
+            let t = TensileCorrection::new::<_, 3>(&WendlandC2, h / 1.3, h).unwrap();
+            check_equation_paths("tensile correction 3D", &t, it).unwrap_or_else(|e| panic!("{e}"));
+        },
+    );
+    assert!(entries > 100_000, "{entries} entries");
+    // It acts: on a cloud in tension the rates differ from delta-SPH's, and everything
+    // else (the step kind, the density evolution) is delta-SPH's.
+    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let cloud = cloud_fixture(7, 0.3).particles;
+    let p = cloud.rho().iter().map(|&r| eos.pressure(r)).collect();
+    assert!(cloud.rho().iter().any(|&r| r < 1000.0) && cloud.rho().iter().any(|&r| r > 1000.0));
+    let fixture = OperatorFixture::new(cloud.with_pressure(p).unwrap(), WendlandC2, eos);
+    let it = fixture.interactions(WendlandC2);
+    let mut plain = DeltaSph::<f64, 2>::new(0.02).unwrap();
+    let mut with = make2();
+    plain.pre_pass(&it);
+    Formulation::<f64, 2>::pre_pass(&mut with, &it);
+    let (mut a, mut b) = (vec![Rates::zero(); it.len()], vec![Rates::zero(); it.len()]);
+    plain.rates(&it, &mut a);
+    with.rates(&it, &mut b);
+    let changed = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| x.acceleration != y.acceleration)
+        .count();
+    assert!(
+        changed > it.len() / 2,
+        "{changed} of {} rates changed",
+        it.len()
+    );
+    assert!(
+        a.iter()
+            .zip(&b)
+            .all(|(x, y)| x.density_rate == y.density_rate)
+    );
+    let projected = WithTerms::new(
+        sph_schemes::Iisph::<f64, 2>::new(Viscosity::None),
+        TensileCorrection::new::<_, 2>(&WendlandC2, dx, h).unwrap(),
+    );
+    assert_eq!(
+        Formulation::<f64, 2>::step_kind(&projected),
+        sph_schemes::StepKind::Projection
     );
 }
 
@@ -1218,6 +1305,7 @@ fn lanes_against_pairs<const D: usize>(
     fluid_list.block_unions_into::<8>(&mut fluid_clusters);
     wall_list.block_unions_into::<8>(&mut wall_clusters);
     it.clusters = Some(ClusterLists {
+        size: 8,
         fluid: &fluid_clusters,
         boundary: &wall_clusters,
     });

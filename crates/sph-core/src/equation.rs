@@ -10,9 +10,9 @@
 //! runs
 //!
 //! - one pair at a time with `L = R` (the reference, and the path for wall elements);
-//! - in *pair lanes*: one particle against [`Real::VECTOR_LANES`] of its partners at a time,
+//! - in *pair lanes*: one particle against a vector ([`vector_lanes`]) of its partners at a time,
 //!   the lanes then summed in row order;
-//! - in *cluster lanes* (the cluster pair scheme of Páll & Hess 2013): the [`Real::VECTOR_LANES`]
+//! - in *cluster lanes* (the cluster pair scheme of Páll & Hess 2013): the [`vector_lanes`]
 //!   consecutive particles of a cluster against each partner of the union of their rows,
 //!   each lane summing its own particle's pairs in its own row order.
 //!
@@ -24,13 +24,12 @@
 use rayon::prelude::*;
 
 use crate::boundary::ContributorKind;
-use crate::lane::{Lane, Terms, WithLanes, on_every_lanes, on_widest_lanes};
+use crate::lane::{
+    Lane, MAX_LANES, Terms, WithLanes, on_every_lanes, on_widest_lanes, vector_lanes,
+};
 use crate::operators::{Interactions, Pair, Partner};
 use crate::parallel::PARTICLES_PER_TASK;
 use crate::{Kernel, NeighborList, Real, SmoothingLength, Vector};
-
-/// The most lanes a vector holds (sixteen `f32`).
-pub const MAX_LANES: usize = 16;
 
 /// Who the partners of a [`LanePair`] are.
 #[derive(Clone, Copy, Debug)]
@@ -85,6 +84,7 @@ impl<L: Terms, const D: usize> LanePair<L, D> {
     pub fn gather<R>(&self, fluid: impl Fn(usize) -> R, boundary: impl Fn(usize) -> R) -> L
     where
         L: Lane<R>,
+        R: Copy,
     {
         let of = |p: Partner| match p {
             Partner::Fluid(j) => fluid(j as usize),
@@ -92,7 +92,37 @@ impl<L: Terms, const D: usize> LanePair<L, D> {
         };
         match &self.partners {
             Partners::One(p) => L::splat(of(*p)),
-            Partners::PerLane(ps) => L::from_fn(|l| of(ps[l])),
+            Partners::PerLane(ps) => {
+                let mut a = [of(ps[0]); MAX_LANES];
+                for l in 1..L::WIDTH {
+                    a[l] = of(ps[l]);
+                }
+                L::from_slice(&a)
+            }
+        }
+    }
+
+    /// Component `k` of a per-particle vector of each lane's partner, `fluid[j][k]` for
+    /// fluid partner `j` and 0 for a boundary contributor: [`LanePair::gather`] without
+    /// closures, for the vector fields of an equation's own (select the boundary lanes'
+    /// value with [`LanePair::contributor`]).
+    #[inline(always)]
+    pub fn gather_fluid<R: Real, const E: usize>(&self, fluid: &[Vector<R, E>], k: usize) -> L
+    where
+        L: Lane<R>,
+    {
+        match &self.partners {
+            Partners::One(Partner::Fluid(j)) => L::splat(fluid[*j as usize][k]),
+            Partners::One(Partner::Boundary(_)) => L::empty(),
+            Partners::PerLane(ps) => {
+                let mut a = [R::zero(); MAX_LANES];
+                for l in 0..L::WIDTH {
+                    if let Partner::Fluid(j) = ps[l] {
+                        a[l] = fluid[j as usize][k];
+                    }
+                }
+                L::from_slice(&a)
+            }
         }
     }
 
@@ -102,7 +132,7 @@ impl<L: Terms, const D: usize> LanePair<L, D> {
     where
         L: Lane<R>,
     {
-        core::array::from_fn(|k| self.grad_w[k] * self.weight)
+        crate::each!(k => self.grad_w[k] * self.weight)
     }
 
     /// `m_j grad W_ij`.
@@ -111,7 +141,7 @@ impl<L: Terms, const D: usize> LanePair<L, D> {
     where
         L: Lane<R>,
     {
-        core::array::from_fn(|k| self.grad_w[k] * self.mass)
+        crate::each!(k => self.grad_w[k] * self.mass)
     }
 }
 
@@ -148,17 +178,38 @@ impl<L: Terms, const D: usize> ParticleLanes<L, D> {
         L: Lane<R>,
         K: Kernel<R, D>,
     {
-        let at = |l: usize| if l < count { first + l } else { first };
         let f = &it.fluid;
+        let mut index = [first; MAX_LANES];
+        for (l, i) in index.iter_mut().enumerate().take(count) {
+            *i = first + l;
+        }
+        let load = |values: &[R]| {
+            let mut a = [R::zero(); MAX_LANES];
+            for l in 0..L::WIDTH {
+                a[l] = values[index[l]];
+            }
+            L::from_slice(&a)
+        };
+        let mut x = [[R::zero(); MAX_LANES]; D];
+        let mut v = [[R::zero(); MAX_LANES]; D];
+        let mut h = [R::zero(); MAX_LANES];
+        for l in 0..L::WIDTH {
+            let i = index[l];
+            for d in 0..D {
+                x[d][l] = f.x[i][d];
+                v[d][l] = f.v[i][d];
+            }
+            h[l] = it.h(i);
+        }
         ParticleLanes {
-            x: core::array::from_fn(|d| L::from_fn(|l| f.x[at(l)][d])),
-            v: core::array::from_fn(|d| L::from_fn(|l| f.v[at(l)][d])),
-            m: L::from_fn(|l| f.m[at(l)]),
-            rho: L::from_fn(|l| f.rho[at(l)]),
-            p: L::from_fn(|l| f.p[at(l)]),
-            c: L::from_fn(|l| f.c[at(l)]),
-            volume: L::from_fn(|l| f.volume[at(l)]),
-            h: L::from_fn(|l| it.h(at(l))),
+            x: crate::each!(d => L::from_slice(&x[d])),
+            v: crate::each!(d => L::from_slice(&v[d])),
+            m: load(f.m),
+            rho: load(f.rho),
+            p: load(f.p),
+            c: load(f.c),
+            volume: load(f.volume),
+            h: L::from_slice(&h),
             first,
             count,
         }
@@ -173,8 +224,8 @@ impl<L: Terms, const D: usize> ParticleLanes<L, D> {
     {
         let f = &it.fluid;
         ParticleLanes {
-            x: core::array::from_fn(|d| L::splat(f.x[i][d])),
-            v: core::array::from_fn(|d| L::splat(f.v[i][d])),
+            x: crate::each!(d => L::splat(f.x[i][d])),
+            v: crate::each!(d => L::splat(f.v[i][d])),
             m: L::splat(f.m[i]),
             rho: L::splat(f.rho[i]),
             p: L::splat(f.p[i]),
@@ -188,20 +239,35 @@ impl<L: Terms, const D: usize> ParticleLanes<L, D> {
 
     /// A per-particle quantity of each lane's particle (an equation's own arrays).
     #[inline(always)]
-    pub fn gather<R>(&self, f: impl Fn(usize) -> R) -> L
+    pub fn gather<R: Copy>(&self, f: impl Fn(usize) -> R) -> L
     where
         L: Lane<R>,
     {
         if self.count == 1 {
             return L::splat(f(self.first));
         }
-        L::from_fn(|l| {
-            f(if l < self.count {
-                self.first + l
-            } else {
-                self.first
-            })
-        })
+        let mut a = [f(self.first); MAX_LANES];
+        for (l, x) in a.iter_mut().enumerate().take(self.count) {
+            *x = f(self.first + l);
+        }
+        L::from_slice(&a)
+    }
+
+    /// Component `k` of a per-particle vector of each lane's particle: [`ParticleLanes::gather`]
+    /// without a closure.
+    #[inline(always)]
+    pub fn gather_vector<R: Real, const E: usize>(&self, values: &[Vector<R, E>], k: usize) -> L
+    where
+        L: Lane<R>,
+    {
+        if self.count == 1 {
+            return L::splat(values[self.first][k]);
+        }
+        let mut a = [values[self.first][k]; MAX_LANES];
+        for (l, x) in a.iter_mut().enumerate().take(self.count) {
+            *x = values[self.first + l][k];
+        }
+        L::from_slice(&a)
     }
 }
 
@@ -212,7 +278,11 @@ impl<L: Terms, const D: usize> ParticleLanes<L, D> {
 /// ([`Terms`]). The evaluator adds `pair`'s terms in row order, lane by lane, and hands the
 /// finished sum of particle `i` to `finish`. The pieces must not branch on lane values
 /// (use [`Lane::select`]): an unused lane holds finite but meaningless values, and its
-/// terms are dropped by a select, so they may be infinite or NaN.
+/// terms are dropped by a select, so they may be infinite or NaN. Write arrays of lanes with
+/// [`each!`](crate::each) and the helpers of [`crate::lane`] (`dot`, `sub`, `scale`), and
+/// read per-particle arrays with [`ParticleLanes::gather_vector`] and
+/// [`LanePair::gather_fluid`], rather than through closures: a closure called from the
+/// evaluator's loops can be compiled out of line, without the vector instruction set.
 pub trait PairEquation<R: Real, const D: usize>: Sync {
     /// What the pair terms read of particle `i` (per lane).
     type Own<L: Lane<R>>: Copy;
@@ -241,16 +311,17 @@ pub trait PairEquation<R: Real, const D: usize>: Sync {
 /// vectors' worth of partners per vector of per-particle lanes. Clusters of particles far
 /// apart (no locality order) have unions far longer than their rows, and the per-particle
 /// lanes are then cheaper. `fluid_clusters` and `boundary_clusters` are the unions of
-/// `fluid_pairs` and `boundary_pairs` over clusters of [`Real::VECTOR_LANES`] particles.
+/// `fluid_pairs` and `boundary_pairs` over clusters of [`vector_lanes`] particles.
 pub fn clusters_pay<R: Real>(
     fluid_pairs: &NeighborList,
     boundary_pairs: Option<&NeighborList>,
     fluid_clusters: &NeighborList,
     boundary_clusters: Option<&NeighborList>,
 ) -> bool {
+    let width = vector_lanes::<R>();
     let rows = |list: Option<&NeighborList>, i: usize| list.map_or(0, |l| l.neighbors(i).len());
     let vectors: usize = (0..fluid_pairs.len())
-        .map(|i| (rows(Some(fluid_pairs), i) + rows(boundary_pairs, i)).div_ceil(R::VECTOR_LANES))
+        .map(|i| (rows(Some(fluid_pairs), i) + rows(boundary_pairs, i)).div_ceil(width))
         .sum();
     let partners = fluid_clusters.num_pairs() + boundary_clusters.map_or(0, |l| l.num_pairs());
     partners <= 4 * vectors
@@ -298,7 +369,7 @@ impl Path {
 
 /// Evaluates `equation` for every fluid particle into `out` (one entry per particle), on
 /// the fastest path ([`Path::fastest`]) and the widest instruction set, in parallel over
-/// clusters of [`Real::VECTOR_LANES`] particles. The same bits on every path, instruction set and
+/// clusters of [`vector_lanes`] particles. The same bits on every path, instruction set and
 /// thread count.
 ///
 /// # Panics
@@ -324,14 +395,60 @@ pub fn evaluate_on<R: Real, const D: usize, K: Kernel<R, D>, E: PairEquation<R, 
     it: &Interactions<'_, R, D, K>,
     out: &mut [E::Output],
 ) {
+    evaluate_into(path, equation, it, out, &|o: &mut E::Output, v| *o = v);
+}
+
+/// [`evaluate`] handing each particle's output to `write` with that particle's entry of
+/// `out` (to add a term's output to rates already there, say).
+///
+/// # Panics
+///
+/// If `out` does not hold one entry per fluid particle.
+pub fn evaluate_with<R, const D: usize, K, E, T, W>(
+    equation: &E,
+    it: &Interactions<'_, R, D, K>,
+    out: &mut [T],
+    write: W,
+) where
+    R: Real,
+    K: Kernel<R, D>,
+    E: PairEquation<R, D>,
+    T: Send,
+    W: Fn(&mut T, E::Output) + Sync,
+{
+    evaluate_into(Path::fastest(it), equation, it, out, &write);
+}
+
+fn evaluate_into<R, const D: usize, K, E, T, W>(
+    path: Path,
+    equation: &E,
+    it: &Interactions<'_, R, D, K>,
+    out: &mut [T],
+    write: &W,
+) where
+    R: Real,
+    K: Kernel<R, D>,
+    E: PairEquation<R, D>,
+    T: Send,
+    W: Fn(&mut T, E::Output) + Sync,
+{
     assert_eq!(out.len(), it.len(), "one output per fluid particle");
     assert!(
         path.applies(it),
         "{path:?} does not apply to these interactions"
     );
-    out.par_chunks_mut(R::VECTOR_LANES)
+    let width = vector_lanes::<R>();
+    if path == Path::ClusterLanes {
+        let size = it.clusters.map(|c| c.size);
+        assert_eq!(
+            size,
+            Some(width),
+            "cluster lists of this CPU's vector width"
+        );
+    }
+    out.par_chunks_mut(width)
         .enumerate()
-        .with_min_len(PARTICLES_PER_TASK / R::VECTOR_LANES)
+        .with_min_len(PARTICLES_PER_TASK / width)
         .for_each(|(c, chunk)| {
             on_widest_lanes(Chunk {
                 path,
@@ -339,6 +456,7 @@ pub fn evaluate_on<R: Real, const D: usize, K: Kernel<R, D>, E: PairEquation<R, 
                 it,
                 c,
                 out: chunk,
+                write,
             })
         });
 }
@@ -355,40 +473,56 @@ pub fn evaluate_everywhere<R: Real, const D: usize, K: Kernel<R, D>, E: PairEqua
             continue;
         }
         let every = on_every_lanes(Everywhere { path, equation, it });
+        // Cluster lists hold clusters of one width: the instruction sets of another skip.
         for (isa, out) in every {
-            runs.push((format!("{path:?} ({isa})"), out));
+            if let Some(out) = out {
+                runs.push((format!("{path:?} ({isa})"), out));
+            }
         }
     }
     runs
 }
 
 /// One cluster's worth of particles on one path, generic over the lanes.
-struct Chunk<'e, 'i, 'a, 'o, R: Real, const D: usize, K, E: PairEquation<R, D>> {
+struct Chunk<'e, 'i, 'a, 'o, 'w, R: Real, const D: usize, K, E, T, W> {
     path: Path,
     equation: &'e E,
     it: &'i Interactions<'a, R, D, K>,
     c: usize,
-    out: &'o mut [E::Output],
+    out: &'o mut [T],
+    write: &'w W,
 }
 
-impl<R: Real, const D: usize, K: Kernel<R, D>, E: PairEquation<R, D>> WithLanes<R>
-    for Chunk<'_, '_, '_, '_, R, D, K, E>
+impl<R, const D: usize, K, E, T, W> WithLanes<R> for Chunk<'_, '_, '_, '_, '_, R, D, K, E, T, W>
+where
+    R: Real,
+    K: Kernel<R, D>,
+    E: PairEquation<R, D>,
+    W: Fn(&mut T, E::Output),
 {
     type Output = ();
 
     #[inline(always)]
     fn with<L: Lane<R>>(self) {
-        let first = self.c * R::VECTOR_LANES;
+        let first = self.c * L::WIDTH;
+        let write = self.write;
         match self.path {
-            Path::ClusterLanes => cluster::<R, L, D, K, E>(self.equation, self.it, first, self.out),
+            Path::ClusterLanes => {
+                cluster::<R, L, D, K, E>(self.equation, self.it, first, self.out.len(), |l, v| {
+                    write(&mut self.out[l], v)
+                })
+            }
             Path::PairLanes => {
                 for (l, o) in self.out.iter_mut().enumerate() {
-                    *o = pair_lanes::<R, L, D, K, E>(self.equation, self.it, first + l);
+                    write(
+                        o,
+                        pair_lanes::<R, L, D, K, E>(self.equation, self.it, first + l),
+                    );
                 }
             }
             Path::Pairwise => {
                 for (l, o) in self.out.iter_mut().enumerate() {
-                    *o = pairwise(self.equation, self.it, first + l);
+                    write(o, pairwise(self.equation, self.it, first + l));
                 }
             }
         }
@@ -415,13 +549,16 @@ impl<R: Real, const D: usize, K, E> Clone for Everywhere<'_, '_, '_, R, D, K, E>
 impl<R: Real, const D: usize, K: Kernel<R, D>, E: PairEquation<R, D>> WithLanes<R>
     for Everywhere<'_, '_, '_, R, D, K, E>
 {
-    type Output = Vec<E::Output>;
+    type Output = Option<Vec<E::Output>>;
 
-    fn with<L: Lane<R>>(self) -> Vec<E::Output> {
+    fn with<L: Lane<R>>(self) -> Option<Vec<E::Output>> {
+        if self.path == Path::ClusterLanes && self.it.clusters.map(|c| c.size) != Some(L::WIDTH) {
+            return None;
+        }
         let n = self.it.len();
         let mut out = Vec::with_capacity(n);
-        for first in (0..n).step_by(R::VECTOR_LANES) {
-            let count = (n - first).min(R::VECTOR_LANES);
+        for first in (0..n).step_by(L::WIDTH) {
+            let count = (n - first).min(L::WIDTH);
             match self.path {
                 Path::Pairwise => {
                     out.extend((first..first + count).map(|i| pairwise(self.equation, self.it, i)))
@@ -431,13 +568,13 @@ impl<R: Real, const D: usize, K: Kernel<R, D>, E: PairEquation<R, D>> WithLanes<
                         .map(|i| pair_lanes::<R, L, D, K, E>(self.equation, self.it, i)),
                 ),
                 Path::ClusterLanes => {
-                    let start = out.len();
-                    out.extend((first..first + count).map(|i| pairwise(self.equation, self.it, i)));
-                    cluster::<R, L, D, K, E>(self.equation, self.it, first, &mut out[start..]);
+                    cluster::<R, L, D, K, E>(self.equation, self.it, first, count, |_, v| {
+                        out.push(v)
+                    });
                 }
             }
         }
-        out
+        Some(out)
     }
 }
 
@@ -509,6 +646,7 @@ fn pair_lanes<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquat
         // distance 0 (finite in every term) and are inactive.
         let mut partners = [Partner::Fluid(i as u32); MAX_LANES];
         let mut valid = [false; MAX_LANES];
+        let mut boundary = [false; MAX_LANES];
         let mut sep = [[R::zero(); MAX_LANES]; D];
         let mut h = [hi; MAX_LANES];
         let (mut weight, mut mass, mut rho, mut p, mut c) = (
@@ -538,6 +676,7 @@ fn pair_lanes<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquat
                 let ku = k as usize;
                 partners[l] = Partner::Boundary(k);
                 valid[l] = true;
+                boundary[l] = true;
                 let rho_b = b.rho[ku];
                 (weight[l], mass[l], rho[l], p[l]) = (
                     b.measure[ku],
@@ -570,13 +709,13 @@ fn pair_lanes<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquat
                 v_viscous[d][l] = vvj[d];
             }
         }
-        let r_ij: [L; D] = core::array::from_fn(|d| L::from_fn(|l| sep[d][l]));
+        let r_ij: [L; D] = crate::each!(d => L::from_slice(&sep[d]));
         let r2 = lane_squared_norm(&r_ij);
         let r = r2.square_root();
         let h_l = if uniform_h {
             particle.h
         } else {
-            L::from_fn(|l| h[l])
+            L::from_slice(&h)
         };
         let inv_h = if uniform_h {
             inv_hi
@@ -584,22 +723,23 @@ fn pair_lanes<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquat
             L::splat(R::one()) / h_l
         };
         let (w, grad_w) = it.kernel.w_and_grad_lanes(&r_ij, r, h_l, inv_h);
-        let active = L::mask_from_fn(|l| valid[l]) & r2.less_or_equal(L::splat(it.cutoff_squared));
+        let active = L::mask_from_slice(&valid) & r2.less_or_equal(L::splat(it.cutoff_squared));
+        let none = r2.less_than(r2) & L::mask_from_slice(&boundary);
         let pair = LanePair {
             r_ij,
             r,
             h: h_l,
             w,
             grad_w,
-            weight: L::from_fn(|l| weight[l]),
-            mass: L::from_fn(|l| mass[l]),
-            v: core::array::from_fn(|d| L::from_fn(|l| v[d][l])),
-            v_viscous: core::array::from_fn(|d| L::from_fn(|l| v_viscous[d][l])),
-            rho: L::from_fn(|l| rho[l]),
-            p: L::from_fn(|l| p[l]),
-            c: L::from_fn(|l| c[l]),
-            surface: L::mask_from_fn(|_| false),
-            contributor: L::mask_from_fn(|l| matches!(partners[l], Partner::Boundary(_))),
+            weight: L::from_slice(&weight),
+            mass: L::from_slice(&mass),
+            v: crate::each!(d => L::from_slice(&v[d])),
+            v_viscous: crate::each!(d => L::from_slice(&v_viscous[d])),
+            rho: L::from_slice(&rho),
+            p: L::from_slice(&p),
+            c: L::from_slice(&c),
+            surface: none,
+            contributor: L::mask_from_slice(&boundary),
             partners: Partners::PerLane(partners),
         };
         let mut block = <E::Sum<L> as Terms>::empty();
@@ -622,22 +762,22 @@ fn lane_squared_norm<R, L: Lane<R>, const D: usize>(d: &[L; D]) -> L {
     s
 }
 
-/// The cluster of particles `first .. first + out.len()` in lanes, one lane per particle,
-/// against each partner of the union of their rows.
+/// The cluster of particles `first .. first + count` in lanes, one lane per particle,
+/// against each partner of the union of their rows; lane `l`'s output goes to `write(l, ..)`.
 #[inline(always)]
 fn cluster<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquation<R, D>>(
     equation: &E,
     it: &Interactions<'_, R, D, K>,
     first: usize,
-    out: &mut [E::Output],
+    count: usize,
+    mut write: impl FnMut(usize, E::Output),
 ) {
     let lists = it.clusters.expect("cluster lists (checked by the caller)");
-    let count = out.len();
     let particle = ParticleLanes::<L, D>::of(it, first, count);
     let own = equation.own(&particle);
     let f = &it.fluid;
     let b = &it.boundary;
-    let c = first / R::VECTOR_LANES;
+    let c = first / L::WIDTH;
     let fluid = lists.fluid.neighbors(c);
     let walls = if b.is_empty() {
         &[][..]
@@ -648,8 +788,21 @@ fn cluster<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquation
     let uniform_h = matches!(f.h, SmoothingLength::Uniform(_));
     let inv_h_own = L::splat(R::one()) / particle.h;
     let cutoff = L::splat(it.cutoff_squared);
-    let valid = L::mask_from_fn(|l| l < count);
-    let own_p: [R; MAX_LANES] = core::array::from_fn(|l| {
+    let mut in_cluster = [false; MAX_LANES];
+    for x in in_cluster.iter_mut().take(count) {
+        *x = true;
+    }
+    let valid = L::mask_from_slice(&in_cluster);
+    // The lanes' indices, to tell the partner's own lane by comparisons.
+    let mut index = [R::zero(); MAX_LANES];
+    for (l, x) in index.iter_mut().enumerate() {
+        *x = R::of(l as f64);
+    }
+    let lane_index = L::from_slice(&index);
+    let half = L::splat(R::of(0.5));
+    let zero = L::empty();
+    let (all, none) = (zero.less_or_equal(zero), zero.less_than(zero));
+    let own_p: [R; MAX_LANES] = crate::each!(l => {
         if l < L::WIDTH {
             particle.p.lane(l)
         } else {
@@ -697,7 +850,13 @@ fn cluster<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquation
                     b.v_viscous[ku]
                 },
                 rho: L::splat(rho_b),
-                p: L::from_fn(|l| contact.pair_pressure(own_p[l], p_b)),
+                p: {
+                    let mut p = [R::zero(); MAX_LANES];
+                    for l in 0..L::WIDTH {
+                        p[l] = contact.pair_pressure(own_p[l], p_b);
+                    }
+                    L::from_slice(&p)
+                },
                 c: L::splat(if it.boundary_c.is_empty() {
                     it.eos.sound_speed(rho_b)
                 } else {
@@ -715,16 +874,20 @@ fn cluster<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquation
                     sep[d][l] = s[d];
                 }
             }
-            core::array::from_fn(|d| L::from_fn(|l| sep[d][l]))
+            crate::each!(d => L::from_slice(&sep[d]))
         } else {
-            core::array::from_fn(|d| particle.x[d] - L::splat(xj[d]))
+            crate::each!(d => particle.x[d] - L::splat(xj[d]))
         };
         let r2 = lane_squared_norm(&r_ij);
         let r = r2.square_root();
         let (w, grad_w) = it
             .kernel
             .w_and_grad_lanes(&r_ij, r, pair_fields.h, pair_fields.inv_h);
-        let active = valid & !L::mask_from_fn(|l| l == own_lane) & r2.less_or_equal(cutoff);
+        // Lane `own_lane` is the partner itself (none past the lanes, or for a contributor).
+        let own_index = L::splat(R::of(own_lane as f64));
+        let not_own =
+            lane_index.less_than(own_index - half) | lane_index.greater_than(own_index + half);
+        let active = valid & not_own & r2.less_or_equal(cutoff);
         let pair = LanePair {
             r_ij,
             r,
@@ -733,19 +896,23 @@ fn cluster<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquation
             grad_w,
             weight: pair_fields.weight,
             mass: pair_fields.mass,
-            v: core::array::from_fn(|d| L::splat(pair_fields.v[d])),
-            v_viscous: core::array::from_fn(|d| L::splat(pair_fields.v_viscous[d])),
+            v: crate::each!(d => L::splat(pair_fields.v[d])),
+            v_viscous: crate::each!(d => L::splat(pair_fields.v_viscous[d])),
             rho: pair_fields.rho,
             p: pair_fields.p,
             c: pair_fields.c,
-            surface: L::mask_from_fn(|_| false),
-            contributor: L::mask_from_fn(|_| matches!(partner, Partner::Boundary(_))),
+            surface: none,
+            contributor: if matches!(partner, Partner::Boundary(_)) {
+                all
+            } else {
+                none
+            },
             partners: Partners::One(partner),
         };
         sum.add_where(active, equation.pair(&own, &pair));
     }
-    for (l, o) in out.iter_mut().enumerate() {
-        *o = equation.finish(it, first + l, sum.lane(l));
+    for l in 0..count {
+        write(l, equation.finish(it, first + l, sum.lane(l)));
     }
 }
 

@@ -133,7 +133,7 @@ pub trait Kernel<R: Real, const D: usize>:
         let slope = norm * inv_h * inv_h * Self::df_dq_over_q_lanes(q);
         (
             L::select(inside, w, zero),
-            core::array::from_fn(|k| L::select(directed, r_ij[k] * slope, zero)),
+            crate::each!(k => L::select(directed, r_ij[k] * slope, zero)),
         )
     }
 }

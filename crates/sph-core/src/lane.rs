@@ -2,10 +2,11 @@
 //! vector of lanes (explicit SIMD through `pulp`).
 //!
 //! A pair equation ([`crate::equation::PairEquation`]) is written once over `L: Lane<R>`;
-//! the evaluator runs it with `L = R` (one pair at a time: the reference) and with `L`
-//! one 512-bit vector: eight `f64` or sixteen `f32` lanes ([`Real::VECTOR_LANES`]). On x86-64 the
-//! vector is one AVX-512 register, two AVX2 registers where the CPU has no AVX-512, and
-//! an array of scalars on any other CPU ([`on_widest_lanes`] chooses at run time). Every
+//! the evaluator runs it with `L = R` (one pair at a time: the reference) and with `L` a
+//! vector of lanes ([`vector_lanes`]): on x86-64 with AVX-512 one 512-bit register (eight
+//! `f64`, sixteen `f32`); with AVX2 eight lanes of either (`f64` in two 256-bit registers:
+//! sixteen `f32` in two registers made the cluster lanes slower than eight in one); an
+//! array of eight scalars on any other CPU ([`on_widest_lanes`] chooses at run time). Every
 //! path does the same IEEE operations in the same order: there are no fused multiply-adds
 //! (Rust never contracts `a * b + c`, and the lane types offer none), no reassociation, no
 //! approximate reciprocals, so a lane holds the bits the scalar reference computes.
@@ -17,6 +18,9 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 use pulp::Simd;
 
 use crate::Real;
+
+/// The most lanes a vector holds (sixteen `f32` on AVX-512).
+pub const MAX_LANES: usize = 16;
 
 /// A true/false value per lane (`bool` for one real).
 pub trait LaneMask:
@@ -74,6 +78,11 @@ pub trait Lane<R>:
     fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
     /// A mask with lane `l` set to `f(l)`.
     fn mask_from_fn<F: FnMut(usize) -> bool>(f: F) -> Self::Mask;
+    /// Lane `l` is `a[l]` (`a` holds at least `WIDTH` values): a gather written as a loop
+    /// into an array, then this, keeps closures out of the evaluator's loops.
+    fn from_slice(a: &[R]) -> Self;
+    /// A mask with lane `l` set to `a[l]`.
+    fn mask_from_slice(a: &[bool]) -> Self::Mask;
     /// `f` applied lane by lane (for what has no vector form, such as `exp`).
     #[inline(always)]
     fn map<F: Fn(R) -> R>(self, f: F) -> Self {
@@ -149,6 +158,14 @@ macro_rules! scalar_lane {
             fn mask_from_fn<F: FnMut(usize) -> bool>(mut f: F) -> bool {
                 f(0)
             }
+            #[inline(always)]
+            fn from_slice(a: &[$t]) -> Self {
+                a[0]
+            }
+            #[inline(always)]
+            fn mask_from_slice(a: &[bool]) -> bool {
+                a[0]
+            }
         }
     };
 }
@@ -171,7 +188,11 @@ impl<T: Terms, const N: usize> Terms for [T; N] {
     }
     #[inline(always)]
     fn lane(&self, l: usize) -> Self::Scalar {
-        core::array::from_fn(|k| self[k].lane(l))
+        let mut a = [self[0].lane(l); N];
+        for (k, x) in a.iter_mut().enumerate() {
+            *x = self[k].lane(l);
+        }
+        a
     }
 }
 
@@ -272,12 +293,18 @@ impl<A: Terms, B: Terms<Mask = A::Mask>, C: Terms<Mask = A::Mask>, E: Terms<Mask
 /// An instruction set the lanes run on. Sealed: its implementors are private, so a lane
 /// vector exists only inside [`on_widest_lanes`], after the CPU was checked.
 pub trait Isa: Copy + Debug + Send + Sync + 'static + isa::Sealed {
-    /// The `pulp` token whose operations the lanes call.
+    /// The `pulp` token whose operations the `f64` lanes call.
     #[doc(hidden)]
-    type Simd: Simd;
-    /// The token.
+    type Simd64: Simd;
+    /// The `pulp` token whose operations the `f32` lanes call.
     #[doc(hidden)]
-    fn simd() -> Self::Simd;
+    type Simd32: Simd;
+    /// The `f64` token.
+    #[doc(hidden)]
+    fn simd64() -> Self::Simd64;
+    /// The `f32` token.
+    #[doc(hidden)]
+    fn simd32() -> Self::Simd32;
 }
 
 mod isa {
@@ -285,19 +312,24 @@ mod isa {
 
     pub trait Sealed {}
 
-    /// Plain scalar code on any CPU: 512 bits as an array.
+    /// Plain scalar code on any CPU: 8 lanes of either type, as arrays.
     #[derive(Clone, Copy, Debug)]
     pub struct Baseline;
     impl Sealed for Baseline {}
     impl Isa for Baseline {
-        type Simd = pulp::Scalar512b;
+        type Simd64 = pulp::Scalar512b;
+        type Simd32 = pulp::Scalar256b;
         #[inline(always)]
-        fn simd() -> pulp::Scalar512b {
+        fn simd64() -> pulp::Scalar512b {
             pulp::Scalar512b
+        }
+        #[inline(always)]
+        fn simd32() -> pulp::Scalar256b {
+            pulp::Scalar256b
         }
     }
 
-    /// AVX2 (x86-64-v3): 512 bits as two 256-bit registers.
+    /// AVX2 (x86-64-v3): 8 lanes of either type, `f64` in two 256-bit registers.
     #[cfg(target_arch = "x86_64")]
     #[derive(Clone, Copy, Debug)]
     pub struct Avx2;
@@ -305,17 +337,24 @@ mod isa {
     impl Sealed for Avx2 {}
     #[cfg(target_arch = "x86_64")]
     impl Isa for Avx2 {
-        type Simd = pulp::x86::V3_512b;
+        type Simd64 = pulp::x86::V3_512b;
+        type Simd32 = pulp::x86::V3;
         #[inline(always)]
         #[allow(unsafe_code)]
-        fn simd() -> pulp::x86::V3_512b {
+        fn simd64() -> pulp::x86::V3_512b {
             // SAFETY: `Avx2` is private to this module and only `on_widest_lanes` names
             // it, after `V3::try_new` found AVX2 on this CPU.
             pulp::x86::V3_512b(unsafe { pulp::x86::V3::new_unchecked() })
         }
+        #[inline(always)]
+        #[allow(unsafe_code)]
+        fn simd32() -> pulp::x86::V3 {
+            // SAFETY: as above.
+            unsafe { pulp::x86::V3::new_unchecked() }
+        }
     }
 
-    /// AVX-512 (x86-64-v4): one 512-bit register.
+    /// AVX-512 (x86-64-v4): one 512-bit register, 8 `f64` or 16 `f32`.
     #[cfg(target_arch = "x86_64")]
     #[derive(Clone, Copy, Debug)]
     pub struct Avx512;
@@ -323,51 +362,58 @@ mod isa {
     impl Sealed for Avx512 {}
     #[cfg(target_arch = "x86_64")]
     impl Isa for Avx512 {
-        type Simd = pulp::x86::V4;
+        type Simd64 = pulp::x86::V4;
+        type Simd32 = pulp::x86::V4;
         #[inline(always)]
         #[allow(unsafe_code)]
-        fn simd() -> pulp::x86::V4 {
+        fn simd64() -> pulp::x86::V4 {
             // SAFETY: as for `Avx2`, after `V4::try_new` found AVX-512.
+            unsafe { pulp::x86::V4::new_unchecked() }
+        }
+        #[inline(always)]
+        #[allow(unsafe_code)]
+        fn simd32() -> pulp::x86::V4 {
+            // SAFETY: as above.
             unsafe { pulp::x86::V4::new_unchecked() }
         }
     }
 }
 
 macro_rules! vector_lane {
-    ($name:ident, $mask:ident, $t:ty, $n:expr, $vs:ident, $ms:ident,
+    ($name:ident, $mask:ident, $t:ty, $simd:ident, $token:ident, $lanes:ident, $vs:ident, $ms:ident,
      $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident,
      $lt:ident, $le:ident, $gt:ident, $ge:ident, $select:ident,
      $and:ident, $or:ident, $not:ident, $splat:ident) => {
-        /// One 512-bit vector of lanes on instruction set `I`.
+        /// One vector of lanes on instruction set `I` ([`Lane::WIDTH`] of them).
         #[derive(Clone, Copy, Debug)]
         #[repr(transparent)]
-        pub struct $name<I: Isa>(<I::Simd as Simd>::$vs);
+        pub struct $name<I: Isa>(<I::$simd as Simd>::$vs);
 
         /// The lane mask of
         #[doc = concat!("[`", stringify!($name), "`].")]
         #[derive(Clone, Copy, Debug)]
         #[repr(transparent)]
-        pub struct $mask<I: Isa>(<I::Simd as Simd>::$ms);
+        pub struct $mask<I: Isa>(<I::$simd as Simd>::$ms);
 
         impl<I: Isa> BitAnd for $mask<I> {
             type Output = Self;
             #[inline(always)]
             fn bitand(self, o: Self) -> Self {
-                $mask(I::simd().$and(self.0, o.0))
+                $mask(I::$token().$and(self.0, o.0))
             }
         }
         impl<I: Isa> BitOr for $mask<I> {
             type Output = Self;
             #[inline(always)]
             fn bitor(self, o: Self) -> Self {
-                $mask(I::simd().$or(self.0, o.0))
+                $mask(I::$token().$or(self.0, o.0))
             }
         }
         impl<I: Isa> Not for $mask<I> {
             type Output = Self;
             #[inline(always)]
             fn not(self) -> Self {
-                $mask(I::simd().$not(self.0))
+                $mask(I::$token().$not(self.0))
             }
         }
         impl<I: Isa> LaneMask for $mask<I> {}
@@ -376,28 +422,28 @@ macro_rules! vector_lane {
             type Output = Self;
             #[inline(always)]
             fn add(self, o: Self) -> Self {
-                $name(I::simd().$add(self.0, o.0))
+                $name(I::$token().$add(self.0, o.0))
             }
         }
         impl<I: Isa> Sub for $name<I> {
             type Output = Self;
             #[inline(always)]
             fn sub(self, o: Self) -> Self {
-                $name(I::simd().$sub(self.0, o.0))
+                $name(I::$token().$sub(self.0, o.0))
             }
         }
         impl<I: Isa> Mul for $name<I> {
             type Output = Self;
             #[inline(always)]
             fn mul(self, o: Self) -> Self {
-                $name(I::simd().$mul(self.0, o.0))
+                $name(I::$token().$mul(self.0, o.0))
             }
         }
         impl<I: Isa> Div for $name<I> {
             type Output = Self;
             #[inline(always)]
             fn div(self, o: Self) -> Self {
-                $name(I::simd().$div(self.0, o.0))
+                $name(I::$token().$div(self.0, o.0))
             }
         }
         impl<I: Isa> Neg for $name<I> {
@@ -405,7 +451,7 @@ macro_rules! vector_lane {
             #[inline(always)]
             fn neg(self) -> Self {
                 // `0 - x` is not `-x` for x = 0; the sign bit flipped is.
-                $name(I::simd().$sub(I::simd().$splat(-0.0), self.0))
+                $name(I::$token().$sub(I::$token().$splat(-0.0), self.0))
             }
         }
 
@@ -414,12 +460,14 @@ macro_rules! vector_lane {
             type Scalar = $t;
             #[inline(always)]
             fn empty() -> Self {
-                $name(I::simd().$splat(0.0))
+                $name(I::$token().$splat(0.0))
             }
             #[inline(always)]
             fn add_where(&mut self, mask: $mask<I>, term: Self) {
-                let s = I::simd();
-                self.0 = s.$add(self.0, s.$select(mask.0, term.0, s.$splat(0.0)));
+                let s = I::$token();
+                let zero = s.$splat(0.0);
+                let kept = s.$select(mask.0, pulp::cast(term.0), pulp::cast(zero));
+                self.0 = s.$add(self.0, pulp::cast(kept));
             }
             #[inline(always)]
             fn lane(&self, l: usize) -> $t {
@@ -428,43 +476,70 @@ macro_rules! vector_lane {
         }
 
         impl<I: Isa> Lane<$t> for $name<I> {
-            const WIDTH: usize = $n;
+            const WIDTH: usize = <I::$simd as Simd>::$lanes;
             #[inline(always)]
             fn splat(x: $t) -> Self {
-                $name(I::simd().$splat(x))
+                $name(I::$token().$splat(x))
             }
             #[inline(always)]
-            fn from_fn<F: FnMut(usize) -> $t>(f: F) -> Self {
-                let a: [$t; $n] = core::array::from_fn(f);
-                $name(pulp::bytemuck::cast_slice::<$t, _>(&a)[0])
+            fn from_fn<F: FnMut(usize) -> $t>(mut f: F) -> Self {
+                let mut a = [0.0; MAX_LANES];
+                for (l, x) in a.iter_mut().enumerate().take(Self::WIDTH) {
+                    *x = f(l);
+                }
+                Self::from_slice(&a)
+            }
+            #[inline(always)]
+            fn from_slice(a: &[$t]) -> Self {
+                $name(pulp::bytemuck::pod_read_unaligned(
+                    pulp::bytemuck::cast_slice(&a[..Self::WIDTH]),
+                ))
+            }
+            #[inline(always)]
+            fn mask_from_slice(a: &[bool]) -> $mask<I> {
+                let mut ones = [0.0; MAX_LANES];
+                for (x, &b) in ones.iter_mut().zip(&a[..Self::WIDTH]) {
+                    *x = if b { 1.0 } else { 0.0 };
+                }
+                Self::from_slice(&ones).greater_than(Self::splat(0.0))
             }
             #[inline(always)]
             fn square_root(self) -> Self {
-                $name(I::simd().$sqrt(self.0))
+                $name(I::$token().$sqrt(self.0))
             }
             #[inline(always)]
             fn less_than(self, o: Self) -> $mask<I> {
-                $mask(I::simd().$lt(self.0, o.0))
+                $mask(I::$token().$lt(self.0, o.0))
             }
             #[inline(always)]
             fn less_or_equal(self, o: Self) -> $mask<I> {
-                $mask(I::simd().$le(self.0, o.0))
+                $mask(I::$token().$le(self.0, o.0))
             }
             #[inline(always)]
             fn greater_than(self, o: Self) -> $mask<I> {
-                $mask(I::simd().$gt(self.0, o.0))
+                $mask(I::$token().$gt(self.0, o.0))
             }
             #[inline(always)]
             fn greater_or_equal(self, o: Self) -> $mask<I> {
-                $mask(I::simd().$ge(self.0, o.0))
+                $mask(I::$token().$ge(self.0, o.0))
             }
             #[inline(always)]
             fn select(mask: $mask<I>, if_true: Self, if_false: Self) -> Self {
-                $name(I::simd().$select(mask.0, if_true.0, if_false.0))
+                // The integer select: pulp's float select is not always inlined.
+                let s = I::$token();
+                $name(pulp::cast(s.$select(
+                    mask.0,
+                    pulp::cast(if_true.0),
+                    pulp::cast(if_false.0),
+                )))
             }
             #[inline(always)]
             fn mask_from_fn<F: FnMut(usize) -> bool>(mut f: F) -> $mask<I> {
-                Self::from_fn(|l| if f(l) { 1.0 } else { 0.0 }).greater_than(Self::splat(0.0))
+                let mut a = [false; MAX_LANES];
+                for (l, x) in a.iter_mut().enumerate().take(Self::WIDTH) {
+                    *x = f(l);
+                }
+                Self::mask_from_slice(&a)
             }
         }
     };
@@ -474,7 +549,9 @@ vector_lane!(
     F64Lanes,
     F64Mask,
     f64,
-    8,
+    Simd64,
+    simd64,
+    F64_LANES,
     f64s,
     m64s,
     add_f64s,
@@ -486,7 +563,7 @@ vector_lane!(
     less_than_or_equal_f64s,
     greater_than_f64s,
     greater_than_or_equal_f64s,
-    select_f64s,
+    select_u64s,
     and_m64s,
     or_m64s,
     not_m64s,
@@ -496,7 +573,9 @@ vector_lane!(
     F32Lanes,
     F32Mask,
     f32,
-    16,
+    Simd32,
+    simd32,
+    F32_LANES,
     f32s,
     m32s,
     add_f32s,
@@ -508,7 +587,7 @@ vector_lane!(
     less_than_or_equal_f32s,
     greater_than_f32s,
     greater_than_or_equal_f32s,
-    select_f32s,
+    select_u32s,
     and_m32s,
     or_m32s,
     not_m32s,
@@ -557,6 +636,19 @@ pub fn on_widest_lanes<R: Real, Op: WithLanes<R>>(op: Op) -> Op::Output {
     op.with::<R::Lanes<isa::Baseline>>()
 }
 
+/// How many lanes of `R` a vector holds on this CPU's widest instruction set (the size of a
+/// cluster in the cluster lanes): 8 `f64` everywhere; 16 `f32` with AVX-512, 8 without.
+pub fn vector_lanes<R: Real>() -> usize {
+    struct Width;
+    impl<R: Real> WithLanes<R> for Width {
+        type Output = usize;
+        fn with<L: Lane<R>>(self) -> usize {
+            L::WIDTH
+        }
+    }
+    on_widest_lanes::<R, _>(Width)
+}
+
 /// Runs `op` with the lanes of every instruction set this CPU has, for tests that compare
 /// paths: returns each path's name and result.
 pub fn on_every_lanes<R: Real, Op: WithLanes<R> + Clone>(
@@ -581,6 +673,27 @@ pub fn on_every_lanes<R: Real, Op: WithLanes<R> + Clone>(
     out
 }
 
+/// An array of `N` empty sums, `N` from the context.
+#[inline(always)]
+pub fn empty_array<T: Terms, const N: usize>() -> [T; N] {
+    [T::empty(); N]
+}
+
+/// `[e(0), e(1), ..]` for an expression `e` of the index `k`, the length from the
+/// context: `each!(k => a[k] * s)`. A loop written in place, not a closure: a closure
+/// called from the evaluator's loops can be compiled out of line, without the vector
+/// instruction set, and every lane value then goes through memory.
+#[macro_export]
+macro_rules! each {
+    ($k:ident => $e:expr) => {{
+        let mut out = $crate::lane::empty_array();
+        for $k in 0..out.len() {
+            out[$k] = $e;
+        }
+        out
+    }};
+}
+
 /// `a . b` summed left to right (nalgebra's order for these sizes).
 #[inline(always)]
 pub fn dot<R, L: Lane<R>, const D: usize>(a: &[L; D], b: &[L; D]) -> L {
@@ -594,13 +707,13 @@ pub fn dot<R, L: Lane<R>, const D: usize>(a: &[L; D], b: &[L; D]) -> L {
 /// `a - b`, component by component.
 #[inline(always)]
 pub fn sub<R, L: Lane<R>, const D: usize>(a: &[L; D], b: &[L; D]) -> [L; D] {
-    core::array::from_fn(|k| a[k] - b[k])
+    crate::each!(k => a[k] - b[k])
 }
 
 /// `a s`, component by component.
 #[inline(always)]
 pub fn scale<R, L: Lane<R>, const D: usize>(a: &[L; D], s: L) -> [L; D] {
-    core::array::from_fn(|k| a[k] * s)
+    crate::each!(k => a[k] * s)
 }
 
 #[cfg(test)]

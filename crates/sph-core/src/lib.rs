@@ -2,8 +2,9 @@
 //! structure-of-arrays [`Particles`] store, the CSR [`NeighborList`], the simulation
 //! [`Domain`] (bounded, unbounded or periodic per axis) and the one [`Error`] type; the
 //! [`Kernel`] trait, the [`EquationOfState`], the discrete-operator layer
-//! ([`operators`]) and the boundary-contributor interface ([`boundary`]) that every
-//! formulation and boundary model meets through.
+//! ([`operators`]), pair equations over explicit SIMD lanes and their one evaluator
+//! ([`lane`], [`equation`], [`terms`]) and the boundary-contributor interface
+//! ([`boundary`]) that every formulation and boundary model meets through.
 //!
 //! Everything here is plain data with validating constructors; the numerical
 //! components (kernels, neighbour finders, schemes, boundary models) live in their own

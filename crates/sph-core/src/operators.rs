@@ -169,10 +169,13 @@ impl<R: Real, const D: usize> Pair<R, D> {
 
 /// The cluster lists of the cluster lanes ([`crate::equation`]): row `c` of each is the
 /// ascending union of the rows of the cluster of fluid particles
-/// `c N .. (c + 1) N`, `N` = [`Real::VECTOR_LANES`]
+/// `c N .. (c + 1) N`, `N` = `size`
 /// ([`NeighborList::block_unions_into`]), for the fluid list and the boundary list.
 #[derive(Clone, Copy, Debug)]
 pub struct ClusterLists<'a> {
+    /// The particles per cluster, `N` ([`crate::lane::vector_lanes`] on the CPU that runs the
+    /// cluster lanes).
+    pub size: usize,
     /// The union of the clusters' fluid rows.
     pub fluid: &'a NeighborList,
     /// The union of the clusters' boundary rows (may be empty when there are no

@@ -22,10 +22,7 @@ pub trait Real:
     + sealed::Sealed
     + 'static
 {
-    /// The lanes of one 512-bit vector: 8 for `f64`, 16 for `f32`.
-    const VECTOR_LANES: usize;
-
-    /// One 512-bit vector of this type on instruction set `I` ([`crate::lane`]).
+    /// One vector of this type on instruction set `I` ([`crate::lane`]).
     type Lanes<I: Isa>: Lane<Self>;
 
     /// Machine epsilon of the type.
@@ -51,7 +48,6 @@ mod sealed {
 }
 
 impl Real for f32 {
-    const VECTOR_LANES: usize = 16;
     type Lanes<I: Isa> = F32Lanes<I>;
     const EPSILON: Self = f32::EPSILON;
 
@@ -77,7 +73,6 @@ impl Real for f32 {
 }
 
 impl Real for f64 {
-    const VECTOR_LANES: usize = 8;
     type Lanes<I: Isa> = F64Lanes<I>;
     const EPSILON: Self = f64::EPSILON;
 

@@ -24,7 +24,7 @@ pub fn symmetric<R: Real, L: Lane<R>, const D: usize>(
 ) -> [L; D] {
     let s = a_i_over_rho2 + a_j_over_rho2;
     let g = pair.mass_gradient();
-    core::array::from_fn(|k| g[k] * s)
+    crate::each!(k => g[k] * s)
 }
 
 /// Monaghan's `Pi_ij` ([`ArtificialViscosity::pi`]), 0 for receding pairs under
@@ -62,7 +62,7 @@ pub fn artificial_acceleration<R: Real, L: Lane<R>, const D: usize>(
 ) -> [L; D] {
     let pi = artificial_pi(av, pair, v_i, rho_i, c_i);
     let g = pair.mass_gradient();
-    core::array::from_fn(|k| -g[k] * pi)
+    crate::each!(k => -g[k] * pi)
 }
 
 /// The factor `s_ij` of the Morris (1997) term ([`crate::operators::morris_factor`]), with
@@ -95,7 +95,7 @@ pub fn morris<R: Real, L: Lane<R>, const D: usize>(
 ) -> [L; D] {
     let s = morris_factor(pair, rho_i, mu, regularisation);
     let dv = sub(v_i, &pair.v_viscous);
-    core::array::from_fn(|k| dv[k] * s)
+    crate::each!(k => dv[k] * s)
 }
 
 /// The sums of [`crate::operators::ClosedWallShear`] (the Morris term with the wall shear
@@ -170,13 +170,13 @@ pub fn closed_shear<R: Real, L: Lane<R>, const D: usize>(
     let f = w * delta / (delta * delta + eta2);
     let on = |m, x: L| L::select(m, x, zero);
     let sums = ClosedShearSums {
-        moment: core::array::from_fn(|k| on(volume, pair.r_ij[k] * s)),
-        gradient: core::array::from_fn(|k| on(wall, dv[k] * f)),
+        moment: crate::each!(k => on(volume, pair.r_ij[k] * s)),
+        gradient: crate::each!(k => on(wall, dv[k] * f)),
         weight: on(wall, w),
-        normal: core::array::from_fn(|k| on(wall, pair.grad_w[k] * pair.weight)),
-        continuous: core::array::from_fn(|k| on(wall, dv[k] * s)),
+        normal: crate::each!(k => on(wall, pair.grad_w[k] * pair.weight)),
+        continuous: crate::each!(k => on(wall, dv[k] * s)),
     };
-    (core::array::from_fn(|k| on(volume, dv[k] * s)), sums)
+    (crate::each!(k => on(volume, dv[k] * s)), sums)
 }
 
 /// The wall term of the closed shear, `G_i (b_i . n_i)` ([`crate::operators::ClosedWallShear::finish`]).

@@ -123,9 +123,9 @@ impl<R: Real, const D: usize> PairEquation<R, D> for RenormalisedDensityGradient
     fn pair<L: Lane<R>>(&self, rho_i: &L, pair: &LanePair<L, D>) -> Self::Sum<L> {
         let vg = pair.volume_gradient();
         // The moment is summed as `-(r_ij (x) V_j grad W_ij)`: `a + (-m)` is `a - m`.
-        let moment = core::array::from_fn(|r| core::array::from_fn(|c| -(pair.r_ij[r] * vg[c])));
+        let moment = sph_core::each!(r => sph_core::each!(c => -(pair.r_ij[r] * vg[c])));
         let drho = pair.rho - *rho_i;
-        (moment, core::array::from_fn(|k| vg[k] * drho))
+        (moment, sph_core::each!(k => vg[k] * drho))
     }
 
     #[inline(always)]
@@ -176,7 +176,7 @@ impl<R: Real, const D: usize> PairEquation<R, D> for DeltaSphEquation<'_, R, D> 
             v: i.v,
             rho: i.rho,
             p: i.p,
-            density_gradient: core::array::from_fn(|k| i.gather(|j| self.density_gradient[j][k])),
+            density_gradient: sph_core::each!(k => i.gather_vector(self.density_gradient, k)),
         }
     }
 
@@ -187,27 +187,27 @@ impl<R: Real, const D: usize> PairEquation<R, D> for DeltaSphEquation<'_, R, D> 
         let vg = pair.volume_gradient();
         let div = dot(&sub(&pair.v, &own.v), &vg);
         let pressure_sum = own.p + pair.p;
-        let pressure = core::array::from_fn(|k| vg[k] * pressure_sum);
+        let pressure = sph_core::each!(k => vg[k] * pressure_sum);
         let r2 = pair.r * pair.r;
-        let g_j: [L; D] = core::array::from_fn(|k| {
+        let g_j: [L; D] = sph_core::each!(k => {
             L::select(
                 pair.contributor,
                 own.density_gradient[k],
-                pair.gather(|j| self.density_gradient[j][k], |_| R::zero()),
+                pair.gather_fluid(self.density_gradient, k),
             )
         });
         let scale = two * (pair.rho - own.rho) / r2;
         let psi: [L; D] =
-            core::array::from_fn(|k| -pair.r_ij[k] * scale - (own.density_gradient[k] + g_j[k]));
+            sph_core::each!(k => -pair.r_ij[k] * scale - (own.density_gradient[k] + g_j[k]));
         let diffusion = dot(&psi, &vg) * pair.h;
-        let minus_r: [L; D] = core::array::from_fn(|k| -pair.r_ij[k]);
+        let minus_r: [L; D] = sph_core::each!(k => -pair.r_ij[k]);
         let pi = pair.h * dot(&sub(&pair.v_viscous, &own.v), &minus_r) / r2;
         let apart = r2.greater_than(zero);
         (
             div,
             L::select(apart, diffusion, zero),
             pressure,
-            core::array::from_fn(|k| L::select(apart, vg[k] * pi, zero)),
+            sph_core::each!(k => L::select(apart, vg[k] * pi, zero)),
         )
     }
 

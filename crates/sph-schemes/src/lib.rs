@@ -20,8 +20,12 @@
 //!
 //! and the density filters of Colagrossi & Landrini (2003) ([`DensityFilter`]). Every
 //! formulation reads only [`sph_core::operators::Interactions`], so it works with every
-//! kernel, finder and boundary model. Rate evaluations are parallel gathers and all
-//! reductions run in particle order: results are bit-identical for any thread count.
+//! kernel, finder and boundary model. The formulations' sums are pair equations
+//! ([`sph_core::equation::PairEquation`]) run by the one evaluator,
+//! [`sph_core::equation::evaluate`]; [`WithTerms`] adds an equation of one's own to a
+//! formulation ([`TensileCorrection`], Monaghan 2000, is the worked example). Rate
+//! evaluations are parallel gathers and all reductions run in particle order: results are
+//! bit-identical for any thread count and instruction set.
 
 mod delta_sph_antuono2010;
 mod error;
@@ -35,8 +39,10 @@ mod pcisph_solenthaler2009;
 pub mod projection;
 mod riemann_zhang2017;
 mod simulation;
+mod tensile_monaghan2000;
 mod verlet_skin;
 mod wcsph_monaghan1994;
+mod with_terms;
 
 pub use delta_sph_antuono2010::{DeltaSph, DeltaSphEquation, RenormalisedDensityGradient};
 pub use error::{BlowUpCause, Error};
@@ -57,4 +63,6 @@ pub use simulation::{
     CachedRates, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState, StepStats,
     global_quantities,
 };
+pub use tensile_monaghan2000::TensileCorrection;
 pub use wcsph_monaghan1994::{Wcsph, WcsphEquation, WithWcsphEquation};
+pub use with_terms::WithTerms;

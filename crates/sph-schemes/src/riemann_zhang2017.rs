@@ -123,7 +123,7 @@ impl<R: Real, const D: usize> PairEquation<R, D> for RiemannEquation<R> {
         let g = dot(&pair.grad_w, &pair.grad_w).square_root();
         let length = L::select(pair.surface, g, pair.r);
         let defined = length.greater_than(zero);
-        let e: [L; D] = core::array::from_fn(|k| {
+        let e: [L; D] = sph_core::each!(k => {
             L::select(pair.surface, pair.grad_w[k] / g, -pair.r_ij[k] / pair.r)
         });
         let (ul, ur) = (dot(&own.v, &e), dot(&pair.v, &e));
@@ -140,11 +140,11 @@ impl<R: Real, const D: usize> PairEquation<R, D> for RiemannEquation<R> {
         let mg = pair.mass_gradient();
         let du = u_star - u_bar;
         let dv: [L; D] =
-            core::array::from_fn(|k| own.v[k] - (e[k] * du + (own.v[k] + pair.v[k]) * half));
+            sph_core::each!(k => own.v[k] - (e[k] * du + (own.v[k] + pair.v[k]) * half));
         let force = p_star / pair.rho;
         (
             L::select(defined, dot(&dv, &vg), zero),
-            core::array::from_fn(|k| L::select(defined, -(mg[k] * force), zero)),
+            sph_core::each!(k => L::select(defined, -(mg[k] * force), zero)),
         )
     }
 

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
 use sph_core::equation::clusters_pay;
+use sph_core::lane::vector_lanes;
 use sph_core::operators::{ClusterLists, FluidFields, Interactions};
 use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
@@ -400,7 +401,8 @@ struct OperatorInputs<R: Real, const D: usize> {
     fluid_near_contributor: NeighborList,
     contributors_near_fluid: NeighborList,
     /// The unions of `fluid_pairs` and `contributors_near_fluid` over clusters of
-    /// [`LANES`] particles, when the formulation reads them (`clusters_built`).
+    /// [`vector_lanes`] particles, when the partners are particles (`clusters_built`: when
+    /// they pay, `clusters_pay`).
     fluid_clusters: NeighborList,
     boundary_clusters: NeighborList,
     clusters_built: bool,
@@ -463,6 +465,7 @@ impl<R: Real, const D: usize> OperatorInputs<R, D> {
             cutoff_squared: self.cutoff_squared,
             boundary_c: &self.boundary_c,
             clusters: self.clusters_built.then_some(ClusterLists {
+                size: vector_lanes::<R>(),
                 fluid: &self.fluid_clusters,
                 boundary: &self.boundary_clusters,
             }),
@@ -1454,12 +1457,12 @@ fn confine_particle<R: Real, const D: usize, B: BoundaryModel<R, D>>(
     }
 }
 
-/// Writes into `out` the union of `list`'s rows over each cluster of [`LANES`] consecutive
+/// Writes into `out` the union of `list`'s rows over each cluster of [`vector_lanes`] consecutive
 /// particles ([`NeighborList::block_unions_into`]), clusters in parallel: the unions'
 /// lengths first, then each union written in place, so no copy of the lists is kept and
 /// the same lists come out for any thread count.
 fn cluster_unions_into<R: Real>(list: &NeighborList, out: &mut NeighborList) {
-    match R::VECTOR_LANES {
+    match vector_lanes::<R>() {
         8 => cluster_unions_of::<8>(list, out),
         16 => cluster_unions_of::<16>(list, out),
         n => unreachable!("a vector of {n} lanes"),

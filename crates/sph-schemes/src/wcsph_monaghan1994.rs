@@ -124,11 +124,7 @@ impl<R: Real, const D: usize, V: PairViscosity<R, D>> PairEquation<R, D> for Wcs
         let drho = continuity(pair, &own.v);
         let (viscous, sums) = self.viscosity.pair(pair, &own.v, own.rho, own.c);
         let pressure = symmetric(pair, own.p_over_rho2, pair.p / (pair.rho * pair.rho));
-        (
-            drho,
-            core::array::from_fn(|k| viscous[k] - pressure[k]),
-            sums,
-        )
+        (drho, sph_core::each!(k => viscous[k] - pressure[k]), sums)
     }
 
     #[inline(always)]
