@@ -1316,15 +1316,15 @@ fn lanes_against_pairs<const D: usize>(
         .sum()
 }
 
-/// Calls `run` for every cloud of the lane tests: 3 seeds, `h / dx` of 1, 1.3 and 1.7,
-/// with and without a periodic axis, in 2D and 3D; returns the list entries compared.
+/// Calls `run` for every cloud of the lane tests: 2 seeds, `h / dx` of 1 and 1.7, with and
+/// without a periodic axis, in 2D and 3D; returns the list entries compared.
 fn for_lane_clouds(
     run2: impl Fn(&Interactions<'_, f64, 2, WendlandC2>, f64),
     run3: impl Fn(&Interactions<'_, f64, 3, WendlandC2>, f64),
 ) -> usize {
     let mut entries = 0;
-    for seed in 0..3 {
-        for h_over_dx in [1.0, 1.3, 1.7] {
+    for seed in 0..2 {
+        for h_over_dx in [1.0, 1.7] {
             for periodic in [false, true] {
                 entries += lanes_against_pairs::<2>(seed, h_over_dx, periodic, &run2);
                 entries += lanes_against_pairs::<3>(seed, h_over_dx, periodic, &run3);

@@ -21,6 +21,9 @@
 //! adds the same terms in the same order and adds `+0` for the entries its particle does
 //! not visit (a sum that starts at `+0` is never `-0`, and `x + 0 = x` otherwise).
 
+// Lane loops index several arrays by the same lane or axis.
+#![allow(clippy::needless_range_loop)]
+
 use rayon::prelude::*;
 
 use crate::boundary::ContributorKind;
@@ -72,6 +75,10 @@ pub struct LanePair<L: Terms, const D: usize> {
     pub surface: L::Mask,
     /// Where the partner is a boundary contributor (a wall particle or element).
     pub contributor: L::Mask,
+    /// Whether any lane may hold a wall element: `false` on the vector paths (particle
+    /// partners only), so an equation can skip its wall-element arithmetic there (a branch
+    /// on this is the same for every lane). Where it is `false`, `surface` is all false.
+    pub surfaces: bool,
     /// Who the partners are, for [`LanePair::gather`].
     pub partners: Partners,
 }
@@ -596,6 +603,7 @@ fn one_lane<R: Real, const D: usize>(pair: &Pair<R, D>) -> LanePair<R, D> {
         c: pair.c,
         surface: pair.kind == ContributorKind::Surface,
         contributor: matches!(pair.partner, Partner::Boundary(_)),
+        surfaces: pair.kind == ContributorKind::Surface,
         partners: Partners::One(pair.partner),
     }
 }
@@ -740,6 +748,7 @@ fn pair_lanes<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquat
             c: L::from_slice(&c),
             surface: none,
             contributor: L::mask_from_slice(&boundary),
+            surfaces: false,
             partners: Partners::PerLane(partners),
         };
         let mut block = <E::Sum<L> as Terms>::empty();
@@ -907,6 +916,7 @@ fn cluster<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquation
             } else {
                 none
             },
+            surfaces: false,
             partners: Partners::One(partner),
         };
         sum.add_where(active, equation.pair(&own, &pair));

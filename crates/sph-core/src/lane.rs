@@ -11,6 +11,9 @@
 //! (Rust never contracts `a * b + c`, and the lane types offer none), no reassociation, no
 //! approximate reciprocals, so a lane holds the bits the scalar reference computes.
 
+// Lane loops index several arrays by the same lane or axis.
+#![allow(clippy::needless_range_loop)]
+
 use std::fmt::Debug;
 use std::marker::PhantomData;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
@@ -58,7 +61,7 @@ pub trait Lane<R>:
     + Div<Output = Self>
     + Neg<Output = Self>
 {
-    /// How many lanes: 1 for a real, [`Real::VECTOR_LANES`] for a vector.
+    /// How many lanes: 1 for a real, [`vector_lanes`] for a vector.
     const WIDTH: usize;
     /// Every lane `x`.
     fn splat(x: R) -> Self;

@@ -75,11 +75,14 @@ pub fn morris_factor<R: Real, L: Lane<R>, const D: usize>(
     regularisation: R,
 ) -> L {
     let r_dot_grad = dot(&pair.r_ij, &pair.grad_w);
+    let mu = L::splat(mu);
+    let eta2 = L::splat(regularisation) * pair.h * pair.h;
+    if !pair.surfaces {
+        return pair.mass * (mu + mu) * r_dot_grad / (rho_i * pair.rho * (pair.r * pair.r + eta2));
+    }
     let g2 = dot(&pair.grad_w, &pair.grad_w);
     let distance_sq = L::select(pair.surface, r_dot_grad * r_dot_grad / g2, pair.r * pair.r);
-    let mu = L::splat(mu);
-    let s = pair.mass * (mu + mu) * r_dot_grad
-        / (rho_i * pair.rho * (distance_sq + L::splat(regularisation) * pair.h * pair.h));
+    let s = pair.mass * (mu + mu) * r_dot_grad / (rho_i * pair.rho * (distance_sq + eta2));
     L::select(pair.surface & g2.less_or_equal(L::empty()), L::empty(), s)
 }
 

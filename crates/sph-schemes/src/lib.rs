@@ -16,7 +16,7 @@
 //! - [`Pcisph`]: Solenthaler & Pajarola (2009), predictive-corrective pressure iterations
 //!   (`pcisph_solenthaler2009.rs`);
 //! - [`Iisph`]: Ihmsen et al. (2014), the pressure Poisson equation solved by relaxed
-//!   Jacobi or, assembled with faer, by BiCGSTAB (`iisph_ihmsen2014.rs`);
+//!   Jacobi or, assembled with faer, by BiCGSTAB (`iisph/`);
 //!
 //! and the density filters of Colagrossi & Landrini (2003) ([`DensityFilter`]). Every
 //! formulation reads only [`sph_core::operators::Interactions`], so it works with every
@@ -31,9 +31,7 @@ mod delta_sph_antuono2010;
 mod error;
 mod filters_colagrossi2003;
 mod formulation;
-#[cfg(feature = "faer")]
-mod iisph_faer;
-mod iisph_ihmsen2014;
+mod iisph;
 mod integrator;
 mod pcisph_solenthaler2009;
 pub mod projection;
@@ -51,7 +49,7 @@ pub use formulation::{
     ClosedMorris, DensityEvolution, Formulation, Inviscid, MorrisTerm, PairViscosity, Rates,
     Viscosity, ViscousSum, WithPairViscosity,
 };
-pub use iisph_ihmsen2014::{Iisph, IisphSolver};
+pub use iisph::{Iisph, IisphSolver};
 pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
 pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
 pub use projection::{

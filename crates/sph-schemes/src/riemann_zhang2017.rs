@@ -119,13 +119,16 @@ impl<R: Real, const D: usize> PairEquation<R, D> for RiemannEquation<R> {
     fn pair<L: Lane<R>>(&self, own: &RiemannOwn<L, D>, pair: &LanePair<L, D>) -> Self::Sum<L> {
         let zero = L::empty();
         let half = L::splat(R::of(0.5));
-        // `Pair::direction`: `-r_ij / r`, or `grad_w / |grad_w|` for a wall element.
-        let g = dot(&pair.grad_w, &pair.grad_w).square_root();
-        let length = L::select(pair.surface, g, pair.r);
+        // `Pair::direction`: `-r_ij / r`, or `grad_w / |grad_w|` for a wall element (only
+        // where there can be wall elements: a square root and divisions per pair).
+        let mut e: [L; D] = sph_core::each!(k => -pair.r_ij[k] / pair.r);
+        let mut length = pair.r;
+        if pair.surfaces {
+            let g = dot(&pair.grad_w, &pair.grad_w).square_root();
+            length = L::select(pair.surface, g, pair.r);
+            e = sph_core::each!(k => L::select(pair.surface, pair.grad_w[k] / g, e[k]));
+        }
         let defined = length.greater_than(zero);
-        let e: [L; D] = sph_core::each!(k => {
-            L::select(pair.surface, pair.grad_w[k] / g, -pair.r_ij[k] / pair.r)
-        });
         let (ul, ur) = (dot(&own.v, &e), dot(&pair.v, &e));
         let rho_bar = (own.rho + pair.rho) * half;
         let c_bar = (own.c + pair.c) * half;

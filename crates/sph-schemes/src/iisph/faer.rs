@@ -1,7 +1,7 @@
 //! The faer path of IISPH ([`crate::IisphSolver::Bicgstab`]): the pressure-gradient
 //! matrix and the wall term assembled as sparse row matrices, the system `M = dt^2 G^T W (G + E)` applied
 //! without forming it, BiCGSTAB inside a primal-dual active set for the clamp, inside
-//! proximal-point steps; the equations are in `iisph_ihmsen2014.rs`. Built with the
+//! proximal-point steps; the equations are in `ihmsen2014.rs`. Built with the
 //! crate's `faer` feature.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -18,7 +18,7 @@ use sph_core::operators::{Interactions, Partner};
 use sph_core::parallel::PARTICLES_PER_TASK;
 use sph_core::{Kernel, Real};
 
-use crate::iisph_ihmsen2014::IisphBuffers;
+use super::buffers::IisphBuffers;
 use crate::projection::{
     DensityErrorMeasure, DensityErrors, PressureTolerance, SolveReport, WallPressure,
     density_change, fill_predicted_density, fill_pressure_acceleration, partner_mass,
