@@ -211,3 +211,191 @@ pub fn run_elliptical_drop<F: Formulation<f64, 2>, K: Kernel<f64, 2>>(
 pub fn settled_surface(table: &ReferenceTable) -> Result<f64, SuiteError> {
     Ok(table.settled_surface("y_over_H", "rho_tait7")?)
 }
+
+/// Two bodies at different temperatures brought into contact (Cleary & Monaghan 1999):
+/// a periodic strip `[0, 1) x [0, rows dx)` at rest, body 1 (`x < 1/2`) and body 2 with
+/// their own conductivity `k`, heat capacity `c` and initial temperature, `rho = 1`,
+/// conducting heat through [`sph_schemes::HeatConduction`] on registered fields.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactConductionConfig {
+    /// Particles along `x` (spacing `1 / along`).
+    pub along: usize,
+    /// Rows along `y` (the periodic width; at least twice the kernel's support).
+    pub rows: usize,
+    /// `h / dx`. At 1.3 the lattice sums' error (a diffusivity off by a fixed fraction at
+    /// any resolution) stops the convergence at an rms error of about 1.3e-3 beyond 256
+    /// particles across; at 2 it is below the resolution error up to 512.
+    pub h_over_dx: f64,
+    /// Conductivities of body 1 and body 2.
+    pub conductivity: [f64; 2],
+    /// Heat capacities.
+    pub heat_capacity: [f64; 2],
+    /// Initial temperatures.
+    pub temperature: [f64; 2],
+    /// End time: short enough that the diffusion length `2 sqrt(alpha t)` stays well
+    /// below the quarter period, where the two interfaces of the strip would feel each
+    /// other, so the semi-infinite solution holds.
+    pub end_time: f64,
+    /// The diffusion number `k dt / (rho c h^2)` of the stiffer body.
+    pub diffusion_number: f64,
+    /// `eta^2 / h^2` of [`sph_schemes::HeatConduction`].
+    pub regularisation: f64,
+}
+
+impl Default for ContactConductionConfig {
+    fn default() -> Self {
+        ContactConductionConfig {
+            along: 128,
+            rows: 12,
+            h_over_dx: 2.0,
+            conductivity: [1.0, 0.5],
+            heat_capacity: [1.0, 1.5],
+            temperature: [1.0, 0.0],
+            end_time: 1e-3,
+            diffusion_number: 0.1,
+            regularisation: 0.0,
+        }
+    }
+}
+
+/// What the contact-conduction run measured, errors relative to `|T_1 - T_2|`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactConductionReport {
+    /// Particle spacing.
+    pub dx: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// The largest `|T - T_exact|`.
+    pub max_error: f64,
+    /// The root mean square of `T - T_exact`.
+    pub rms_error: f64,
+    /// The analytic contact temperature `(e_1 T_1 + e_2 T_2) / (e_1 + e_2)`, `e = sqrt(k rho c)`.
+    pub contact_temperature: f64,
+    /// `|sum m c T / sum m c T (0) - 1|`: heat content, conserved to round-off.
+    pub heat_drift: f64,
+}
+
+impl std::fmt::Display for ContactConductionReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "dx = 1/{:.0}, {} steps: max error {:.3e}, rms error {:.3e} (of |T1 - T2|), contact temperature {:.4}, heat drift {:.1e}",
+            1.0 / self.dx,
+            self.steps,
+            self.max_error,
+            self.rms_error,
+            self.contact_temperature,
+            self.heat_drift
+        )
+    }
+}
+
+/// The temperature of two semi-infinite bodies in contact at `t > 0` (Carslaw & Jaeger
+/// 1959, the composite infinite solid): body `b` at distance `d` from the interface holds
+/// `T_c + (T_b - T_c) erf(d / (2 sqrt(alpha_b t)))`, `alpha = k / (rho c)`.
+pub fn contact_temperature_exact(
+    config: &ContactConductionConfig,
+    body: usize,
+    d: f64,
+    t: f64,
+) -> f64 {
+    let e = |b: usize| (config.conductivity[b] * config.heat_capacity[b]).sqrt();
+    let t_c = (e(0) * config.temperature[0] + e(1) * config.temperature[1]) / (e(0) + e(1));
+    let alpha = config.conductivity[body] / config.heat_capacity[body];
+    t_c + (config.temperature[body] - t_c) * libm::erf(d / (2.0 * (alpha * t).sqrt()))
+}
+
+/// Runs the two bodies in contact with WCSPH (which leaves the lattice at rest: zero
+/// pressure, zero velocity) plus heat conduction, and compares the temperatures with
+/// [`contact_temperature_exact`].
+pub fn run_contact_conduction(
+    config: &ContactConductionConfig,
+) -> Result<ContactConductionReport, SuiteError> {
+    use sph_core::{Axis, Domain, RegisteredFields};
+    use sph_schemes::{HeatConduction, TimeStep, Viscosity, Wcsph, WithFieldEquation};
+
+    let dx = 1.0 / config.along as f64;
+    let width = config.rows as f64 * dx;
+    let mut x = Vec::new();
+    for j in 0..config.rows {
+        for i in 0..config.along {
+            x.push(Vector::<f64, 2>::new(
+                (i as f64 + 0.5) * dx,
+                (j as f64 + 0.5) * dx,
+            ));
+        }
+    }
+    let n = x.len();
+    let body = |p: &Vector<f64, 2>| usize::from(p[0] >= 0.5);
+    let per_body = |values: [f64; 2]| x.iter().map(|p| values[body(p)]).collect::<Vec<f64>>();
+    let mut fields = RegisteredFields::new(n);
+    fields.register_scalar("temperature", per_body(config.temperature))?;
+    fields.register_scalar("conductivity", per_body(config.conductivity))?;
+    fields.register_scalar("heat_capacity", per_body(config.heat_capacity))?;
+    let h = config.h_over_dx * dx;
+    let particles = Particles::new(
+        x,
+        vec![Vector::<f64, 2>::zeros(); n],
+        vec![dx * dx; n],
+        vec![1.0; n],
+        SmoothingLength::Uniform(h),
+    )?;
+    let domain = Domain::new([
+        Axis::Periodic {
+            lower: 0.0,
+            upper: 1.0,
+        },
+        Axis::Periodic {
+            lower: 0.0,
+            upper: width,
+        },
+    ])?;
+    let stiffest = (0..2)
+        .map(|b| config.conductivity[b] / config.heat_capacity[b])
+        .fold(0.0, f64::max);
+    let steps = (config.end_time * stiffest / (config.diffusion_number * h * h)).ceil();
+    let dt = config.end_time / steps;
+    let heat = HeatConduction {
+        regularisation: config.regularisation,
+        ..HeatConduction::new()
+    };
+    let formulation = WithFieldEquation::new(Wcsph::new(Viscosity::None), heat);
+    let eos = EquationOfState::cole(1.0, 10.0)?;
+    let mut sim = SimulationBuilder::new(particles, formulation, eos)
+        .finder(sph_neighbors::CellGrid::new(domain))
+        .fields(fields)
+        .time_step(TimeStep::Fixed(dt))
+        .build()?;
+    let heat = |sim: &sph_schemes::Simulation<f64, 2, _, _, _, _>| -> f64 {
+        let f = sim.fields();
+        let (t, c) = (f.scalar("temperature"), f.scalar("heat_capacity"));
+        let (t, c) = (t.expect("registered"), c.expect("registered"));
+        let m = sim.particles().m();
+        (0..t.len()).map(|i| m[i] * c[i] * t[i]).sum()
+    };
+    let heat0 = heat(&sim);
+    for _ in 0..steps as u64 {
+        sim.step()?;
+    }
+    let time = sim.time();
+    let temperature = sim.fields().scalar("temperature")?;
+    let (mut max_error, mut squares) = (0.0_f64, 0.0);
+    let scale = (config.temperature[0] - config.temperature[1]).abs();
+    for (p, t) in sim.particles().x().iter().zip(temperature) {
+        // The interfaces are at x = 1/2 and at x = 0 (= 1).
+        let d = (p[0] - 0.5).abs().min(p[0]).min(1.0 - p[0]);
+        let e = (t - contact_temperature_exact(config, body(p), d, time)) / scale;
+        max_error = max_error.max(e.abs());
+        squares += e * e;
+    }
+    let e = |b: usize| (config.conductivity[b] * config.heat_capacity[b]).sqrt();
+    Ok(ContactConductionReport {
+        dx,
+        steps: sim.steps(),
+        max_error,
+        rms_error: (squares / n as f64).sqrt(),
+        contact_temperature: (e(0) * config.temperature[0] + e(1) * config.temperature[1])
+            / (e(0) + e(1)),
+        heat_drift: (heat(&sim) / heat0 - 1.0).abs(),
+    })
+}

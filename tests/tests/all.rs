@@ -2,6 +2,7 @@
 //! reject wrong components.
 
 mod boundaries;
+mod fields;
 mod incompressible;
 mod kernels;
 mod neighbors;

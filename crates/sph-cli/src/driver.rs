@@ -232,7 +232,10 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
         self.sim.original_indices().get(i).copied()
     }
     fn fluid_cloud(&self) -> PointCloud {
-        PointCloud::from_particles(self.sim.particles(), self.sim.original_indices())
+        let mut cloud =
+            PointCloud::from_particles(self.sim.particles(), self.sim.original_indices());
+        cloud.add_fields(self.sim.fields());
+        cloud
     }
     fn boundary_cloud(&self) -> Option<PointCloud> {
         let c = self.sim.boundary().contributors();
@@ -256,6 +259,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
             ],
             vectors,
             integers: Vec::new(),
+            tensors: Vec::new(),
         })
     }
     fn probe_samples(&self, points: &[Vec<f64>]) -> Vec<ProbeSample> {

@@ -484,7 +484,31 @@ fn meshio_reads_our_vtu_and_ply_exactly() {
             vec![[1.0, 2.0, 3.0], [0.0, -1e-9, 0.0], [5.5, 6.5, 7.5]],
         )],
         integers: vec![("id".into(), vec![2, 0, 1])],
+        tensors: Vec::new(),
     };
+    // Registered fields of a 2D simulation go in under their names, padded to 3D.
+    let mut fields = sph_core::RegisteredFields::<f64, 2>::new(3);
+    fields
+        .register_scalar("temperature", vec![300.0, 1.0 / 3.0, -4.5])
+        .unwrap();
+    fields
+        .register_vector(
+            "transport_velocity",
+            (0..3)
+                .map(|i| sph_core::Vector::<f64, 2>::new(i as f64, 0.25))
+                .collect(),
+        )
+        .unwrap();
+    fields
+        .register_tensor(
+            "stress",
+            (0..3)
+                .map(|i| sph_core::Matrix::<f64, 2>::new(1.0, 2.0 + i as f64, 3.0, 4.0))
+                .collect(),
+        )
+        .unwrap();
+    let mut cloud = cloud;
+    cloud.add_fields(&fields);
     for kind in ["vtu", "ply"] {
         let path = dir.join(format!("cloud.{kind}"));
         if kind == "vtu" {
@@ -507,7 +531,32 @@ fn meshio_reads_our_vtu_and_ply_exactly() {
             .map(parse_repr)
             .collect();
         assert_eq!(density, cloud.scalars[0].1, "{kind} density");
+        let temperature: Vec<f64> = data["temperature"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{kind}: no temperature in {data}"))
+            .iter()
+            .map(parse_repr)
+            .collect();
+        assert_eq!(
+            temperature,
+            vec![300.0, 1.0 / 3.0, -4.5],
+            "{kind} temperature"
+        );
         if kind == "vtu" {
+            let row = |name: &str, i: usize| -> Vec<f64> {
+                data[name][i]
+                    .as_array()
+                    .unwrap_or_else(|| panic!("no {name} in {data}"))
+                    .iter()
+                    .map(parse_repr)
+                    .collect()
+            };
+            assert_eq!(row("transport_velocity", 2), vec![2.0, 0.25, 0.0]);
+            assert_eq!(
+                row("stress", 1),
+                vec![1.0, 3.0, 0.0, 3.0, 4.0, 0.0, 0.0, 0.0, 0.0],
+                "row-major 3 x 3"
+            );
             let v: Vec<Vec<f64>> = data["velocity"]
                 .as_array()
                 .unwrap()
@@ -531,6 +580,13 @@ fn meshio_reads_our_vtu_and_ply_exactly() {
                 .map(parse_repr)
                 .collect();
             assert_eq!(vy, vec![2.0, -1e-9, 6.5]);
+            let sxy: Vec<f64> = data["stress_xy"]
+                .as_array()
+                .unwrap_or_else(|| panic!("no stress_xy in {data}"))
+                .iter()
+                .map(parse_repr)
+                .collect();
+            assert_eq!(sxy, vec![2.0, 3.0, 4.0]);
         }
         let ids: Vec<f64> = data["id"]
             .as_array()
@@ -1126,6 +1182,7 @@ fn a_rendered_frame_puts_the_colours_of_a_known_field_where_they_belong() {
         scalars: vec![("pressure".into(), pressure)],
         vectors: Vec::new(),
         integers: Vec::new(),
+        tensors: Vec::new(),
     };
     let picture = render(&cloud, None, "pressure", 0.25, 2, 400).unwrap();
     let path = dir.join("frame.png");

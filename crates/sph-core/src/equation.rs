@@ -133,6 +133,29 @@ impl<L: Terms, const D: usize> LanePair<L, D> {
         }
     }
 
+    /// A per-particle scalar of each lane's partner, `fluid[j]` for fluid partner `j` and 0
+    /// for a boundary contributor: [`LanePair::gather`] without closures (select the
+    /// boundary lanes' value with [`LanePair::contributor`]).
+    #[inline(always)]
+    pub fn gather_scalar<R: Real>(&self, fluid: &[R]) -> L
+    where
+        L: Lane<R>,
+    {
+        match &self.partners {
+            Partners::One(Partner::Fluid(j)) => L::splat(fluid[*j as usize]),
+            Partners::One(Partner::Boundary(_)) => L::empty(),
+            Partners::PerLane(ps) => {
+                let mut a = [R::zero(); MAX_LANES];
+                for l in 0..L::WIDTH {
+                    if let Partner::Fluid(j) = ps[l] {
+                        a[l] = fluid[j as usize];
+                    }
+                }
+                L::from_slice(&a)
+            }
+        }
+    }
+
     /// `V_j grad W_ij`.
     #[inline(always)]
     pub fn volume_gradient<R>(&self) -> [L; D]
@@ -257,6 +280,21 @@ impl<L: Terms, const D: usize> ParticleLanes<L, D> {
         for (l, x) in a.iter_mut().enumerate().take(self.count) {
             *x = f(self.first + l);
         }
+        L::from_slice(&a)
+    }
+
+    /// A per-particle scalar of each lane's particle: [`ParticleLanes::gather`] without a
+    /// closure.
+    #[inline(always)]
+    pub fn gather_scalar<R: Real>(&self, values: &[R]) -> L
+    where
+        L: Lane<R>,
+    {
+        if self.count == 1 {
+            return L::splat(values[self.first]);
+        }
+        let mut a = [values[self.first]; MAX_LANES];
+        a[..self.count].copy_from_slice(&values[self.first..self.first + self.count]);
         L::from_slice(&a)
     }
 

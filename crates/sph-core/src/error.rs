@@ -199,4 +199,46 @@ pub enum Error {
     /// A query made before the finder was built over a point set.
     #[error("the neighbour finder has not been built over a point set")]
     NotBuilt,
+    /// A registered field's name that is empty or already taken.
+    #[error("cannot register a field named {name:?}: {reason}")]
+    FieldName {
+        /// The name asked for.
+        name: String,
+        /// Why it cannot be used ("already registered", "empty").
+        reason: &'static str,
+    },
+    /// A registered field that is not there, or not of the kind asked for.
+    #[error("no registered {kind} field named {name:?} (registered: {registered})")]
+    UnknownField {
+        /// The name asked for.
+        name: String,
+        /// The kind asked for.
+        kind: crate::FieldKind,
+        /// The names registered, comma-separated.
+        registered: String,
+    },
+    /// A registered field's values that do not hold one entry per particle.
+    #[error("field {name:?} has {found} values, expected {expected} ({components} per particle)")]
+    FieldLength {
+        /// The field.
+        name: String,
+        /// Particles times components.
+        expected: usize,
+        /// The number of values found.
+        found: usize,
+        /// Components per particle.
+        components: usize,
+    },
+    /// A value of a registered field outside what it may hold.
+    #[error("field {name:?} of particle {index} must be {expected}, got {value}")]
+    FieldValue {
+        /// The field.
+        name: String,
+        /// The particle.
+        index: usize,
+        /// The value found (one component).
+        value: f64,
+        /// What it must be ("finite", "positive and finite").
+        expected: &'static str,
+    },
 }

@@ -36,6 +36,7 @@ mod domain;
 mod eos;
 pub mod equation;
 mod error;
+mod fields;
 mod kernel;
 pub mod lane;
 mod neighbor_list;
@@ -54,6 +55,9 @@ pub use dim::{assert_supported_dim, determinant, try_inverse, unit_ball_volume};
 pub use domain::{Axis, Domain};
 pub use eos::{EquationOfState, sound_speed_for_max_velocity};
 pub use error::{Error, Field};
+pub use fields::{
+    FieldKind, RegisteredField, RegisteredFields, RegisteredFieldsData, permute_strided,
+};
 pub use kernel::Kernel;
 pub use neighbor_list::NeighborList;
 pub use particles::{FieldsMut, ParticleFields, Particles, SmoothingLength};

@@ -10,25 +10,26 @@
 //! reserved     u16      0
 //! length       u64      payload bytes
 //! payload      case text and case directory (u64 length + UTF-8 each), output state,
-//!              simulation state
+//!              simulation state (registered fields after the original indices, their
+//!              rates after the cached rates)
 //! checksum     u64      FNV-1a of the payload
 //! ```
 //!
 //! Reals are stored as `f64` (an `f32` converts to `f64` and back exactly). The simulation
 //! state is [`sph_schemes::SimulationState`]: particles in their current order, time, step,
-//! the locality-reordering counter, the original indices and the rates the integrator
-//! carries into the next step.
+//! the locality-reordering counter, the original indices, the registered fields and the
+//! rates the integrator carries into the next step (the advanced fields' included).
 
 use std::path::Path;
 
-use sph_core::{Particles, Real, SmoothingLength, Vector};
+use sph_core::{FieldKind, Particles, Real, RegisteredFields, SmoothingLength, Vector};
 use sph_schemes::{CachedRates, SimulationState};
 
 use crate::error::Error;
 use crate::points::write_atomic;
 
 /// The checkpoint format this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 const MAGIC: &[u8; 8] = b"SPHCKPT\0";
 
@@ -112,11 +113,13 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
         for &k in &s.original_index {
             payload.u32(k);
         }
+        payload.fields(&s.fields);
         match &s.rates {
             Some(r) => {
                 payload.u8(1);
                 payload.vectors(&r.acceleration);
                 payload.reals(&r.density_rate);
+                payload.fields(&r.fields);
             }
             None => payload.u8(0),
         }
@@ -178,11 +181,13 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
         let rho = d.reals(n)?;
         let p = d.reals(n)?;
         let original_index = (0..n).map(|_| d.u32()).collect::<Result<_, _>>()?;
+        let fields = d.fields::<R, D>(n)?;
         let rates = match d.u8()? {
             0 => None,
             1 => Some(CachedRates {
                 acceleration: d.vectors::<R, D>(n)?,
                 density_rate: d.reals(n)?,
+                fields: d.fields::<R, D>(n)?,
             }),
             other => return Err(bad(format!("unknown rates tag {other}"))),
         };
@@ -200,6 +205,7 @@ impl<R: Real, const D: usize> Checkpoint<R, D> {
                 step,
                 original_index,
                 evaluations_since_reorder,
+                fields,
                 rates,
             },
         })
@@ -303,6 +309,20 @@ impl Encoder {
             }
         }
     }
+    /// Registered fields: their count, then per field its name, kind tag (0 scalar,
+    /// 1 vector, 2 tensor) and flat values.
+    fn fields<R: Real, const D: usize>(&mut self, fields: &RegisteredFields<R, D>) {
+        self.u64(fields.len() as u64);
+        for f in fields.iter() {
+            self.bytes(f.name().as_bytes());
+            self.u8(match f.kind() {
+                FieldKind::Scalar => 0,
+                FieldKind::Vector => 1,
+                FieldKind::Tensor => 2,
+            });
+            self.reals(f.values());
+        }
+    }
 }
 
 struct Decoder<'a> {
@@ -358,6 +378,34 @@ impl<'a> Decoder<'a> {
     }
     fn reals<R: Real>(&mut self, n: usize) -> Result<Vec<R>, Error> {
         (0..n).map(|_| self.f64().map(R::of)).collect()
+    }
+    fn fields<R: Real, const D: usize>(
+        &mut self,
+        n: usize,
+    ) -> Result<RegisteredFields<R, D>, Error> {
+        let count = self.len(9)?;
+        let mut fields = RegisteredFields::new(n);
+        for _ in 0..count {
+            let name =
+                String::from_utf8(self.bytes()?.to_vec()).map_err(|_| Error::Checkpoint {
+                    path: self.path.to_path_buf(),
+                    reason: "a registered field's name is not UTF-8".into(),
+                })?;
+            let kind = match self.u8()? {
+                0 => FieldKind::Scalar,
+                1 => FieldKind::Vector,
+                2 => FieldKind::Tensor,
+                other => {
+                    return Err(Error::Checkpoint {
+                        path: self.path.to_path_buf(),
+                        reason: format!("unknown kind tag {other} of field {name:?}"),
+                    });
+                }
+            };
+            let values = self.reals(n * kind.components(D))?;
+            fields.register(name, kind, values)?;
+        }
+        Ok(fields)
     }
     fn vectors<R: Real, const D: usize>(&mut self, n: usize) -> Result<Vec<Vector<R, D>>, Error> {
         (0..n)

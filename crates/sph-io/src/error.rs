@@ -133,6 +133,12 @@ pub enum Error {
         /// The number of values.
         found: usize,
     },
+    /// Two point fields of one name.
+    #[error("two point fields are named `{field}`")]
+    DuplicateField {
+        /// The name.
+        field: String,
+    },
     /// An error of the particle containers or geometry below.
     #[error(transparent)]
     Core(#[from] sph_core::Error),

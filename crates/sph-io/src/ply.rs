@@ -28,6 +28,13 @@ pub fn write_ply(path: &Path, cloud: &PointCloud) -> Result<(), Error> {
                 writeln!(out, "property double {name}_{axis}")?;
             }
         }
+        for (name, _) in &cloud.tensors {
+            for r in ["x", "y", "z"] {
+                for c in ["x", "y", "z"] {
+                    writeln!(out, "property double {name}_{r}{c}")?;
+                }
+            }
+        }
         for (name, _) in &cloud.integers {
             writeln!(out, "property uint {name}")?;
         }
@@ -40,6 +47,11 @@ pub fn write_ply(path: &Path, cloud: &PointCloud) -> Result<(), Error> {
                 out.write_all(&v[i].to_le_bytes())?;
             }
             for (_, v) in &cloud.vectors {
+                for c in v[i] {
+                    out.write_all(&c.to_le_bytes())?;
+                }
+            }
+            for (_, v) in &cloud.tensors {
                 for c in v[i] {
                     out.write_all(&c.to_le_bytes())?;
                 }

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use sph_core::{Particles, Real, Vector};
+use sph_core::{FieldKind, Particles, Real, RegisteredFields, Vector};
 
 use crate::error::Error;
 
@@ -19,6 +19,8 @@ pub struct PointCloud {
     pub vectors: Vec<(String, Vec<[f64; 3]>)>,
     /// Integer fields (ids).
     pub integers: Vec<(String, Vec<u32>)>,
+    /// Tensor fields (padded to 3 x 3, row-major).
+    pub tensors: Vec<(String, Vec<[f64; 9]>)>,
 }
 
 /// Pads a `D`-vector to three `f64` components.
@@ -44,6 +46,43 @@ impl PointCloud {
             ],
             vectors: vec![("velocity".into(), particles.v().iter().map(pad).collect())],
             integers: vec![("id".into(), original.to_vec())],
+            tensors: Vec::new(),
+        }
+    }
+
+    /// Adds the registered fields under their names: scalars, vectors (padded to 3
+    /// components) and tensors (padded to 3 x 3). A name already in the cloud makes the
+    /// writers refuse it.
+    pub fn add_fields<R: Real, const D: usize>(&mut self, fields: &RegisteredFields<R, D>) {
+        for f in fields.iter() {
+            let v = f.values();
+            let name = f.name().to_owned();
+            match f.kind() {
+                FieldKind::Scalar => self
+                    .scalars
+                    .push((name, v.iter().map(|x| x.to_f64()).collect())),
+                FieldKind::Vector => self.vectors.push((
+                    name,
+                    v.chunks_exact(D)
+                        .map(|c| std::array::from_fn(|k| if k < D { c[k].to_f64() } else { 0.0 }))
+                        .collect(),
+                )),
+                FieldKind::Tensor => self.tensors.push((
+                    name,
+                    v.chunks_exact(D * D)
+                        .map(|c| {
+                            std::array::from_fn(|k| {
+                                let (r, col) = (k / 3, k % 3);
+                                if r < D && col < D {
+                                    c[r * D + col].to_f64()
+                                } else {
+                                    0.0
+                                }
+                            })
+                        })
+                        .collect(),
+                )),
+            }
         }
     }
 
@@ -65,13 +104,20 @@ impl PointCloud {
             .iter()
             .map(|(name, v)| (name, v.len()))
             .chain(self.vectors.iter().map(|(name, v)| (name, v.len())))
-            .chain(self.integers.iter().map(|(name, v)| (name, v.len())));
+            .chain(self.integers.iter().map(|(name, v)| (name, v.len())))
+            .chain(self.tensors.iter().map(|(name, v)| (name, v.len())));
+        let mut seen = std::collections::HashSet::new();
         for (name, len) in lengths {
             if len != n {
                 return Err(Error::FieldLength {
                     field: name.clone(),
                     expected: n,
                     found: len,
+                });
+            }
+            if !seen.insert(name) {
+                return Err(Error::DuplicateField {
+                    field: name.clone(),
                 });
             }
         }

@@ -44,6 +44,15 @@ pub fn write_vtu(path: &Path, cloud: &PointCloud) -> Result<(), Error> {
                 &f64_bytes(values.iter().flatten().copied()),
             )?;
         }
+        for (name, values) in &cloud.tensors {
+            data_array(
+                out,
+                "Float64",
+                name,
+                9,
+                &f64_bytes(values.iter().flatten().copied()),
+            )?;
+        }
         for (name, values) in &cloud.integers {
             let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
             data_array(out, "UInt32", name, 1, &bytes)?;

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
-use sph_core::{Particles, SmoothingLength, Vector};
+use sph_core::{Particles, RegisteredFields, SmoothingLength, Vector};
 use sph_io::{
     BoundarySection, Case, Checkpoint, Error, FaceSide, FormulationSection, KernelKind,
     OutputState, Series, SlidingFace, ViscositySection, Wall, WallContact,
@@ -441,17 +441,38 @@ fn state(n: usize) -> SimulationState<f64, 2> {
     .unwrap()
     .with_pressure((0..n).map(|k| k as f64 * 0.7).collect())
     .unwrap();
+    let mut fields = RegisteredFields::new(n);
+    fields
+        .register_scalar(
+            "temperature",
+            (0..n).map(|k| 1.0 / (k + 3) as f64).collect(),
+        )
+        .unwrap();
+    fields
+        .register_tensor(
+            "stress",
+            (0..n)
+                .map(|k| sph_core::Matrix::<f64, 2>::new(k as f64, 0.1, -0.2, 1e-300))
+                .collect(),
+        )
+        .unwrap();
+    let mut field_rates = RegisteredFields::new(n);
+    field_rates
+        .register_scalar("temperature", (0..n).map(|k| -(k as f64).cos()).collect())
+        .unwrap();
     SimulationState {
         particles,
         time: 0.123456789,
         step: 4242,
         original_index: (0..n as u32).rev().collect(),
         evaluations_since_reorder: 17,
+        fields,
         rates: Some(CachedRates {
             acceleration: (0..n)
                 .map(|k| Vector::<f64, 2>::new(k as f64, -9.81))
                 .collect(),
             density_rate: (0..n).map(|k| (k as f64).sin()).collect(),
+            fields: field_rates,
         }),
     }
 }
@@ -532,6 +553,17 @@ fn f32_checkpoints_are_exact() {
             step: 1,
             original_index: vec![0, 1, 2, 3, 4],
             evaluations_since_reorder: 0,
+            fields: {
+                let mut f = RegisteredFields::new(5);
+                f.register_vector(
+                    "transport_velocity",
+                    (0..5)
+                        .map(|k| sph_core::Vector::<f32, 2>::new(k as f32 / 7.0, -1.5))
+                        .collect(),
+                )
+                .unwrap();
+                f
+            },
             rates: None,
         },
     };

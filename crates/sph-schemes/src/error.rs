@@ -22,6 +22,14 @@ pub enum BlowUpCause {
         /// The upper bound.
         max: f64,
     },
+    /// A registered field's value is NaN or infinite.
+    #[error("registered field {name:?} is not finite ({value})")]
+    NonFiniteField {
+        /// The field's name.
+        name: String,
+        /// The value found (one component).
+        value: f64,
+    },
     /// The particle left a bounded domain.
     #[error("the particle left the domain on axis {axis} (coordinate {value})")]
     LeftDomain {

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 use sph_core::equation::LanePair;
 use sph_core::lane::{Lane, NoSums, Terms};
 use sph_core::operators::{ArtificialViscosity, ClosedWallShear, Interactions, Pair};
-use sph_core::{Kernel, Real, Vector, terms};
+use sph_core::{Kernel, Real, RegisteredFields, Vector, terms};
 
 use crate::Error;
 use crate::integrator::TimeStep;
@@ -358,5 +358,23 @@ pub trait Formulation<R: Real, const D: usize>: Send + Sync {
             value: 0.0,
             expected: "a formulation of the incompressible family (PCISPH, IISPH)",
         })
+    }
+
+    /// The registered fields whose rates [`Formulation::field_rates`] adds to: none, unless
+    /// the formulation carries field equations ([`crate::WithFieldEquation`]). The driver
+    /// integrates exactly these, with the integrator that advances the density.
+    fn advanced_fields(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Adds `d f_i / dt` of every advanced field `f` to `rates` (which holds the advanced
+    /// fields, zeroed by the driver), at the state of [`Formulation::rates`]'s evaluation.
+    fn field_rates<K: Kernel<R, D>>(
+        &self,
+        _interactions: &Interactions<'_, R, D, K>,
+        _fields: &RegisteredFields<R, D>,
+        _rates: &mut RegisteredFields<R, D>,
+    ) -> Result<(), Error> {
+        Ok(())
     }
 }

@@ -23,14 +23,19 @@
 //! kernel, finder and boundary model. The formulations' sums are pair equations
 //! ([`sph_core::equation::PairEquation`]) run by the one evaluator,
 //! [`sph_core::equation::evaluate`]; [`WithTerms`] adds an equation of one's own to a
-//! formulation ([`TensileCorrection`], Monaghan 2000, is the worked example). Rate
+//! formulation ([`TensileCorrection`], Monaghan 2000, is the worked example). The driver
+//! carries per-particle fields registered by name ([`sph_core::RegisteredFields`]: permuted,
+//! integrated, checkpointed); [`WithFieldEquation`] adds a [`FieldEquation`] giving their
+//! rates ([`HeatConduction`], Cleary & Monaghan 1999, `heat_cleary1999.rs`). Rate
 //! evaluations are parallel gathers and all reductions run in particle order: results are
 //! bit-identical for any thread count and instruction set.
 
+mod carried_fields;
 mod delta_sph_antuono2010;
 mod error;
 mod filters_colagrossi2003;
 mod formulation;
+mod heat_cleary1999;
 mod iisph;
 mod integrator;
 mod pcisph_solenthaler2009;
@@ -40,6 +45,7 @@ mod simulation;
 mod tensile_monaghan2000;
 mod verlet_skin;
 mod wcsph_monaghan1994;
+mod with_fields;
 mod with_terms;
 
 pub use delta_sph_antuono2010::{DeltaSph, DeltaSphEquation, RenormalisedDensityGradient};
@@ -49,6 +55,7 @@ pub use formulation::{
     ClosedMorris, DensityEvolution, Formulation, Inviscid, MorrisTerm, PairViscosity, Rates,
     Viscosity, ViscousSum, WithPairViscosity,
 };
+pub use heat_cleary1999::{HeatConduction, HeatConductionSum};
 pub use iisph::{Iisph, IisphSolver};
 pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
 pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
@@ -63,4 +70,5 @@ pub use simulation::{
 };
 pub use tensile_monaghan2000::TensileCorrection;
 pub use wcsph_monaghan1994::{Wcsph, WcsphEquation, WithWcsphEquation};
+pub use with_fields::{FieldEquation, WithFieldEquation};
 pub use with_terms::WithTerms;

@@ -10,11 +10,12 @@ use sph_core::operators::{ClusterLists, FluidFields, Interactions};
 use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
     Axis, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList, Particles, Permutation,
-    Permute, Real, Vector,
+    Permute, Real, RegisteredFields, Vector,
 };
 use sph_kernels::WendlandC2;
 use sph_neighbors::{CellGrid, NeighborSearch};
 
+use crate::carried_fields::CarriedFields;
 use crate::filters_colagrossi2003::{DensityFilter, FilterSchedule};
 use crate::formulation::{DensityEvolution, Formulation, Rates};
 use crate::integrator::{BodyForce, Integrator, StepLimits, TimeStep};
@@ -140,6 +141,7 @@ pub struct SimulationBuilder<R: Real, const D: usize, F, K, N, B> {
     density_bounds: (R, R),
     reorder_interval: Option<u32>,
     skin: R,
+    fields: Option<RegisteredFields<R, D>>,
 }
 
 impl<R: Real, const D: usize, F: Formulation<R, D>>
@@ -169,6 +171,7 @@ impl<R: Real, const D: usize, F: Formulation<R, D>>
             density_bounds,
             reorder_interval: Some(25),
             skin: R::of(DEFAULT_SKIN),
+            fields: None,
         }
     }
 }
@@ -196,6 +199,7 @@ where
             density_bounds: self.density_bounds,
             reorder_interval: self.reorder_interval,
             skin: self.skin,
+            fields: self.fields,
         }
     }
 
@@ -218,6 +222,7 @@ where
             density_bounds: self.density_bounds,
             reorder_interval: self.reorder_interval,
             skin: self.skin,
+            fields: self.fields,
         }
     }
 
@@ -240,6 +245,7 @@ where
             density_bounds: self.density_bounds,
             reorder_interval: self.reorder_interval,
             skin: self.skin,
+            fields: self.fields,
         }
     }
 
@@ -302,6 +308,15 @@ where
         self
     }
 
+    /// Registers per-particle fields (a temperature, a stress) that the simulation carries
+    /// with the particles: permuted with them, advanced by the integrator where the
+    /// formulation gives their rates ([`Formulation::advanced_fields`]), saved and restored
+    /// with the state ([`Simulation::state`]). Default none.
+    pub fn fields(mut self, fields: RegisteredFields<R, D>) -> Self {
+        self.fields = Some(fields);
+        self
+    }
+
     /// Validates the composition and evaluates the rates once (so input errors surface
     /// here, not as a blow-up at step 1).
     pub fn build(self) -> Result<Simulation<R, D, F, K, N, B>, Error> {
@@ -331,6 +346,17 @@ where
             });
         }
         let n = self.particles.len();
+        let fields = self.fields.unwrap_or_else(|| RegisteredFields::new(n));
+        if fields.particles() != n {
+            return Err(sph_core::Error::FieldLength {
+                name: fields.names().join(", "),
+                expected: n,
+                found: fields.particles(),
+                components: 1,
+            }
+            .into());
+        }
+        let fields = CarriedFields::new(fields, &self.formulation.advanced_fields())?;
         let mut sim = Simulation {
             particles: self.particles,
             formulation: self.formulation,
@@ -355,6 +381,7 @@ where
             wall_images: 0,
             time: R::zero(),
             step: 0,
+            fields,
         };
         sim.finder
             .domain()
@@ -378,6 +405,8 @@ pub struct SimulationState<R: Real, const D: usize> {
     pub original_index: Vec<u32>,
     /// Rate evaluations since the last locality reordering.
     pub evaluations_since_reorder: u32,
+    /// The registered fields, in the particles' order.
+    pub fields: RegisteredFields<R, D>,
     /// The rates the integrator carries into the next step, if it carries any (the
     /// leapfrog and position Verlet reuse the last evaluation).
     pub rates: Option<CachedRates<R, D>>,
@@ -391,6 +420,8 @@ pub struct CachedRates<R: Real, const D: usize> {
     pub acceleration: Vec<Vector<R, D>>,
     /// `drho/dt` per particle.
     pub density_rate: Vec<R>,
+    /// The rates of the advanced registered fields.
+    pub fields: RegisteredFields<R, D>,
 }
 
 /// The arrays the operators read besides the particles: neighbour lists, volumes and
@@ -571,6 +602,7 @@ pub struct Simulation<
     wall_images: u64,
     time: R,
     step: u64,
+    fields: CarriedFields<R, D>,
 }
 
 impl<R: Real, const D: usize, F, K, N, B> Simulation<R, D, F, K, N, B>
@@ -599,9 +631,27 @@ where
         self.particles.permute(permutation)?;
         self.original_index.permute(permutation)?;
         self.buffers.permute(permutation)?;
+        self.fields.permute(permutation)?;
         self.lists_current = false;
         self.verlet.invalidate();
         Ok(())
+    }
+
+    /// The registered fields ([`SimulationBuilder::fields`]), in the particles' order.
+    pub fn fields(&self) -> &RegisteredFields<R, D> {
+        &self.fields.values
+    }
+
+    /// Mutable access to the registered fields (an initial condition); the cached rates
+    /// are dropped and re-evaluated at the next step.
+    pub fn fields_mut(&mut self) -> &mut RegisteredFields<R, D> {
+        self.rates_valid = false;
+        &mut self.fields.values
+    }
+
+    /// The rates of the advanced fields at the last evaluation.
+    pub fn field_rates(&self) -> &RegisteredFields<R, D> {
+        &self.fields.rates
     }
 
     /// For each particle, its index in the particle set the simulation was built with
@@ -684,9 +734,11 @@ where
             step: self.step,
             original_index: self.original_index.clone(),
             evaluations_since_reorder: self.evaluations_since_reorder,
+            fields: self.fields.values.clone(),
             rates: self.rates_valid.then(|| CachedRates {
                 acceleration: self.buffers.acceleration.clone(),
                 density_rate: self.buffers.density_rate.clone(),
+                fields: self.fields.rates.clone(),
             }),
         }
     }
@@ -709,6 +761,19 @@ where
                 expected: "the particle count of the case it was saved from",
             });
         }
+        let fields_match = state.fields.same_layout(&self.fields.values)
+            && state
+                .rates
+                .as_ref()
+                .is_none_or(|r| r.fields.same_layout(&self.fields.rates));
+        if !fields_match {
+            return Err(Error::Parameter {
+                name: "restart registered fields",
+                value: state.fields.len() as f64,
+                expected: "the registered fields (names, kinds, order) of the simulation it was saved from",
+            });
+        }
+        state.fields.validate()?;
         let mut seen = vec![false; n];
         for &k in &state.original_index {
             match seen.get_mut(k as usize) {
@@ -731,12 +796,14 @@ where
         self.step = state.step;
         self.original_index = state.original_index;
         self.evaluations_since_reorder = state.evaluations_since_reorder;
+        self.fields.values = state.fields;
         self.lists_current = false;
         self.verlet.invalidate();
         self.rates_valid = false;
         if let Some(rates) = state.rates {
             self.buffers.acceleration = rates.acceleration;
             self.buffers.density_rate = rates.density_rate;
+            self.fields.rates = rates.fields;
             self.rates_valid = true;
         }
         self.update_state_functions();
@@ -807,6 +874,7 @@ where
             self.particles.permute(&order)?;
             self.original_index.permute(&order)?;
             b.permute(&order)?;
+            self.fields.permute(&order)?;
             self.finder.build(self.particles.x(), list_radius)?;
         } else if !(reorder_due && list_radius == radius) {
             self.finder.build(self.particles.x(), list_radius)?;
@@ -958,6 +1026,11 @@ where
         self.formulation.pre_pass(&it);
         b.rates.resize(self.particles.len(), Rates::zero());
         self.formulation.rates(&it, &mut b.rates);
+        if self.fields.any_advanced() {
+            self.fields.zero_rates();
+            let f = &mut self.fields;
+            self.formulation.field_rates(&it, &f.values, &mut f.rates)?;
+        }
         b.acceleration
             .par_iter_mut()
             .zip(b.density_rate.par_iter_mut())
@@ -1098,6 +1171,9 @@ where
                     self.evaluate()?;
                 }
                 self.kick(half);
+                // Registered fields are configuration variables like the density.
+                self.fields.save();
+                self.fields.advance(dt);
                 if continuity {
                     // The density is a configuration variable like x: the forces at x^{n+1}
                     // need rho at n+1, predicted with the old rate, then corrected with the
@@ -1115,6 +1191,7 @@ where
                 self.kick(half);
                 self.evaluate()?;
                 self.velocity_from_saved(half);
+                self.fields.trapezoid(half);
                 if continuity {
                     let (rho, b) = (self.particles.rho_mut(), &self.buffers);
                     rho.par_iter_mut()
@@ -1133,6 +1210,8 @@ where
                     self.save_density();
                     self.advance_density(half);
                 }
+                self.fields.save();
+                self.fields.advance(half);
                 self.drift(half);
                 self.time = t0 + half;
                 // As for the leapfrog: the midpoint rates see the midpoint velocity,
@@ -1144,6 +1223,7 @@ where
                 if continuity {
                     self.density_from_saved(dt);
                 }
+                self.fields.from_saved(dt);
                 self.drift(half);
                 self.time = t0 + dt;
             }
@@ -1157,6 +1237,8 @@ where
                 if continuity {
                     self.advance_density(half);
                 }
+                self.fields.save();
+                self.fields.advance(half);
                 self.time = t0 + half;
                 self.evaluate()?;
                 // x^{n+1} = x^n + dt v*, with v* still in the particles.
@@ -1178,6 +1260,7 @@ where
                 if continuity {
                     self.density_from_saved(dt);
                 }
+                self.fields.from_saved(dt);
                 self.time = t0 + dt;
                 self.rates_valid = false;
             }
@@ -1270,6 +1353,8 @@ where
             .zip(b.total_acceleration.par_iter())
             .with_min_len(ELEMENTS_PER_TASK)
             .for_each(|(v, a)| *v += a * dt);
+        // The registered fields by explicit Euler, with the rates at the step's start.
+        self.fields.advance(dt);
         self.drift(dt);
         self.rates_valid = false;
         Ok(())
@@ -1403,6 +1488,15 @@ where
                     field: Field::Density,
                     value: rho.to_f64(),
                 });
+            }
+            for f in self.fields.values.iter() {
+                let c = f.kind().components(D);
+                if let Some(value) = f.values()[i * c..(i + 1) * c].iter().find(|v| !v.finite()) {
+                    return Some(BlowUpCause::NonFiniteField {
+                        name: f.name().to_owned(),
+                        value: value.to_f64(),
+                    });
+                }
             }
             let ratio = rho / rho0;
             if ratio < lo || ratio > hi {

@@ -2,7 +2,7 @@
 
 use sph_core::equation::{PairEquation, evaluate_with};
 use sph_core::operators::Interactions;
-use sph_core::{Kernel, Real};
+use sph_core::{Kernel, Real, RegisteredFields};
 
 use crate::Error;
 use crate::formulation::{DensityEvolution, Formulation, Rates};
@@ -100,5 +100,18 @@ where
         out: ProjectionOutput<'_, R, D>,
     ) -> Result<SolveReport, Error> {
         self.formulation.project(problem, out)
+    }
+
+    fn advanced_fields(&self) -> Vec<String> {
+        self.formulation.advanced_fields()
+    }
+
+    fn field_rates<K: Kernel<R, D>>(
+        &self,
+        interactions: &Interactions<'_, R, D, K>,
+        fields: &RegisteredFields<R, D>,
+        rates: &mut RegisteredFields<R, D>,
+    ) -> Result<(), Error> {
+        self.formulation.field_rates(interactions, fields, rates)
     }
 }
