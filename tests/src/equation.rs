@@ -21,6 +21,18 @@ impl<R: Real, const D: usize> OutputBits for Rates<R, D> {
     }
 }
 
+impl OutputBits for f64 {
+    fn bits(&self) -> Vec<u64> {
+        vec![self.to_bits()]
+    }
+}
+
+impl OutputBits for f32 {
+    fn bits(&self) -> Vec<u64> {
+        vec![u64::from(self.to_bits())]
+    }
+}
+
 impl<R: Real, const D: usize> OutputBits for Vector<R, D> {
     fn bits(&self) -> Vec<u64> {
         self.iter().map(|a| a.bits()).collect()

@@ -11,10 +11,10 @@ use sph_core::{
 };
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
-    DeltaSph, DeltaSphEquation, DensityEvolution, DensityFilter, Error, Formulation, Integrator,
-    PairViscosity, Rates, RenormalisedDensityGradient, RiemannEquation, RiemannSph,
-    SimulationBuilder, TensileCorrection, TimeStep, Viscosity, ViscousAcceleration, Wcsph,
-    WcsphEquation, WithPairViscosity, WithTerms, WithWcsphEquation,
+    DeltaSph, DeltaSphEquation, DensityEvolution, DensityFilter, Error, Formulation,
+    HeatConduction, Integrator, PairViscosity, Rates, RenormalisedDensityGradient, RiemannEquation,
+    RiemannSph, SimulationBuilder, TensileCorrection, TimeStep, Viscosity, ViscousAcceleration,
+    Wcsph, WcsphEquation, WithPairViscosity, WithTerms, WithWcsphEquation,
 };
 use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
 use sph_tests::{
@@ -1411,6 +1411,48 @@ where
         let name = format!("delta-SPH {D}D, h = {h}, alpha {alpha}");
         check_equation_paths(&name, &equation, it).unwrap_or_else(|e| panic!("{e}"));
     }
+}
+
+/// Heat conduction's pair sum on every path, over temperatures, conductivities and heat
+/// capacities that vary from particle to particle.
+fn heat_conduction_lanes_against_pairs<const D: usize>(
+    it: &Interactions<'_, f64, D, WendlandC2>,
+    h: f64,
+) {
+    let x = it.fluid.x;
+    let mut fields = sph_core::RegisteredFields::<f64, D>::new(x.len());
+    let of = |f: fn(&Vector<f64, D>) -> f64| x.iter().map(f).collect::<Vec<f64>>();
+    fields
+        .register_scalar("temperature", of(|p| 300.0 + 10.0 * p[0] - p[D - 1] * p[0]))
+        .unwrap();
+    fields
+        .register_scalar("conductivity", of(|p| 0.6 + 0.5 * (7.0 * p[0]).sin()))
+        .unwrap();
+    fields
+        .register_scalar("heat_capacity", of(|p| 4.0 + p[D - 1]))
+        .unwrap();
+    for regularisation in [0.0, 0.01] {
+        let heat = HeatConduction {
+            regularisation,
+            ..HeatConduction::new()
+        };
+        let name = format!("heat conduction {D}D, h = {h}, eta^2 = {regularisation} h^2");
+        let sum = heat.sum(&fields).unwrap();
+        let runs = check_equation_paths(&name, &sum, it).unwrap_or_else(|e| panic!("{e}"));
+        assert!(runs >= 2, "{name}: {runs} runs");
+    }
+}
+
+#[test]
+fn heat_conduction_lanes_give_the_pairwise_sums_to_the_bit() {
+    let entries = for_lane_clouds(
+        heat_conduction_lanes_against_pairs::<2>,
+        heat_conduction_lanes_against_pairs::<3>,
+    );
+    assert!(
+        entries > 100_000,
+        "too few entries to mean anything: {entries}"
+    );
 }
 
 #[test]
