@@ -13,8 +13,9 @@ use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
     DeltaSph, DeltaSphEquation, DensityEvolution, DensityFilter, Error, Formulation,
     HeatConduction, Integrator, PairViscosity, Rates, RenormalisedDensityGradient, RiemannEquation,
-    RiemannSph, SimulationBuilder, TensileCorrection, TimeStep, Viscosity, ViscousAcceleration,
-    Wcsph, WcsphEquation, WithPairViscosity, WithTerms, WithWcsphEquation,
+    RiemannSph, SimulationBuilder, StepOperations, TensileCorrection, TimeIntegrator, TimeStep,
+    Viscosity, ViscousAcceleration, Wcsph, WcsphEquation, WithPairViscosity, WithTerms,
+    WithWcsphEquation,
 };
 use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
 use sph_tests::{
@@ -993,7 +994,11 @@ fn viscous_terms_decay_a_shear_wave_at_the_physical_rate() {
 }
 
 /// Positions after `steps` fixed steps of `dt` on the free patch, in input order.
-fn patch_positions(integrator: Integrator, dt: f64, steps: usize) -> Vec<Vector<f64, 2>> {
+fn patch_positions<I: TimeIntegrator<f64, 2> + 'static>(
+    integrator: I,
+    dt: f64,
+    steps: usize,
+) -> Vec<Vector<f64, 2>> {
     let (particles, eos) = free_patch(16);
     let mut sim = SimulationBuilder::new(particles, Wcsph::new(Viscosity::None), eos)
         .kernel(QuinticSpline)
@@ -1033,6 +1038,51 @@ fn every_integrator_converges_at_second_order() {
         );
         assert!((order - 2.0).abs() < 0.3, "{integrator:?}: order {order}");
     }
+}
+
+/// The symplectic Euler step, a researcher's integrator built from the step operations:
+/// `v += dt a(x), x += dt v, rho += dt drho`. First order.
+struct SymplecticEuler;
+
+impl TimeIntegrator<f64, 2> for SymplecticEuler {
+    fn advance(&self, s: &mut dyn StepOperations<f64, 2>, dt: f64) -> Result<(), Error> {
+        let t0 = s.time();
+        s.ensure_rates()?;
+        s.kick(dt);
+        s.advance_configuration(dt);
+        s.drift(dt);
+        s.set_time(t0 + dt);
+        s.invalidate_rates();
+        Ok(())
+    }
+}
+
+#[test]
+fn an_integrator_of_ones_own_runs_in_the_driver() {
+    // Observed orders 1.51, 1.26, 1.13 from dt0 / (1, 2, 4), (2, 4, 8), (4, 8, 16): the
+    // second-order term still weighs at the coarser steps; the finest triple is asserted.
+    let dt0 = 0.05 / 48.0;
+    let x: Vec<Vec<Vector<f64, 2>>> = [4, 8, 16]
+        .iter()
+        .map(|&k| patch_positions(SymplecticEuler, dt0 / k as f64, 48 * k))
+        .collect();
+    let diff = |a: &[Vector<f64, 2>], b: &[Vector<f64, 2>]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max)
+    };
+    let order = (diff(&x[0], &x[1]) / diff(&x[1], &x[2])).log2();
+    println!("symplectic Euler: observed order {order:.2}");
+    assert!(
+        (order - 1.0).abs() < 0.25,
+        "symplectic Euler: order {order}"
+    );
+    // The built-in integrators as values give what the enum gives, to the bit.
+    assert_eq!(
+        patch_positions(sph_schemes::KickDriftKick, dt0, 10),
+        patch_positions(Integrator::KickDriftKick, dt0, 10)
+    );
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! Time integrators and time-step control for the explicit weakly compressible family.
+//! Time integrators (a trait and its three implementations) and time-step control for the
+//! explicit weakly compressible family.
 
 use serde::{Deserialize, Serialize};
 use sph_core::{Real, Vector};
@@ -51,6 +52,150 @@ pub enum Integrator {
     /// v^{n+1} = v^n + dt a*,  rho^{n+1} = rho^n + dt drho*,  x^{n+1} = x^n + dt v*
     /// ```
     PredictorCorrector,
+}
+
+/// What a [`TimeIntegrator`] may do to a simulation within one step.
+///
+/// The *configuration* is what the built-in integrators advance like the positions from
+/// its rate: the density (for continuity formulations; a summation density is recomputed
+/// at each evaluation and left alone here) and every advanced registered field. Each
+/// operation is the same element-wise update on every particle, in parallel, so an
+/// integrator built from them is bit-identical on any thread count.
+pub trait StepOperations<R: Real, const D: usize> {
+    /// The simulated time.
+    fn time(&self) -> R;
+    /// Sets the simulated time (the time the next evaluation sees, and the step's end).
+    fn set_time(&mut self, t: R);
+    /// Evaluates the rates at the current state: `a` (body force included), `drho/dt`
+    /// and the advanced fields' rates.
+    fn evaluate(&mut self) -> Result<(), Error>;
+    /// Evaluates the rates unless the last evaluation was at the current state.
+    fn ensure_rates(&mut self) -> Result<(), Error>;
+    /// Marks the rates as not those of the current state (after an update that the last
+    /// evaluation did not see), so the next step evaluates first.
+    fn invalidate_rates(&mut self);
+    /// `v += dt a`.
+    fn kick(&mut self, dt: R);
+    /// `x += dt v`, wrapped on periodic axes, then confined by the boundary model.
+    fn drift(&mut self, dt: R);
+    /// Saves `v` for [`StepOperations::velocity_from_saved`].
+    fn save_velocity(&mut self);
+    /// `v = v_saved + dt a`.
+    fn velocity_from_saved(&mut self, dt: R);
+    /// Saves `x` for [`StepOperations::position_from_saved`].
+    fn save_position(&mut self);
+    /// `x = x_saved + dt v`, wrapped on periodic axes (not confined: see
+    /// [`StepOperations::confine`]).
+    fn position_from_saved(&mut self, dt: R);
+    /// The boundary model's confinement of every particle, for updates that do not drift.
+    fn confine(&mut self);
+    /// Saves the configuration and its rates.
+    fn save_configuration(&mut self);
+    /// `q += dt dq/dt` for the configuration `q`.
+    fn advance_configuration(&mut self, dt: R);
+    /// `q = q_saved + dt dq/dt`.
+    fn configuration_from_saved(&mut self, dt: R);
+    /// `q = q_saved + half (dq/dt_saved + dq/dt)`: the trapezoidal corrector.
+    fn configuration_trapezoid(&mut self, half: R);
+}
+
+/// A time integrator of the explicit family: one step of size `dt` made of
+/// [`StepOperations`]. [`Integrator`]'s three are implementations; a researcher's own
+/// goes to [`crate::SimulationBuilder::integrator`] the same way.
+pub trait TimeIntegrator<R: Real, const D: usize>: Send + Sync {
+    /// Advances the state by `dt`, leaving the time at its end.
+    fn advance(&self, state: &mut dyn StepOperations<R, D>, dt: R) -> Result<(), Error>;
+}
+
+/// The kick-drift-kick leapfrog of [`Integrator::KickDriftKick`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct KickDriftKick;
+
+impl<R: Real, const D: usize> TimeIntegrator<R, D> for KickDriftKick {
+    fn advance(&self, s: &mut dyn StepOperations<R, D>, dt: R) -> Result<(), Error> {
+        let (t0, half) = (s.time(), dt * R::of(0.5));
+        s.ensure_rates()?;
+        s.kick(half);
+        // The density is a configuration variable like x: the forces at x^{n+1} need rho
+        // at n+1, predicted with the old rate, then corrected with the trapezoidal rule.
+        // Evaluating at the half-kicked density instead lags the pressure by half a step
+        // and is unstable.
+        s.save_configuration();
+        s.advance_configuration(dt);
+        s.drift(dt);
+        s.set_time(t0 + dt);
+        // The rates at n+1 see the velocity predicted to n+1, v' + dt/2 a^n: evaluated
+        // with v' the continuity equation lags half a step behind the positions, a delayed
+        // coupling that feeds the acoustic modes.
+        s.save_velocity();
+        s.kick(half);
+        s.evaluate()?;
+        s.velocity_from_saved(half);
+        s.configuration_trapezoid(half);
+        Ok(())
+    }
+}
+
+/// The position Verlet of [`Integrator::PositionVerlet`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PositionVerlet;
+
+impl<R: Real, const D: usize> TimeIntegrator<R, D> for PositionVerlet {
+    fn advance(&self, s: &mut dyn StepOperations<R, D>, dt: R) -> Result<(), Error> {
+        let (t0, half) = (s.time(), dt * R::of(0.5));
+        s.ensure_rates()?;
+        s.save_configuration();
+        s.advance_configuration(half);
+        s.drift(half);
+        s.set_time(t0 + half);
+        // As for the leapfrog: the midpoint rates see the midpoint velocity, predicted
+        // with the last acceleration.
+        s.save_velocity();
+        s.kick(half);
+        s.evaluate()?;
+        s.velocity_from_saved(dt);
+        s.configuration_from_saved(dt);
+        s.drift(half);
+        s.set_time(t0 + dt);
+        Ok(())
+    }
+}
+
+/// The explicit-midpoint predictor-corrector of [`Integrator::PredictorCorrector`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PredictorCorrector;
+
+impl<R: Real, const D: usize> TimeIntegrator<R, D> for PredictorCorrector {
+    fn advance(&self, s: &mut dyn StepOperations<R, D>, dt: R) -> Result<(), Error> {
+        let (t0, half) = (s.time(), dt * R::of(0.5));
+        s.evaluate()?;
+        s.save_position();
+        s.save_velocity();
+        s.save_configuration();
+        s.drift(half);
+        s.kick(half);
+        s.advance_configuration(half);
+        s.set_time(t0 + half);
+        s.evaluate()?;
+        // x^{n+1} = x^n + dt v*, with v* still in the particles.
+        s.position_from_saved(dt);
+        s.velocity_from_saved(dt);
+        s.confine();
+        s.configuration_from_saved(dt);
+        s.set_time(t0 + dt);
+        s.invalidate_rates();
+        Ok(())
+    }
+}
+
+impl<R: Real, const D: usize> TimeIntegrator<R, D> for Integrator {
+    fn advance(&self, state: &mut dyn StepOperations<R, D>, dt: R) -> Result<(), Error> {
+        match self {
+            Integrator::KickDriftKick => KickDriftKick.advance(state, dt),
+            Integrator::PositionVerlet => PositionVerlet.advance(state, dt),
+            Integrator::PredictorCorrector => PredictorCorrector.advance(state, dt),
+        }
+    }
 }
 
 /// The time-step criteria, with `h` the smallest smoothing length, `c` the largest sound

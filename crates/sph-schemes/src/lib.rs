@@ -57,7 +57,10 @@ pub use formulation::{
 };
 pub use heat_cleary1999::{HeatConduction, HeatConductionSum};
 pub use iisph::{Iisph, IisphSolver};
-pub use integrator::{AdaptiveTimeStep, BodyForce, Integrator, StepLimits, TimeStep};
+pub use integrator::{
+    AdaptiveTimeStep, BodyForce, Integrator, KickDriftKick, PositionVerlet, PredictorCorrector,
+    StepLimits, StepOperations, TimeIntegrator, TimeStep,
+};
 pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
 pub use projection::{
     DensityErrorMeasure, DensityErrors, PressureTolerance, SolveReport, StepKind,

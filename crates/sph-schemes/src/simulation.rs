@@ -1,6 +1,8 @@
 //! The driver: a weakly compressible formulation, a kernel, a neighbour finder and a
 //! boundary model composed at compile time, stepped by one of the shared integrators.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
@@ -18,7 +20,9 @@ use sph_neighbors::{CellGrid, NeighborSearch};
 use crate::carried_fields::CarriedFields;
 use crate::filters_colagrossi2003::{DensityFilter, FilterSchedule};
 use crate::formulation::{DensityEvolution, Formulation, Rates};
-use crate::integrator::{BodyForce, Integrator, StepLimits, TimeStep};
+use crate::integrator::{
+    BodyForce, Integrator, StepLimits, StepOperations, TimeIntegrator, TimeStep,
+};
 use crate::projection::{
     PressureProblem, ProjectionOutput, SolveReport, StepKind, displacement_step,
 };
@@ -135,7 +139,7 @@ pub struct SimulationBuilder<R: Real, const D: usize, F, K, N, B> {
     finder: N,
     boundary: B,
     body_force: BodyForce<R, D>,
-    integrator: Integrator,
+    integrator: Arc<dyn TimeIntegrator<R, D>>,
     time_step: TimeStep<R>,
     filter: Option<FilterSchedule>,
     density_bounds: (R, R),
@@ -165,7 +169,7 @@ impl<R: Real, const D: usize, F: Formulation<R, D>>
             finder: CellGrid::new(sph_core::Domain::unbounded()),
             boundary: IntegralNeglect,
             body_force: BodyForce::default(),
-            integrator: Integrator::default(),
+            integrator: Arc::new(Integrator::default()),
             time_step,
             filter: None,
             density_bounds,
@@ -257,8 +261,8 @@ where
 
     /// Sets the integrator (default kick-drift-kick). Projection formulations (PCISPH,
     /// IISPH) always advance by their symplectic Euler step and ignore it.
-    pub fn integrator(mut self, integrator: Integrator) -> Self {
-        self.integrator = integrator;
+    pub fn integrator(mut self, integrator: impl TimeIntegrator<R, D> + 'static) -> Self {
+        self.integrator = Arc::new(integrator);
         self
     }
 
@@ -584,7 +588,7 @@ pub struct Simulation<
     finder: N,
     boundary: B,
     body_force: BodyForce<R, D>,
-    integrator: Integrator,
+    integrator: Arc<dyn TimeIntegrator<R, D>>,
     time_step: TimeStep<R>,
     filter: Option<FilterSchedule>,
     density_bounds: (R, R),
@@ -685,6 +689,10 @@ where
     /// errors), `None` for explicit formulations and before the first step.
     pub fn last_solve(&self) -> Option<SolveReport> {
         self.last_solve
+    }
+
+    fn continuity(&self) -> bool {
+        self.formulation.density_evolution() == DensityEvolution::Continuity
     }
 
     fn projection(&self) -> bool {
@@ -1153,8 +1161,6 @@ where
             });
         }
         let t0 = self.time;
-        let continuity = self.formulation.density_evolution() == DensityEvolution::Continuity;
-        let half = dt * R::of(0.5);
         self.step += 1;
         if self.projection() {
             self.projection_step(dt)?;
@@ -1165,106 +1171,8 @@ where
             stats.dt = dt.to_f64();
             return Ok(stats);
         }
-        match self.integrator {
-            Integrator::KickDriftKick => {
-                if !self.rates_valid {
-                    self.evaluate()?;
-                }
-                self.kick(half);
-                // Registered fields are configuration variables like the density.
-                self.fields.save();
-                self.fields.advance(dt);
-                if continuity {
-                    // The density is a configuration variable like x: the forces at x^{n+1}
-                    // need rho at n+1, predicted with the old rate, then corrected with the
-                    // trapezoidal rule. Evaluating at the half-kicked density instead lags
-                    // the pressure by half a step and is unstable.
-                    self.save_density();
-                    self.advance_density(dt);
-                }
-                self.drift(dt);
-                self.time = t0 + dt;
-                // The rates at n+1 see the velocity predicted to n+1, v' + dt/2 a^n:
-                // evaluated with v' the continuity equation lags half a step behind the
-                // positions, a delayed coupling that feeds the acoustic modes.
-                self.save_velocity();
-                self.kick(half);
-                self.evaluate()?;
-                self.velocity_from_saved(half);
-                self.fields.trapezoid(half);
-                if continuity {
-                    let (rho, b) = (self.particles.rho_mut(), &self.buffers);
-                    rho.par_iter_mut()
-                        .enumerate()
-                        .with_min_len(ELEMENTS_PER_TASK)
-                        .for_each(|(i, r)| {
-                            *r = b.rho0[i] + half * (b.density_rate0[i] + b.density_rate[i]);
-                        });
-                }
-            }
-            Integrator::PositionVerlet => {
-                if !self.rates_valid {
-                    self.evaluate()?;
-                }
-                if continuity {
-                    self.save_density();
-                    self.advance_density(half);
-                }
-                self.fields.save();
-                self.fields.advance(half);
-                self.drift(half);
-                self.time = t0 + half;
-                // As for the leapfrog: the midpoint rates see the midpoint velocity,
-                // predicted with the last acceleration.
-                self.save_velocity();
-                self.kick(half);
-                self.evaluate()?;
-                self.velocity_from_saved(dt);
-                if continuity {
-                    self.density_from_saved(dt);
-                }
-                self.fields.from_saved(dt);
-                self.drift(half);
-                self.time = t0 + dt;
-            }
-            Integrator::PredictorCorrector => {
-                self.evaluate()?;
-                self.buffers.x0.copy_from_slice(self.particles.x());
-                self.save_velocity();
-                self.save_density();
-                self.drift(half);
-                self.kick(half);
-                if continuity {
-                    self.advance_density(half);
-                }
-                self.fields.save();
-                self.fields.advance(half);
-                self.time = t0 + half;
-                self.evaluate()?;
-                // x^{n+1} = x^n + dt v*, with v* still in the particles.
-                let b = &self.buffers;
-                let domain = *self.finder.domain();
-                let wrap = domain.has_periodic_axis();
-                let f = self.particles.fields_mut();
-                f.x.par_iter_mut()
-                    .zip(f.v.par_iter())
-                    .enumerate()
-                    .with_min_len(ELEMENTS_PER_TASK)
-                    .for_each(|(i, (x, v))| {
-                        let new_x = b.x0[i] + v * dt;
-                        *x = if wrap { domain.wrap(&new_x) } else { new_x };
-                    });
-                self.lists_current = false;
-                self.velocity_from_saved(dt);
-                self.confine();
-                if continuity {
-                    self.density_from_saved(dt);
-                }
-                self.fields.from_saved(dt);
-                self.time = t0 + dt;
-                self.rates_valid = false;
-            }
-        }
+        let integrator = Arc::clone(&self.integrator);
+        integrator.advance(&mut Step(self), dt)?;
         if let Some(schedule) = self.filter
             && self.step.is_multiple_of(u64::from(schedule.every))
         {
@@ -1611,4 +1519,114 @@ fn write_cluster_unions<const N: usize>(
         || write_cluster_unions::<N>(list, offsets, clusters.start..mid, low),
         || write_cluster_unions::<N>(list, offsets, mid..clusters.end, high),
     );
+}
+
+/// The simulation as the integrator sees it within a step.
+struct Step<'s, R: Real, const D: usize, F, K, N, B>(&'s mut Simulation<R, D, F, K, N, B>);
+
+impl<R, const D: usize, F, K, N, B> StepOperations<R, D> for Step<'_, R, D, F, K, N, B>
+where
+    R: Real,
+    F: Formulation<R, D>,
+    K: Kernel<R, D>,
+    N: NeighborSearch<R, D>,
+    B: BoundaryModel<R, D>,
+{
+    fn time(&self) -> R {
+        self.0.time
+    }
+
+    fn set_time(&mut self, t: R) {
+        self.0.time = t;
+    }
+
+    fn evaluate(&mut self) -> Result<(), Error> {
+        self.0.evaluate()
+    }
+
+    fn ensure_rates(&mut self) -> Result<(), Error> {
+        if self.0.rates_valid {
+            Ok(())
+        } else {
+            self.0.evaluate()
+        }
+    }
+
+    fn invalidate_rates(&mut self) {
+        self.0.rates_valid = false;
+    }
+
+    fn kick(&mut self, dt: R) {
+        self.0.kick(dt);
+    }
+
+    fn drift(&mut self, dt: R) {
+        self.0.drift(dt);
+    }
+
+    fn save_velocity(&mut self) {
+        self.0.save_velocity();
+    }
+
+    fn velocity_from_saved(&mut self, dt: R) {
+        self.0.velocity_from_saved(dt);
+    }
+
+    fn save_position(&mut self) {
+        let sim = &mut *self.0;
+        sim.buffers.x0.copy_from_slice(sim.particles.x());
+    }
+
+    fn position_from_saved(&mut self, dt: R) {
+        let sim = &mut *self.0;
+        let b = &sim.buffers;
+        let domain = *sim.finder.domain();
+        let wrap = domain.has_periodic_axis();
+        let f = sim.particles.fields_mut();
+        f.x.par_iter_mut()
+            .zip(f.v.par_iter())
+            .enumerate()
+            .with_min_len(ELEMENTS_PER_TASK)
+            .for_each(|(i, (x, v))| {
+                let new_x = b.x0[i] + v * dt;
+                *x = if wrap { domain.wrap(&new_x) } else { new_x };
+            });
+        sim.lists_current = false;
+    }
+
+    fn confine(&mut self) {
+        self.0.confine();
+    }
+
+    fn save_configuration(&mut self) {
+        self.0.save_density();
+        self.0.fields.save();
+    }
+
+    fn advance_configuration(&mut self, dt: R) {
+        if self.0.continuity() {
+            self.0.advance_density(dt);
+        }
+        self.0.fields.advance(dt);
+    }
+
+    fn configuration_from_saved(&mut self, dt: R) {
+        if self.0.continuity() {
+            self.0.density_from_saved(dt);
+        }
+        self.0.fields.from_saved(dt);
+    }
+
+    fn configuration_trapezoid(&mut self, half: R) {
+        if self.0.continuity() {
+            let (rho, b) = (self.0.particles.rho_mut(), &self.0.buffers);
+            rho.par_iter_mut()
+                .enumerate()
+                .with_min_len(ELEMENTS_PER_TASK)
+                .for_each(|(i, r)| {
+                    *r = b.rho0[i] + half * (b.density_rate0[i] + b.density_rate[i]);
+                });
+        }
+        self.0.fields.trapezoid(half);
+    }
 }
