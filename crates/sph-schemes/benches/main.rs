@@ -14,11 +14,14 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use sph_core::operators::ArtificialViscosity;
-use sph_core::{Domain, EquationOfState, Particles, Permute, Real, SmoothingLength, Vector};
+use sph_core::{
+    Domain, EquationOfState, Particles, Permute, Real, RegisteredFields, SmoothingLength, Vector,
+};
 use sph_kernels::WendlandC2;
 use sph_neighbors::{CellGrid, NeighborSearch};
 use sph_schemes::{
-    DeltaSph, Formulation, RiemannSph, SimulationBuilder, TimeStep, Viscosity, Wcsph,
+    DeltaSph, Formulation, HeatConduction, RiemannSph, SimulationBuilder, TimeStep, Viscosity,
+    Wcsph, WithFieldEquation,
 };
 
 const N: usize = 100_000;
@@ -70,15 +73,29 @@ fn bench_step<R: Real, F: Formulation<R, D>, const D: usize>(
     formulation: F,
 ) {
     let name = formulation.name();
+    bench_step_with(c, precision, name, formulation, |_| None);
+}
+
+/// [`bench_step`] under the label `name`, with the registered fields `fields` makes for the
+/// block's particles.
+fn bench_step_with<R: Real, F: Formulation<R, D>, const D: usize>(
+    c: &mut Criterion,
+    precision: &str,
+    name: &str,
+    formulation: F,
+    fields: impl Fn(&Particles<R, D>) -> Option<RegisteredFields<R, D>>,
+) {
     let particles = block::<R, D>();
     let n = particles.len();
     let eos = EquationOfState::cole(R::of(1000.0), R::of(20.0)).expect("valid");
     let dt = R::of(0.25 * 1.3 / 21.0);
-    let mut sim = SimulationBuilder::new(particles, formulation, eos)
+    let mut builder = SimulationBuilder::new(particles.clone(), formulation, eos)
         .kernel(WendlandC2)
-        .time_step(TimeStep::Fixed(dt))
-        .build()
-        .expect("valid");
+        .time_step(TimeStep::Fixed(dt));
+    if let Some(fields) = fields(&particles) {
+        builder = builder.fields(fields);
+    }
+    let mut sim = builder.build().expect("valid");
     println!(
         "{name} {D}d/{precision}: {n} particles, {:.1} neighbours per particle",
         sim.neighbor_list().num_pairs() as f64 / n as f64
@@ -101,6 +118,25 @@ fn all<R: Real, const D: usize>(c: &mut Criterion, precision: &str) {
         DeltaSph::<R, D>::new(R::of(0.02)).expect("valid"),
     );
     bench_step::<R, _, D>(c, precision, RiemannSph::<R>::new());
+    // WCSPH carrying a temperature with heat conduction (Cleary & Monaghan 1999): the
+    // cost of a field equation and of the driver's registered fields.
+    bench_step_with::<R, _, D>(
+        c,
+        precision,
+        "WCSPH + heat conduction",
+        WithFieldEquation::new(Wcsph::new(av), HeatConduction::new()),
+        |p| {
+            let n = p.len();
+            let mut f = RegisteredFields::new(n);
+            let t = p.x().iter().map(|x| R::of(300.0) + x[0]).collect();
+            f.register_scalar("temperature", t).ok()?;
+            f.register_scalar("conductivity", vec![R::of(0.6); n])
+                .ok()?;
+            f.register_scalar("heat_capacity", vec![R::of(4200.0); n])
+                .ok()?;
+            Some(f)
+        },
+    );
 }
 
 fn steps(c: &mut Criterion) {
