@@ -39,27 +39,12 @@ fn heat_fields(x: &[Vector<f64, 2>]) -> RegisteredFields<f64, 2> {
     f
 }
 
-fn heat_content<K, N, B>(
-    sim: &sph_schemes::Simulation<
-        f64,
-        2,
-        WithFieldEquation<Wcsph<f64>, HeatConduction<f64>>,
-        K,
-        N,
-        B,
-    >,
-) -> f64
-where
-    K: sph_core::Kernel<f64, 2>,
-    N: sph_neighbors::NeighborSearch<f64, 2>,
-    B: sph_core::BoundaryModel<f64, 2>,
-{
-    let f = sim.fields();
+/// `sum m c T`.
+fn heat_content(fields: &RegisteredFields<f64, 2>, m: &[f64]) -> f64 {
     let (t, c) = (
-        f.scalar("temperature").unwrap(),
-        f.scalar("heat_capacity").unwrap(),
+        fields.scalar("temperature").unwrap(),
+        fields.scalar("heat_capacity").unwrap(),
     );
-    let m = sim.particles().m();
     (0..t.len()).map(|i| m[i] * c[i] * t[i]).sum()
 }
 
@@ -133,13 +118,13 @@ fn heat_conduction_conserves_heat_to_round_off_in_a_deforming_flow() {
             .build()
             .unwrap();
         let (heat0, t0) = (
-            heat_content(&sim),
+            heat_content(sim.fields(), sim.particles().m()),
             sim.fields().scalar("temperature").unwrap().to_vec(),
         );
         for _ in 0..40 {
             sim.step().unwrap();
         }
-        let drift = (heat_content(&sim) / heat0 - 1.0).abs();
+        let drift = (heat_content(sim.fields(), sim.particles().m()) / heat0 - 1.0).abs();
         let t = sim.fields().scalar("temperature").unwrap();
         let original = sim.original_indices();
         let change = (0..t.len())

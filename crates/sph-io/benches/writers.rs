@@ -50,9 +50,11 @@ fn writers(c: &mut Criterion) {
             step: 1000,
             original_index: ids.clone(),
             evaluations_since_reorder: 3,
+            fields: sph_core::RegisteredFields::new(p.len()),
             rates: Some(CachedRates {
                 acceleration: p.v().to_vec(),
                 density_rate: p.rho().to_vec(),
+                fields: sph_core::RegisteredFields::new(p.len()),
             }),
         },
     };

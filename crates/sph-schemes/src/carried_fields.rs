@@ -80,7 +80,7 @@ impl<R: Real, const D: usize> CarriedFields<R, D> {
     }
 
     /// `f = f_saved + dt df/dt` with the last rates.
-    pub(crate) fn from_saved(&mut self, dt: R) {
+    pub(crate) fn set_from_saved(&mut self, dt: R) {
         for (rate, saved) in self.rates.iter().zip(self.saved.iter()) {
             let f = self
                 .values

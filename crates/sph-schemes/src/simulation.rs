@@ -1614,7 +1614,7 @@ where
         if self.0.continuity() {
             self.0.density_from_saved(dt);
         }
-        self.0.fields.from_saved(dt);
+        self.0.fields.set_from_saved(dt);
     }
 
     fn configuration_trapezoid(&mut self, half: R) {
