@@ -11,11 +11,12 @@
 //! ```
 //!
 //! with `eta = 0`: `r_ij . grad_i W_ij / r_ij^2` is their `F_ij` (`grad_i W_ij = r_ij F_ij`).
-//! A positive `eta^2` (`0.01 h^2` in Monaghan 2005, as in the Morris viscosity) is an option;
-//! at a fixed `h / dx` it biases the diffusivity by a resolution-independent amount, which
-//! shows as an error floor in the contact validation. Each pair's two terms are equal and opposite after multiplying by
-//! `m c`, so `sum_i m_i c_i T_i` (the heat content) is conserved to round-off. Boundary
-//! contributors add nothing: walls are adiabatic.
+//! A positive `eta^2` (`0.01 h^2` in Monaghan 2005, as in the Morris viscosity) is an
+//! option; at a fixed `h / dx` it biases the diffusivity by a resolution-independent
+//! amount, which shows as an error floor in the contact validation. Each pair's two terms
+//! are equal and opposite after multiplying by `m c`, so `sum_i m_i c_i T_i` (the heat
+//! content) is conserved to round-off. Boundary contributors add nothing: walls are
+//! adiabatic.
 
 use sph_core::equation::{LanePair, PairEquation, ParticleLanes, evaluate_with};
 use sph_core::lane::{Lane, dot};
