@@ -1255,17 +1255,20 @@ fn single_precision_runs_match_double_precision() {
 
 /// The rates of every particle of a cloud through the lanes (`rates`) and pair by pair
 /// (`pairwise_rates`), compared bit for bit by `compare` (given the interactions and
-/// `h`). The cloud's outer rows along the first axis are fixed-ghost contributors with
-/// pressures of their own, under the unilateral contact rule; the lists are built at 1.25
-/// times the support (as a Verlet skin leaves them: entries beyond the cutoff), so lanes
-/// go inactive inside blocks and rows end mid-block. Returns the number of list entries.
-fn lanes_against_pairs<const D: usize>(
+/// `h`), in precision `R` (the cloud is drawn in f64 and rounded). The cloud's outer rows
+/// along the first axis are fixed-ghost contributors with pressures of their own, under
+/// the unilateral contact rule; the lists are built at 1.25 times the support (as a Verlet
+/// skin leaves them: entries beyond the cutoff), so lanes go inactive inside blocks and
+/// rows end mid-block. The cluster lists have this CPU's width for `R`
+/// ([`sph_core::lane::vector_lanes`]). Returns the number of list entries.
+fn lanes_against_pairs<R: Real, const D: usize>(
     seed: u64,
     h_over_dx: f64,
     periodic: bool,
-    compare: impl Fn(&Interactions<'_, f64, D, WendlandC2>, f64),
+    compare: impl Fn(&Interactions<'_, R, D, WendlandC2>, f64),
 ) -> usize {
-    let eos = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let eos64 = EquationOfState::cole(1000.0, 20.0).unwrap();
+    let eos = EquationOfState::<R>::cole(R::of(1000.0), R::of(20.0)).unwrap();
     let spec = CloudSpec {
         n_side: if D == 2 { 12 } else { 9 },
         dx: 0.1,
@@ -1274,9 +1277,10 @@ fn lanes_against_pairs<const D: usize>(
         speed: 1.0,
         density_noise: 0.02,
     };
-    let cloud = spec.generate::<D>(seed, &eos);
+    let cloud = spec.generate::<D>(seed, &eos64);
     let kernel = WendlandC2;
-    let support = Kernel::<f64, D>::support_radius(&kernel, h_over_dx * spec.dx);
+    let h = R::of(h_over_dx * spec.dx);
+    let support = Kernel::<R, D>::support_radius(&kernel, h);
     let is_wall = |x: &Vector<f64, D>| x[0] < 1.5 * spec.dx;
     let (mut fluid, mut wall) = (Vec::new(), Vec::new());
     for k in 0..cloud.len() {
@@ -1286,54 +1290,61 @@ fn lanes_against_pairs<const D: usize>(
             fluid.push(k);
         }
     }
-    let pick = |v: &[f64], rows: &[usize]| rows.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    let pick = |v: &[f64], rows: &[usize]| rows.iter().map(|&k| R::of(v[k])).collect::<Vec<R>>();
     let pick_x = |v: &[Vector<f64, D>], rows: &[usize]| {
-        rows.iter().map(|&k| v[k]).collect::<Vec<Vector<f64, D>>>()
+        rows.iter()
+            .map(|&k| v[k].map(R::of))
+            .collect::<Vec<Vector<R, D>>>()
     };
     let particles = Particles::new(
         pick_x(cloud.x(), &fluid),
         pick_x(cloud.v(), &fluid),
         pick(cloud.m(), &fluid),
         pick(cloud.rho(), &fluid),
-        SmoothingLength::Uniform(h_over_dx * spec.dx),
+        SmoothingLength::Uniform(h),
     )
     .and_then(|p| p.with_pressure(pick(cloud.p(), &fluid)))
     .unwrap();
-    let fixture = OperatorFixture::new(particles, kernel, eos);
     let domain = if periodic {
         // Periodic along the last axis, with a period the cloud fills.
         let mut axes = [sph_core::Axis::Unbounded; D];
         axes[D - 1] = sph_core::Axis::Periodic {
-            lower: -0.5 * spec.dx,
-            upper: (spec.n_side as f64 - 0.5) * spec.dx,
+            lower: R::of(-0.5 * spec.dx),
+            upper: R::of((spec.n_side as f64 - 0.5) * spec.dx),
         };
         sph_core::Domain::new(axes).unwrap()
     } else {
         sph_core::Domain::unbounded()
     };
-    let list_of = |points: &[Vector<f64, D>], queries: &[Vector<f64, D>]| {
+    let list_of = |points: &[Vector<R, D>], queries: &[Vector<R, D>]| {
         let mut grid = sph_neighbors::CellGrid::new(domain);
-        sph_neighbors::NeighborSearch::build(&mut grid, points, 1.25 * support).unwrap();
+        sph_neighbors::NeighborSearch::build(&mut grid, points, R::of(1.25) * support).unwrap();
         let mut list = sph_core::NeighborList::new();
         sph_neighbors::NeighborSearch::fill(&grid, queries, &mut list).unwrap();
         list
     };
-    let fluid_x = fixture.particles.x();
+    let fluid_x = particles.x();
     let fluid_list = list_of(fluid_x, fluid_x);
     let wall_x = pick_x(cloud.x(), &wall);
     let wall_list = list_of(&wall_x, fluid_x);
     let (wall_v, wall_rho) = (pick_x(cloud.v(), &wall), pick(cloud.rho(), &wall));
     // Walls in tension and compression, against fluid pressures of both signs.
-    let wall_p: Vec<f64> = wall_rho.iter().map(|&r| eos.pressure(r)).collect();
-    let wall_volume: Vec<f64> = wall
+    let wall_p: Vec<R> = wall_rho.iter().map(|&r| eos.pressure(r)).collect();
+    let wall_volume: Vec<R> = wall
         .iter()
-        .map(|&k| cloud.m()[k] / cloud.rho()[k])
+        .map(|&k| R::of(cloud.m()[k] / cloud.rho()[k]))
         .collect();
-    let wall_c: Vec<f64> = wall_rho.iter().map(|&r| eos.sound_speed(r)).collect();
-    let no_slip: Vec<Vector<f64, D>> = wall_v.iter().map(|v| -v).collect();
-    let mut it = fixture.interactions(kernel);
-    it.domain = &domain;
-    it.fluid_pairs = &fluid_list;
+    let wall_c: Vec<R> = wall_rho.iter().map(|&r| eos.sound_speed(r)).collect();
+    let no_slip: Vec<Vector<R, D>> = wall_v.iter().map(|v| -v).collect();
+    let volume: Vec<R> = particles.volumes().collect();
+    let c: Vec<R> = particles
+        .rho()
+        .iter()
+        .map(|&r| eos.sound_speed(r))
+        .collect();
+    let fields = FluidFields::new(&particles, &volume, &c).unwrap();
+    let mut it = Interactions::fluid_only(kernel, &domain, &eos, fields, &fluid_list).unwrap();
+    it.cutoff_squared = support * support;
     it.boundary_pairs = &wall_list;
     it.boundary = Contributors {
         kind: ContributorKind::Volume,
@@ -1350,12 +1361,18 @@ fn lanes_against_pairs<const D: usize>(
         tangential: sph_core::TangentialRenormalisation::Geometric,
     };
     it.boundary_c = &wall_c;
+    let width = sph_core::lane::vector_lanes::<R>();
     let (mut fluid_clusters, mut wall_clusters) =
         (sph_core::NeighborList::new(), sph_core::NeighborList::new());
-    fluid_list.block_unions_into::<8>(&mut fluid_clusters);
-    wall_list.block_unions_into::<8>(&mut wall_clusters);
+    if width == 16 {
+        fluid_list.block_unions_into::<16>(&mut fluid_clusters);
+        wall_list.block_unions_into::<16>(&mut wall_clusters);
+    } else {
+        fluid_list.block_unions_into::<8>(&mut fluid_clusters);
+        wall_list.block_unions_into::<8>(&mut wall_clusters);
+    }
     it.clusters = Some(ClusterLists {
-        size: 8,
+        size: width,
         fluid: &fluid_clusters,
         boundary: &wall_clusters,
     });
@@ -1372,12 +1389,20 @@ fn for_lane_clouds(
     run2: impl Fn(&Interactions<'_, f64, 2, WendlandC2>, f64),
     run3: impl Fn(&Interactions<'_, f64, 3, WendlandC2>, f64),
 ) -> usize {
+    for_lane_clouds_in::<f64>(run2, run3)
+}
+
+/// [`for_lane_clouds`] in precision `R`.
+fn for_lane_clouds_in<R: Real>(
+    run2: impl Fn(&Interactions<'_, R, 2, WendlandC2>, f64),
+    run3: impl Fn(&Interactions<'_, R, 3, WendlandC2>, f64),
+) -> usize {
     let mut entries = 0;
     for seed in 0..2 {
         for h_over_dx in [1.0, 1.7] {
             for periodic in [false, true] {
-                entries += lanes_against_pairs::<2>(seed, h_over_dx, periodic, &run2);
-                entries += lanes_against_pairs::<3>(seed, h_over_dx, periodic, &run3);
+                entries += lanes_against_pairs::<R, 2>(seed, h_over_dx, periodic, &run2);
+                entries += lanes_against_pairs::<R, 3>(seed, h_over_dx, periodic, &run3);
             }
         }
     }
@@ -1385,37 +1410,41 @@ fn for_lane_clouds(
 }
 
 /// Checks a formulation's pair equation on every path ([`check_equation_paths`]).
-struct CheckPaths<'i, 'a, const D: usize> {
-    it: &'i Interactions<'a, f64, D, WendlandC2>,
+struct CheckPaths<'i, 'a, R: Real, const D: usize> {
+    it: &'i Interactions<'a, R, D, WendlandC2>,
     name: String,
 }
 
-impl<const D: usize> WithWcsphEquation<f64, D> for CheckPaths<'_, '_, D> {
+impl<R: Real, const D: usize> WithWcsphEquation<R, D> for CheckPaths<'_, '_, R, D> {
     type Output = usize;
-    fn with<V: PairViscosity<f64, D>>(self, equation: WcsphEquation<V>) -> usize {
+    fn with<V: PairViscosity<R, D>>(self, equation: WcsphEquation<V>) -> usize {
         check_equation_paths(&self.name, &equation, self.it).unwrap_or_else(|e| panic!("{e}"))
     }
 }
 
-impl<const D: usize> WithPairViscosity<f64, D> for CheckPaths<'_, '_, D> {
+impl<R: Real, const D: usize> WithPairViscosity<R, D> for CheckPaths<'_, '_, R, D> {
     type Output = usize;
-    fn with<V: PairViscosity<f64, D>>(self, viscosity: V) -> usize {
+    fn with<V: PairViscosity<R, D>>(self, viscosity: V) -> usize {
         let equation = ViscousAcceleration { viscosity };
         check_equation_paths(&self.name, &equation, self.it).unwrap_or_else(|e| panic!("{e}"))
     }
 }
 
-fn wcsph_lanes_against_pairs<const D: usize>(it: &Interactions<'_, f64, D, WendlandC2>, h: f64)
-where
-    Wcsph<f64>: Formulation<f64, D>,
+fn wcsph_lanes_against_pairs<R: Real, const D: usize>(
+    it: &Interactions<'_, R, D, WendlandC2>,
+    h: f64,
+) where
+    Wcsph<R>: Formulation<R, D>,
 {
     let viscosities = [
         Viscosity::None,
-        Viscosity::Artificial(ArtificialViscosity::new(0.1, 0.2)),
+        Viscosity::Artificial(ArtificialViscosity::new(R::of(0.1), R::of(0.2))),
         Viscosity::Artificial(ArtificialViscosity::from_kinematic_viscosity::<D>(
-            1e-3, h, 20.0,
+            R::of(1e-3),
+            R::of(h),
+            R::of(20.0),
         )),
-        Viscosity::morris(1.0),
+        Viscosity::morris(R::one()),
     ];
     for viscosity in viscosities {
         let name = format!("WCSPH {D}D, h = {h}, {viscosity:?}");
@@ -1425,18 +1454,20 @@ where
         let name = format!("viscous acceleration {D}D, h = {h}, {viscosity:?}");
         viscosity.dispatch(it.closes_wall_shear(), CheckPaths { it, name });
     }
-    let riemann = RiemannEquation { eta: 3.0 };
+    let riemann = RiemannEquation { eta: R::of(3.0) };
     check_equation_paths(&format!("Riemann-SPH {D}D, h = {h}"), &riemann, it)
         .unwrap_or_else(|e| panic!("{e}"));
 }
 
-fn delta_sph_lanes_against_pairs<const D: usize>(it: &Interactions<'_, f64, D, WendlandC2>, h: f64)
-where
-    DeltaSph<f64, D>: Formulation<f64, D>,
+fn delta_sph_lanes_against_pairs<R: Real, const D: usize>(
+    it: &Interactions<'_, R, D, WendlandC2>,
+    h: f64,
+) where
+    DeltaSph<R, D>: Formulation<R, D>,
 {
     let name = format!("delta-SPH gradient {D}D, h = {h}");
     check_equation_paths(&name, &RenormalisedDensityGradient, it).unwrap_or_else(|e| panic!("{e}"));
-    let mut gradients = vec![Vector::<f64, D>::zeros(); it.len()];
+    let mut gradients = vec![Vector::<R, D>::zeros(); it.len()];
     sph_core::equation::evaluate_on(
         sph_core::equation::Path::Pairwise,
         &RenormalisedDensityGradient,
@@ -1448,14 +1479,14 @@ where
         let correction = it.correction_matrix(i);
         let two_passes = it.renormalised_gradient(i, &correction, it.fluid.rho[i], |p| p.rho);
         assert!(
-            (0..D).all(|k| one_pass[k].to_bits() == two_passes[k].to_bits()),
+            (0..D).all(|k| one_pass[k].bits() == two_passes[k].bits()),
             "{D}D, h = {h}, particle {i}: density gradient {one_pass:?} in one pass, {two_passes:?} in two"
         );
     }
     for alpha in [0.0, 0.02] {
         let equation = DeltaSphEquation {
-            delta: 0.1,
-            alpha,
+            delta: R::of(0.1),
+            alpha: R::of(alpha),
             density_gradient: &gradients,
         };
         let name = format!("delta-SPH {D}D, h = {h}, alpha {alpha}");
@@ -1465,13 +1496,17 @@ where
 
 /// Heat conduction's pair sum on every path, over temperatures, conductivities and heat
 /// capacities that vary from particle to particle.
-fn heat_conduction_lanes_against_pairs<const D: usize>(
-    it: &Interactions<'_, f64, D, WendlandC2>,
+fn heat_conduction_lanes_against_pairs<R: Real + sph_tests::OutputBits, const D: usize>(
+    it: &Interactions<'_, R, D, WendlandC2>,
     h: f64,
 ) {
     let x = it.fluid.x;
-    let mut fields = sph_core::RegisteredFields::<f64, D>::new(x.len());
-    let of = |f: fn(&Vector<f64, D>) -> f64| x.iter().map(f).collect::<Vec<f64>>();
+    let mut fields = sph_core::RegisteredFields::<R, D>::new(x.len());
+    let of = |f: fn(&Vector<f64, D>) -> f64| {
+        x.iter()
+            .map(|p| R::of(f(&p.map(|c| c.to_f64()))))
+            .collect::<Vec<R>>()
+    };
     fields
         .register_scalar("temperature", of(|p| 300.0 + 10.0 * p[0] - p[D - 1] * p[0]))
         .unwrap();
@@ -1483,7 +1518,7 @@ fn heat_conduction_lanes_against_pairs<const D: usize>(
         .unwrap();
     for regularisation in [0.0, 0.01] {
         let heat = HeatConduction {
-            regularisation,
+            regularisation: R::of(regularisation),
             ..HeatConduction::new()
         };
         let name = format!("heat conduction {D}D, h = {h}, eta^2 = {regularisation} h^2");
@@ -1496,8 +1531,36 @@ fn heat_conduction_lanes_against_pairs<const D: usize>(
 #[test]
 fn heat_conduction_lanes_give_the_pairwise_sums_to_the_bit() {
     let entries = for_lane_clouds(
-        heat_conduction_lanes_against_pairs::<2>,
-        heat_conduction_lanes_against_pairs::<3>,
+        heat_conduction_lanes_against_pairs::<f64, 2>,
+        heat_conduction_lanes_against_pairs::<f64, 3>,
+    );
+    assert!(
+        entries > 100_000,
+        "too few entries to mean anything: {entries}"
+    );
+}
+
+/// Every built-in equation in single precision, where the lanes are 16 wide on AVX-512
+/// (one register) and 8 on AVX2, with cluster lists of that width.
+#[test]
+fn the_equations_lanes_give_the_pairwise_sums_to_the_bit_in_single_precision() {
+    fn all<const D: usize>(it: &Interactions<'_, f32, D, WendlandC2>, h: f64)
+    where
+        Wcsph<f32>: Formulation<f32, D>,
+        DeltaSph<f32, D>: Formulation<f32, D>,
+    {
+        wcsph_lanes_against_pairs::<f32, D>(it, h);
+        delta_sph_lanes_against_pairs::<f32, D>(it, h);
+        heat_conduction_lanes_against_pairs::<f32, D>(it, h);
+        let tensile =
+            TensileCorrection::new::<_, D>(&WendlandC2, (h / 1.3) as f32, h as f32).unwrap();
+        check_equation_paths(&format!("tensile correction {D}D f32"), &tensile, it)
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    let entries = for_lane_clouds_in::<f32>(all::<2>, all::<3>);
+    println!(
+        "{entries} list entries compared in f32, lanes {} wide",
+        sph_core::lane::vector_lanes::<f32>()
     );
     assert!(
         entries > 100_000,
@@ -1508,8 +1571,8 @@ fn heat_conduction_lanes_give_the_pairwise_sums_to_the_bit() {
 #[test]
 fn wcsph_lanes_give_the_pairwise_sums_to_the_bit() {
     let entries = for_lane_clouds(
-        wcsph_lanes_against_pairs::<2>,
-        wcsph_lanes_against_pairs::<3>,
+        wcsph_lanes_against_pairs::<f64, 2>,
+        wcsph_lanes_against_pairs::<f64, 3>,
     );
     println!("{entries} list entries compared, 4 viscous terms each");
     assert!(
@@ -1521,8 +1584,8 @@ fn wcsph_lanes_give_the_pairwise_sums_to_the_bit() {
 #[test]
 fn delta_sph_lanes_give_the_pairwise_sums_to_the_bit() {
     let entries = for_lane_clouds(
-        delta_sph_lanes_against_pairs::<2>,
-        delta_sph_lanes_against_pairs::<3>,
+        delta_sph_lanes_against_pairs::<f64, 2>,
+        delta_sph_lanes_against_pairs::<f64, 3>,
     );
     println!("{entries} list entries compared, 2 viscosities each");
     assert!(
