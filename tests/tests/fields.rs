@@ -2,11 +2,12 @@
 //! threads, errors) and heat conduction (Cleary & Monaghan 1999) against the analytic
 //! solution of two bodies in contact.
 
+use sph_core::operators::Interactions;
 use sph_core::{EquationOfState, Matrix, Particles, RegisteredFields, Vector};
 use sph_io::{Checkpoint, OutputState};
 use sph_schemes::{
-    BlowUpCause, Error, HeatConduction, Integrator, SimulationBuilder, Viscosity, Wcsph,
-    WithFieldEquation,
+    BlowUpCause, Error, FieldEquation, HeatConduction, Integrator, Rates, SimulationBuilder,
+    Viscosity, Wcsph, WithFieldEquation,
 };
 use sph_tests::validation::{
     ContactConductionConfig, elliptical_drop_particles, run_contact_conduction,
@@ -329,4 +330,106 @@ fn heat_conduction_converges_to_the_contact_solution() {
         assert!(max > 0.9, "max order {max:.2}: {} then {}", w[0], w[1]);
     }
     assert!(reports[2].rms_error < 2.5e-4, "{}", reports[2]);
+}
+
+/// The Boussinesq buoyancy, a researcher's field equation that advances nothing and adds
+/// to the particles' rates: `dv_i/dt += -beta (T_i - T_ref) g`.
+struct Buoyancy {
+    beta: f64,
+    reference: f64,
+    gravity: Vector<f64, 2>,
+}
+
+impl FieldEquation<f64, 2> for Buoyancy {
+    fn advanced_fields(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    fn add_rates<K: sph_core::Kernel<f64, 2>>(
+        &self,
+        _: &Interactions<'_, f64, 2, K>,
+        _: &RegisteredFields<f64, 2>,
+        _: &mut RegisteredFields<f64, 2>,
+    ) -> Result<(), Error> {
+        Ok(())
+    }
+
+    fn add_particle_rates<K: sph_core::Kernel<f64, 2>>(
+        &self,
+        _: &Interactions<'_, f64, 2, K>,
+        fields: &RegisteredFields<f64, 2>,
+        rates: &mut [Rates<f64, 2>],
+    ) -> Result<(), Error> {
+        let t = fields.scalar("temperature")?;
+        for (r, &t) in rates.iter_mut().zip(t) {
+            r.acceleration -= self.gravity * (self.beta * (t - self.reference));
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_field_equation_adds_to_the_particles_rates() {
+    // A periodic lattice at rest at rest density: zero pressure, so the accelerations are
+    // the buoyancy's alone, hot particles rising against g.
+    let (n_side, dx) = (16, 1.0 / 16.0);
+    let x: Vec<Vector<f64, 2>> = (0..n_side * n_side)
+        .map(|k| {
+            Vector::<f64, 2>::new(
+                ((k % n_side) as f64 + 0.5) * dx,
+                ((k / n_side) as f64 + 0.5) * dx,
+            )
+        })
+        .collect();
+    let n = x.len();
+    let temperature: Vec<f64> = x.iter().map(|p| 300.0 + 20.0 * p[0]).collect();
+    let mut fields = RegisteredFields::new(n);
+    fields
+        .register_scalar("temperature", temperature.clone())
+        .unwrap();
+    fields
+        .register_scalar("conductivity", vec![1e-3; n])
+        .unwrap();
+    fields
+        .register_scalar("heat_capacity", vec![1.0; n])
+        .unwrap();
+    let particles = Particles::new(
+        x,
+        vec![Vector::<f64, 2>::zeros(); n],
+        vec![dx * dx; n],
+        vec![1.0; n],
+        sph_core::SmoothingLength::Uniform(1.3 * dx),
+    )
+    .unwrap();
+    let periodic = sph_core::Axis::Periodic {
+        lower: 0.0,
+        upper: 1.0,
+    };
+    let domain = sph_core::Domain::new([periodic, periodic]).unwrap();
+    let buoyancy = Buoyancy {
+        beta: 2e-4,
+        reference: 310.0,
+        gravity: Vector::<f64, 2>::new(0.0, -9.81),
+    };
+    let formulation = WithFieldEquation::new(
+        Wcsph::new(Viscosity::None),
+        (HeatConduction::new(), buoyancy),
+    );
+    let eos = EquationOfState::cole(1.0, 10.0).unwrap();
+    let mut sim = SimulationBuilder::new(particles, formulation, eos)
+        .finder(sph_neighbors::CellGrid::new(domain))
+        .fields(fields)
+        .reorder_interval(None)
+        .build()
+        .unwrap();
+    let (a, _) = sim.rates().unwrap();
+    for (i, a) in a.iter().enumerate() {
+        let expected = 9.81 * 2e-4 * (temperature[i] - 310.0);
+        assert!(
+            (a[1] - expected).abs() < 1e-12 && a[0].abs() < 1e-12,
+            "particle {i}: a = {a:?}, buoyancy {expected}"
+        );
+    }
+    // The tuple's first equation still advances the temperature.
+    assert_eq!(sim.field_rates().names(), vec!["temperature"]);
 }

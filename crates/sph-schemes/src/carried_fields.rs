@@ -39,11 +39,6 @@ impl<R: Real, const D: usize> CarriedFields<R, D> {
         })
     }
 
-    /// Whether any field is advanced.
-    pub(crate) fn any_advanced(&self) -> bool {
-        !self.rates.is_empty()
-    }
-
     pub(crate) fn zero_rates(&mut self) {
         for f in self.rates.iter_mut() {
             f.values_mut().fill(R::zero());

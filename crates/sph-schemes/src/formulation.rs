@@ -368,12 +368,16 @@ pub trait Formulation<R: Real, const D: usize>: Send + Sync {
     }
 
     /// Adds `d f_i / dt` of every advanced field `f` to `rates` (which holds the advanced
-    /// fields, zeroed by the driver), at the state of [`Formulation::rates`]'s evaluation.
+    /// fields, zeroed by the driver), and what the fields add to `dv/dt` and `drho/dt` (a
+    /// buoyancy, a stress divergence) to `particle_rates` (the formulation's own rates, before
+    /// the body force), at the state of [`Formulation::rates`]'s evaluation. Called when
+    /// any field is registered.
     fn field_rates<K: Kernel<R, D>>(
         &self,
         _interactions: &Interactions<'_, R, D, K>,
         _fields: &RegisteredFields<R, D>,
         _rates: &mut RegisteredFields<R, D>,
+        _particle_rates: &mut [Rates<R, D>],
     ) -> Result<(), Error> {
         Ok(())
     }

@@ -1034,10 +1034,11 @@ where
         self.formulation.pre_pass(&it);
         b.rates.resize(self.particles.len(), Rates::zero());
         self.formulation.rates(&it, &mut b.rates);
-        if self.fields.any_advanced() {
+        if !self.fields.values.is_empty() {
             self.fields.zero_rates();
             let f = &mut self.fields;
-            self.formulation.field_rates(&it, &f.values, &mut f.rates)?;
+            self.formulation
+                .field_rates(&it, &f.values, &mut f.rates, &mut b.rates)?;
         }
         b.acceleration
             .par_iter_mut()

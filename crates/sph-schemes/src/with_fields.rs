@@ -29,6 +29,18 @@ pub trait FieldEquation<R: Real, const D: usize>: Send + Sync {
         fields: &RegisteredFields<R, D>,
         rates: &mut RegisteredFields<R, D>,
     ) -> Result<(), Error>;
+
+    /// Adds what the fields contribute to `dv_i/dt` and `drho_i/dt` (a buoyancy from a
+    /// temperature, a stress divergence) to `particle_rates`, the formulation's rates
+    /// before the body force. None by default.
+    fn add_particle_rates<K: Kernel<R, D>>(
+        &self,
+        _interactions: &Interactions<'_, R, D, K>,
+        _fields: &RegisteredFields<R, D>,
+        _particle_rates: &mut [Rates<R, D>],
+    ) -> Result<(), Error> {
+        Ok(())
+    }
 }
 
 impl<R: Real, const D: usize, A: FieldEquation<R, D>, B: FieldEquation<R, D>> FieldEquation<R, D>
@@ -53,11 +65,24 @@ impl<R: Real, const D: usize, A: FieldEquation<R, D>, B: FieldEquation<R, D>> Fi
         self.0.add_rates(interactions, fields, rates)?;
         self.1.add_rates(interactions, fields, rates)
     }
+
+    fn add_particle_rates<K: Kernel<R, D>>(
+        &self,
+        interactions: &Interactions<'_, R, D, K>,
+        fields: &RegisteredFields<R, D>,
+        particle_rates: &mut [Rates<R, D>],
+    ) -> Result<(), Error> {
+        self.0
+            .add_particle_rates(interactions, fields, particle_rates)?;
+        self.1
+            .add_particle_rates(interactions, fields, particle_rates)
+    }
 }
 
 /// `formulation` with the field equations `equations`: the formulation's rates and
 /// everything else of it unchanged (name, density evolution, pre-pass, step kind, default
-/// time step, projection), plus the rates of the fields `equations` advance.
+/// time step, projection), plus the rates of the fields `equations` advance and what they
+/// add to the particles' rates ([`FieldEquation::add_particle_rates`]).
 ///
 /// ```
 /// use sph_core::{EquationOfState, Particles, RegisteredFields, SmoothingLength, Vector};
@@ -168,8 +193,12 @@ where
         interactions: &Interactions<'_, R, D, K>,
         fields: &RegisteredFields<R, D>,
         rates: &mut RegisteredFields<R, D>,
+        particle_rates: &mut [Rates<R, D>],
     ) -> Result<(), Error> {
-        self.formulation.field_rates(interactions, fields, rates)?;
-        self.equations.add_rates(interactions, fields, rates)
+        self.formulation
+            .field_rates(interactions, fields, rates, particle_rates)?;
+        self.equations.add_rates(interactions, fields, rates)?;
+        self.equations
+            .add_particle_rates(interactions, fields, particle_rates)
     }
 }

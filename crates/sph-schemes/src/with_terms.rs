@@ -111,7 +111,9 @@ where
         interactions: &Interactions<'_, R, D, K>,
         fields: &RegisteredFields<R, D>,
         rates: &mut RegisteredFields<R, D>,
+        particle_rates: &mut [Rates<R, D>],
     ) -> Result<(), Error> {
-        self.formulation.field_rates(interactions, fields, rates)
+        self.formulation
+            .field_rates(interactions, fields, rates, particle_rates)
     }
 }
