@@ -69,8 +69,11 @@ impl<R: Real, const D: usize> CarriedFields<R, D> {
                 .values
                 .get_mut(rate.name())
                 .expect("advanced fields are registered");
-            let now = f.values().to_vec();
-            axpy(f.values_mut(), &now, dt, rate.values());
+            f.values_mut()
+                .par_iter_mut()
+                .zip(rate.values().par_iter())
+                .with_min_len(ELEMENTS_PER_TASK)
+                .for_each(|(f, r)| *f += dt * *r);
         }
     }
 
