@@ -161,7 +161,8 @@ fn unit_vector<const D: usize>(angles: &[f64]) -> [f64; D] {
 /// `derivative` (`dW/dr` against a central difference of `W`), `gradient`
 /// (antisymmetric to the bit, along `r_ij`, magnitude `|dW/dr|`), `gradient factor`
 /// (`df_dq_over_q` is `df_dq / q` to 16 ulp), `lanes`
-/// (`w_and_grad_lanes` has the bits of `w_and_grad` on every instruction set), `Shepard sum`,
+/// (`w_and_grad_lanes` has the bits of `w_and_grad`, `w_lanes` those of `w`, on every
+/// instruction set), `Shepard sum`,
 /// `lattice gradient sum` and `node gradient sum` on regular lattices.
 pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
     kernel: K,
@@ -373,11 +374,16 @@ pub fn check_kernel<R: Real, K: Kernel<R, D>, const D: usize>(
                 pairs: &pairs,
                 h: hr,
             }) {
-                for (k, ((w, g), (wl, gl))) in reference.iter().zip(&lanes).enumerate() {
+                for (k, ((w, g), (wl, gl, wp))) in reference.iter().zip(&lanes).enumerate() {
+                    let r = pairs[k].1;
                     prop_assert!(
                         w.bits() == wl.bits() && (0..D).all(|d| g[d].bits() == gl[d].bits()),
-                        "{isa}, at r = {}: w_and_grad gives ({w}, {g:?}), w_and_grad_lanes ({wl}, {gl:?})",
-                        pairs[k].1
+                        "{isa}, at r = {r}: w_and_grad gives ({w}, {g:?}), w_and_grad_lanes ({wl}, {gl:?})"
+                    );
+                    let plain = kernel.w(r, hr);
+                    prop_assert!(
+                        plain.bits() == wp.bits(),
+                        "{isa}, at r = {r}: w gives {plain}, w_lanes {wp}"
                     );
                 }
             }
@@ -458,8 +464,8 @@ fn with_worst(mut failure: PropertyFailure, what: &str, worst: f64) -> PropertyF
     failure
 }
 
-/// `w_and_grad_lanes` over `pairs`, a vector of lanes at a time (the last padded with the
-/// first pair), for the `lanes` property.
+/// `w_and_grad_lanes` and `w_lanes` over `pairs`, a vector of lanes at a time (the last
+/// padded with the first pair), for the `lanes` property.
 #[derive(Clone, Copy)]
 struct KernelLanes<'p, K, R: Real, const D: usize> {
     kernel: K,
@@ -468,7 +474,8 @@ struct KernelLanes<'p, K, R: Real, const D: usize> {
 }
 
 impl<R: Real, K: Kernel<R, D>, const D: usize> WithLanes<R> for KernelLanes<'_, K, R, D> {
-    type Output = Vec<(R, Vector<R, D>)>;
+    /// `w_and_grad_lanes`' pair and `w_lanes`, per pair.
+    type Output = Vec<(R, Vector<R, D>, R)>;
 
     fn with<L: Lane<R>>(self) -> Self::Output {
         let n = self.pairs.len();
@@ -483,8 +490,16 @@ impl<R: Real, K: Kernel<R, D>, const D: usize> WithLanes<R> for KernelLanes<'_, 
                 L::splat(self.h),
                 L::splat(R::one() / self.h),
             );
+            let h = L::splat(self.h);
+            let plain = self
+                .kernel
+                .w_lanes(r, h, L::splat(self.kernel.normalisation(self.h)));
             for l in 0..L::WIDTH.min(n - first) {
-                out.push((w.lane(l), Vector::<R, D>::from_fn(|d, _| g[d].lane(l))));
+                out.push((
+                    w.lane(l),
+                    Vector::<R, D>::from_fn(|d, _| g[d].lane(l)),
+                    plain.lane(l),
+                ));
             }
         }
         out

@@ -12,10 +12,10 @@ use sph_core::{
 use sph_kernels::{QuinticSpline, WendlandC2};
 use sph_schemes::{
     DeltaSph, DeltaSphEquation, DensityEvolution, DensityFilter, Error, Formulation,
-    HeatConduction, Integrator, PairViscosity, Rates, RenormalisedDensityGradient, RiemannEquation,
-    RiemannSph, SimulationBuilder, StepOperations, TensileCorrection, TimeIntegrator, TimeStep,
-    Viscosity, ViscousAcceleration, Wcsph, WcsphEquation, WithPairViscosity, WithTerms,
-    WithWcsphEquation,
+    HeatConduction, Integrator, PairViscosity, Rates, RenormalisedDensityGradient, RestWallDensity,
+    RiemannEquation, RiemannSph, SimulationBuilder, StepOperations, TensileCorrection,
+    TimeIntegrator, TimeStep, Viscosity, ViscousAcceleration, Wcsph, WcsphEquation,
+    WithPairViscosity, WithTerms, WithWcsphEquation,
 };
 use sph_tests::validation::{EllipticalDropConfig, run_elliptical_drop};
 use sph_tests::{
@@ -1528,6 +1528,33 @@ fn heat_conduction_lanes_against_pairs<R: Real + sph_tests::OutputBits, const D:
     }
 }
 
+/// The projection schemes' summation density (its self term first, `PairEquation::start`)
+/// on every path.
+fn rest_wall_density_lanes_against_pairs<R: Real + sph_tests::OutputBits, const D: usize>(
+    it: &Interactions<'_, R, D, WendlandC2>,
+    h: f64,
+) {
+    let density = RestWallDensity {
+        kernel: WendlandC2,
+        rho0: R::of(1000.0),
+    };
+    let name = format!("rest-wall density {D}D, h = {h}");
+    let runs = check_equation_paths(&name, &density, it).unwrap_or_else(|e| panic!("{e}"));
+    assert!(runs >= 2, "{name}: {runs} runs");
+}
+
+#[test]
+fn the_rest_wall_density_lanes_give_the_pairwise_sums_to_the_bit() {
+    let entries = for_lane_clouds(
+        rest_wall_density_lanes_against_pairs::<f64, 2>,
+        rest_wall_density_lanes_against_pairs::<f64, 3>,
+    );
+    assert!(
+        entries > 100_000,
+        "too few entries to mean anything: {entries}"
+    );
+}
+
 #[test]
 fn heat_conduction_lanes_give_the_pairwise_sums_to_the_bit() {
     let entries = for_lane_clouds(
@@ -1552,6 +1579,7 @@ fn the_equations_lanes_give_the_pairwise_sums_to_the_bit_in_single_precision() {
         wcsph_lanes_against_pairs::<f32, D>(it, h);
         delta_sph_lanes_against_pairs::<f32, D>(it, h);
         heat_conduction_lanes_against_pairs::<f32, D>(it, h);
+        rest_wall_density_lanes_against_pairs::<f32, D>(it, h);
         let tensile =
             TensileCorrection::new::<_, D>(&WendlandC2, (h / 1.3) as f32, h as f32).unwrap();
         check_equation_paths(&format!("tensile correction {D}D f32"), &tensile, it)

@@ -2,10 +2,11 @@
 //!
 //! A [`PairEquation`] is a sum over the partners of each fluid particle `i` (fluid
 //! neighbours and boundary contributors, the pairs of
-//! [`Interactions::for_each_pair`]) written as three small pieces, after the division of
+//! [`Interactions::for_each_pair`]) written as small pieces, after the division of
 //! labour of PySPH (Ramachandran et al. 2021): what the sum reads of particle `i`
-//! ([`PairEquation::own`]), the term of one pair ([`PairEquation::pair`]) and what is made of
-//! the finished sum ([`PairEquation::finish`]). The pieces are written once over a lane type
+//! ([`PairEquation::own`]), what it starts from ([`PairEquation::start`], the empty sum
+//! unless a self term goes first), the term of one pair ([`PairEquation::pair`]) and what
+//! is made of the finished sum ([`PairEquation::finish`]). The pieces are written once over a lane type
 //! `L: Lane<R>` and without branches (a condition is a [`Lane::select`]), so the same source
 //! runs
 //!
@@ -339,6 +340,16 @@ pub trait PairEquation<R: Real, const D: usize>: Sync {
     /// What the terms read of the particle(s) in `particle`.
     fn own<L: Lane<R>>(&self, particle: &ParticleLanes<L, D>) -> Self::Own<L>;
 
+    /// What particle `i`'s sums start from: the empty sum unless overridden. A self term
+    /// (the `m_i W_ii` of a summation density) enters here, so that it is added first on
+    /// every path, as a hand-written loop adds it. It must not be `-0` in any lane: the
+    /// vector paths add `+0` for the entries a lane's particle does not visit.
+    #[inline(always)]
+    fn start<L: Lane<R>>(&self, own: &Self::Own<L>) -> Self::Sum<L> {
+        let _ = own;
+        <Self::Sum<L> as Terms>::empty()
+    }
+
     /// The terms of one pair (per lane).
     fn pair<L: Lane<R>>(&self, own: &Self::Own<L>, pair: &LanePair<L, D>) -> Self::Sum<L>;
 
@@ -654,7 +665,7 @@ fn pairwise<R: Real, const D: usize, K: Kernel<R, D>, E: PairEquation<R, D>>(
     i: usize,
 ) -> E::Output {
     let own = equation.own(&ParticleLanes::<R, D>::splat(it, i));
-    let mut sum = <E::Sum<R> as Terms>::empty();
+    let mut sum = equation.start(&own);
     it.for_each_pair(i, |pair| {
         sum.add_where(true, equation.pair(&own, &one_lane(pair)))
     });
@@ -685,7 +696,7 @@ fn pair_lanes<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquat
     let total = fluid.len() + walls.len();
     let uniform_h = matches!(f.h, SmoothingLength::Uniform(_));
     let inv_hi = L::splat(R::one() / hi);
-    let mut sum = <E::Sum<R> as Terms>::empty();
+    let mut sum = equation.start(&own).lane(0);
     let mut start = 0;
     while start < total {
         // The entries of this block, lane by lane; lanes past the rows hold particle i at
@@ -856,7 +867,7 @@ fn cluster<R: Real, L: Lane<R>, const D: usize, K: Kernel<R, D>, E: PairEquation
             R::zero()
         }
     });
-    let mut sum = <E::Sum<L> as Terms>::empty();
+    let mut sum = equation.start(&own);
     for k in 0..fluid.len() + walls.len() {
         let (xj, pair_fields, partner, own_lane) = if k < fluid.len() {
             let j = fluid[k];

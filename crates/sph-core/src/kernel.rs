@@ -58,7 +58,13 @@ pub trait Kernel<R: Real, const D: usize>:
         if r >= R::of(Self::SUPPORT) * h {
             return R::zero();
         }
-        R::of(Self::sigma()) / h.powi(D as i32) * Self::f(r / h)
+        self.normalisation(h) * Self::f(r / h)
+    }
+
+    /// `sigma_D / h^D`, the factor [`Kernel::w`] multiplies the shape by.
+    #[inline(always)]
+    fn normalisation(&self, h: R) -> R {
+        R::of(Self::sigma()) / h.powi(D as i32)
     }
 
     /// `dW/dr(r, h)`, non-positive for the kernels provided.
@@ -115,6 +121,19 @@ pub trait Kernel<R: Real, const D: usize>:
     #[inline(always)]
     fn df_dq_over_q_lanes<L: Lane<R>>(q: L) -> L {
         q.map(Self::df_dq_over_q)
+    }
+
+    /// [`Kernel::w`] for a lane of distances, without branches, given each lane's
+    /// [`Kernel::normalisation`] `norm` (computed once for a uniform `h`): the same
+    /// operations in the same order, so each lane has the bits of `w` (where
+    /// [`Kernel::w_and_grad_lanes`] has those of `w_and_grad`, which may differ in the last
+    /// bit; `f32`'s `powi` is why `norm` is passed in rather than computed in lanes).
+    #[inline(always)]
+    fn w_lanes<L: Lane<R>>(&self, r: L, h: L, norm: L) -> L {
+        let inside = !r.greater_or_equal(L::splat(R::of(Self::SUPPORT)) * h);
+        let zero = L::empty();
+        let q = L::select(inside, r / h, zero);
+        L::select(inside, norm * Self::f_lanes(q), zero)
     }
 
     /// [`Kernel::w_and_grad`] for a lane of pairs, without branches (selects for its early

@@ -63,7 +63,7 @@ pub use integrator::{
 };
 pub use pcisph_solenthaler2009::{Pcisph, pcisph_delta};
 pub use projection::{
-    DensityErrorMeasure, DensityErrors, PressureTolerance, SolveReport, StepKind,
+    DensityErrorMeasure, DensityErrors, PressureTolerance, RestWallDensity, SolveReport, StepKind,
     ViscousAcceleration,
 };
 pub use riemann_zhang2017::{RiemannEquation, RiemannSph};

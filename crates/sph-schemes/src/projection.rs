@@ -265,15 +265,47 @@ pub(crate) fn partner_mass<R: Real, const D: usize>(pair: &Pair<R, D>, rho0: R) 
     }
 }
 
+/// [`partner_mass`] per lane.
+#[inline(always)]
+fn partner_mass_lanes<R: Real, L: Lane<R>, const D: usize>(pair: &LanePair<L, D>, rho0: R) -> L {
+    L::select(pair.contributor, L::splat(rho0) * pair.weight, pair.mass)
+}
+
+/// The summation density with the walls at rest density,
 /// `rho_i = m_i W_ii + sum_j m_j W_ij + sum_b Psi_b W_ib + rho0 (1 - gamma_i)`.
-pub(crate) fn rest_wall_density<R: Real, const D: usize, K: Kernel<R, D>>(
-    it: &Interactions<'_, R, D, K>,
-    i: usize,
-    rho0: R,
-) -> R {
-    let mut rho = it.fluid.m[i] * it.kernel.w(R::zero(), it.h(i));
-    it.for_each_pair(i, |pair| rho += partner_mass(pair, rho0) * pair.w);
-    rho + rho0 * wall_volume_fraction(it, i)
+#[derive(Clone, Copy, Debug)]
+pub struct RestWallDensity<K, R> {
+    /// The kernel (for `W_ii`).
+    pub kernel: K,
+    /// `rho0`.
+    pub rho0: R,
+}
+
+impl<R: Real, const D: usize, K: Kernel<R, D>> PairEquation<R, D> for RestWallDensity<K, R> {
+    type Own<L: Lane<R>> = L;
+    type Sum<L: Lane<R>> = L;
+    type Output = R;
+
+    #[inline(always)]
+    fn own<L: Lane<R>>(&self, i: &ParticleLanes<L, D>) -> L {
+        let norm = i.h.map(|h| self.kernel.normalisation(h));
+        i.m * self.kernel.w_lanes(L::empty(), i.h, norm)
+    }
+
+    #[inline(always)]
+    fn start<L: Lane<R>>(&self, self_term: &L) -> L {
+        *self_term
+    }
+
+    #[inline(always)]
+    fn pair<L: Lane<R>>(&self, _: &L, pair: &LanePair<L, D>) -> L {
+        partner_mass_lanes(pair, self.rho0) * pair.w
+    }
+
+    #[inline(always)]
+    fn finish<K2: Kernel<R, D>>(&self, it: &Interactions<'_, R, D, K2>, i: usize, rho: R) -> R {
+        rho + self.rho0 * wall_volume_fraction(it, i)
+    }
 }
 
 /// `1 - gamma_i`: the fraction of particle `i`'s kernel support inside the walls of a
@@ -543,16 +575,16 @@ pub(crate) fn density_change<R: Real, const D: usize, K: Kernel<R, D>>(
     dt * dt * s
 }
 
-/// Fills `rho` with [`rest_wall_density`] for every particle.
+/// Fills `rho` with [`RestWallDensity`] for every particle.
 pub(crate) fn fill_rest_wall_density<R: Real, const D: usize, K: Kernel<R, D>>(
     it: &Interactions<'_, R, D, K>,
     rho: &mut [R],
 ) {
-    let rho0 = it.eos.rho0();
-    rho.par_iter_mut()
-        .enumerate()
-        .with_min_len(PARTICLES_PER_TASK)
-        .for_each(|(i, r)| *r = rest_wall_density(it, i, rho0));
+    let density = RestWallDensity {
+        kernel: it.kernel,
+        rho0: it.eos.rho0(),
+    };
+    evaluate(&density, it, rho);
 }
 
 /// Fills `a` with [`pressure_acceleration`] for every particle, the wall pressures first
