@@ -217,6 +217,20 @@ fn a_restart_with_registered_fields_continues_bit_for_bit() {
     }
     .write(&path)
     .unwrap();
+    // Written from the running simulation's arrays (what `sph run` writes): the same bytes.
+    let borrowed = dir.join("borrowed.sphc");
+    sph_io::write_checkpoint(
+        &borrowed,
+        "",
+        "",
+        &OutputState::default(),
+        first.state_view(),
+    )
+    .unwrap();
+    assert_eq!(
+        std::fs::read(&path).unwrap(),
+        std::fs::read(&borrowed).unwrap()
+    );
     let state = Checkpoint::<f64, 2>::read(&path).unwrap().state;
     assert!(
         state.rates.is_some(),

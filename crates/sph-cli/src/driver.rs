@@ -311,13 +311,7 @@ impl<R: Real, const D: usize, K: Kernel<R, D>> Driver for Typed<R, D, K> {
         case_dir: &str,
         output: &OutputState,
     ) -> Result<(), sph_io::Error> {
-        Checkpoint {
-            case_text: case_text.to_owned(),
-            case_dir: case_dir.to_owned(),
-            output: output.clone(),
-            state: self.sim.state(),
-        }
-        .write(path)
+        sph_io::write_checkpoint(path, case_text, case_dir, output, self.sim.state_view())
     }
     fn restore(&mut self, path: &Path) -> Result<OutputState, CliError> {
         let c = Checkpoint::<R, D>::read(path)?;

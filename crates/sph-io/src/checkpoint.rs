@@ -23,7 +23,7 @@
 use std::path::Path;
 
 use sph_core::{FieldKind, Particles, Real, RegisteredFields, SmoothingLength, Vector};
-use sph_schemes::{CachedRates, SimulationState};
+use sph_schemes::{CachedRates, SimulationState, SimulationStateView};
 
 use crate::error::Error;
 use crate::points::write_atomic;
@@ -75,64 +75,15 @@ pub struct CheckpointHeader {
 }
 
 impl<R: Real, const D: usize> Checkpoint<R, D> {
-    /// Writes the checkpoint at `path` (atomically).
+    /// Writes the checkpoint at `path` (atomically; [`write_checkpoint`]).
     pub fn write(&self, path: &Path) -> Result<(), Error> {
-        let mut payload = Encoder::default();
-        payload.bytes(self.case_text.as_bytes());
-        payload.bytes(self.case_dir.as_bytes());
-        let out = &self.output;
-        payload.u64(out.frame_times.len() as u64);
-        for &t in &out.frame_times {
-            payload.f64(t);
-        }
-        payload.u64(out.next_grid_frame);
-        payload.u8(u8::from(out.boundary_part));
-        payload.u8(u8::from(out.next_checkpoint.is_some()));
-        payload.f64(out.next_checkpoint.unwrap_or(0.0));
-        let s = &self.state;
-        let n = s.particles.len();
-        payload.f64(s.time.to_f64());
-        payload.u64(s.step);
-        payload.u32(s.evaluations_since_reorder);
-        payload.u64(n as u64);
-        match s.particles.smoothing_length() {
-            SmoothingLength::Uniform(h) => {
-                payload.u8(0);
-                payload.f64(h.to_f64());
-            }
-            SmoothingLength::PerParticle(h) => {
-                payload.u8(1);
-                payload.reals(h);
-            }
-        }
-        payload.vectors(s.particles.x());
-        payload.vectors(s.particles.v());
-        payload.reals(s.particles.m());
-        payload.reals(s.particles.rho());
-        payload.reals(s.particles.p());
-        for &k in &s.original_index {
-            payload.u32(k);
-        }
-        payload.fields(&s.fields);
-        match &s.rates {
-            Some(r) => {
-                payload.u8(1);
-                payload.vectors(&r.acceleration);
-                payload.reals(&r.density_rate);
-                payload.fields(&r.fields);
-            }
-            None => payload.u8(0),
-        }
-        let payload = payload.0;
-        write_atomic(path, |w| {
-            use std::io::Write;
-            w.write_all(MAGIC)?;
-            w.write_all(&FORMAT_VERSION.to_le_bytes())?;
-            w.write_all(&[std::mem::size_of::<R>() as u8, D as u8, 0, 0])?;
-            w.write_all(&(payload.len() as u64).to_le_bytes())?;
-            w.write_all(&payload)?;
-            w.write_all(&fnv1a(&payload).to_le_bytes())
-        })
+        write_checkpoint(
+            path,
+            &self.case_text,
+            &self.case_dir,
+            &self.output,
+            self.state.view(),
+        )
     }
 
     /// Reads a checkpoint written with precision `R` and dimension `D`.
@@ -270,32 +221,161 @@ fn open<'a>(path: &'a Path, bytes: &'a [u8]) -> Result<(CheckpointHeader, Decode
     ))
 }
 
+/// Writes a checkpoint of `state` at `path` (atomically), without copying it: what
+/// [`Checkpoint::write`] writes. The payload is streamed into the file as it is encoded,
+/// after a first pass that only counts its bytes for the header, so no copy of it is held
+/// in memory.
+pub fn write_checkpoint<R: Real, const D: usize>(
+    path: &Path,
+    case_text: &str,
+    case_dir: &str,
+    output: &OutputState,
+    state: SimulationStateView<'_, R, D>,
+) -> Result<(), Error> {
+    let mut counted = Encoder(ByteCount(0));
+    encode_payload(&mut counted, case_text, case_dir, output, &state);
+    let length = counted.0.0;
+    write_atomic(path, |w| {
+        use std::io::Write;
+        w.write_all(MAGIC)?;
+        w.write_all(&FORMAT_VERSION.to_le_bytes())?;
+        w.write_all(&[std::mem::size_of::<R>() as u8, D as u8, 0, 0])?;
+        w.write_all(&length.to_le_bytes())?;
+        let mut payload = Encoder(HashingWriter {
+            out: &mut *w,
+            hash: FNV_OFFSET,
+            error: None,
+        });
+        encode_payload(&mut payload, case_text, case_dir, output, &state);
+        let HashingWriter { hash, error, .. } = payload.0;
+        if let Some(e) = error {
+            return Err(e);
+        }
+        w.write_all(&hash.to_le_bytes())
+    })
+}
+
+/// The payload, in the layout of the module docs.
+fn encode_payload<R: Real, const D: usize, S: Sink>(
+    payload: &mut Encoder<S>,
+    case_text: &str,
+    case_dir: &str,
+    output: &OutputState,
+    state: &SimulationStateView<'_, R, D>,
+) {
+    payload.bytes(case_text.as_bytes());
+    payload.bytes(case_dir.as_bytes());
+    let out = output;
+    payload.u64(out.frame_times.len() as u64);
+    for &t in &out.frame_times {
+        payload.f64(t);
+    }
+    payload.u64(out.next_grid_frame);
+    payload.u8(u8::from(out.boundary_part));
+    payload.u8(u8::from(out.next_checkpoint.is_some()));
+    payload.f64(out.next_checkpoint.unwrap_or(0.0));
+    let s = state;
+    let n = s.particles.len();
+    payload.f64(s.time.to_f64());
+    payload.u64(s.step);
+    payload.u32(s.evaluations_since_reorder);
+    payload.u64(n as u64);
+    match s.particles.smoothing_length() {
+        SmoothingLength::Uniform(h) => {
+            payload.u8(0);
+            payload.f64(h.to_f64());
+        }
+        SmoothingLength::PerParticle(h) => {
+            payload.u8(1);
+            payload.reals(h);
+        }
+    }
+    payload.vectors(s.particles.x());
+    payload.vectors(s.particles.v());
+    payload.reals(s.particles.m());
+    payload.reals(s.particles.rho());
+    payload.reals(s.particles.p());
+    for &k in s.original_index {
+        payload.u32(k);
+    }
+    payload.fields(s.fields);
+    match &s.rates {
+        Some(r) => {
+            payload.u8(1);
+            payload.vectors(r.acceleration);
+            payload.reals(r.density_rate);
+            payload.fields(r.fields);
+        }
+        None => payload.u8(0),
+    }
+}
+
+/// FNV-1a's offset basis.
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
 /// FNV-1a, 64 bit: catches damage, not tampering.
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+    fnv1a_continue(FNV_OFFSET, bytes)
+}
+
+/// FNV-1a of what `hash` covers followed by `bytes`.
+fn fnv1a_continue(hash: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(hash, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     })
 }
 
-#[derive(Default)]
-struct Encoder(Vec<u8>);
+/// Where an [`Encoder`] puts its bytes.
+trait Sink {
+    fn put(&mut self, bytes: &[u8]);
+}
 
-impl Encoder {
+/// Counts the bytes (the first pass, for the header's length).
+struct ByteCount(u64);
+
+impl Sink for ByteCount {
+    fn put(&mut self, bytes: &[u8]) {
+        self.0 += bytes.len() as u64;
+    }
+}
+
+/// Writes the bytes and hashes them; the first error stops the writes and is kept.
+struct HashingWriter<W> {
+    out: W,
+    hash: u64,
+    error: Option<std::io::Error>,
+}
+
+impl<W: std::io::Write> Sink for HashingWriter<W> {
+    fn put(&mut self, bytes: &[u8]) {
+        if self.error.is_some() {
+            return;
+        }
+        match self.out.write_all(bytes) {
+            Ok(()) => self.hash = fnv1a_continue(self.hash, bytes),
+            Err(e) => self.error = Some(e),
+        }
+    }
+}
+
+struct Encoder<S>(S);
+
+impl<S: Sink> Encoder<S> {
     fn u8(&mut self, v: u8) {
-        self.0.push(v);
+        self.0.put(&[v]);
     }
     fn u32(&mut self, v: u32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
+        self.0.put(&v.to_le_bytes());
     }
     fn u64(&mut self, v: u64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
+        self.0.put(&v.to_le_bytes());
     }
     fn f64(&mut self, v: f64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
+        self.0.put(&v.to_le_bytes());
     }
     fn bytes(&mut self, b: &[u8]) {
         self.u64(b.len() as u64);
-        self.0.extend_from_slice(b);
+        self.0.put(b);
     }
     fn reals<R: Real>(&mut self, values: &[R]) {
         for v in values {

@@ -28,7 +28,9 @@ mod short;
 mod study;
 mod vtk;
 
-pub use checkpoint::{Checkpoint, CheckpointHeader, FORMAT_VERSION, OutputState, read_header};
+pub use checkpoint::{
+    Checkpoint, CheckpointHeader, FORMAT_VERSION, OutputState, read_header, write_checkpoint,
+};
 pub use mesh::{ObjMesh, parse_obj, read_obj};
 pub use ply::write_ply;
 pub use points::{PointCloud, pad, write_atomic};

@@ -68,8 +68,8 @@ pub use projection::{
 };
 pub use riemann_zhang2017::{RiemannEquation, RiemannSph};
 pub use simulation::{
-    CachedRates, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState, StepStats,
-    global_quantities,
+    CachedRates, CachedRatesView, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState,
+    SimulationStateView, StepStats, global_quantities,
 };
 pub use tensile_monaghan2000::TensileCorrection;
 pub use wcsph_monaghan1994::{Wcsph, WcsphEquation, WithWcsphEquation};

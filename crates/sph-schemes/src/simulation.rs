@@ -416,6 +416,56 @@ pub struct SimulationState<R: Real, const D: usize> {
     pub rates: Option<CachedRates<R, D>>,
 }
 
+impl<R: Real, const D: usize> SimulationState<R, D> {
+    /// The state borrowed.
+    pub fn view(&self) -> SimulationStateView<'_, R, D> {
+        SimulationStateView {
+            particles: &self.particles,
+            time: self.time,
+            step: self.step,
+            original_index: &self.original_index,
+            evaluations_since_reorder: self.evaluations_since_reorder,
+            fields: &self.fields,
+            rates: self.rates.as_ref().map(|r| CachedRatesView {
+                acceleration: &r.acceleration,
+                density_rate: &r.density_rate,
+                fields: &r.fields,
+            }),
+        }
+    }
+}
+
+/// A [`SimulationState`] borrowed from where it lives (a running [`Simulation`]): what a
+/// checkpoint writes, without a copy of the particles.
+#[derive(Clone, Copy, Debug)]
+pub struct SimulationStateView<'a, R: Real, const D: usize> {
+    /// The particles, in the simulation's current order.
+    pub particles: &'a Particles<R, D>,
+    /// The simulated time.
+    pub time: R,
+    /// The number of steps taken.
+    pub step: u64,
+    /// For each particle, its index in the initial particle set.
+    pub original_index: &'a [u32],
+    /// Rate evaluations since the last locality reordering.
+    pub evaluations_since_reorder: u32,
+    /// The registered fields.
+    pub fields: &'a RegisteredFields<R, D>,
+    /// The rates the integrator carries into the next step, if any.
+    pub rates: Option<CachedRatesView<'a, R, D>>,
+}
+
+/// [`CachedRates`] borrowed.
+#[derive(Clone, Copy, Debug)]
+pub struct CachedRatesView<'a, R: Real, const D: usize> {
+    /// `dv/dt` per particle.
+    pub acceleration: &'a [Vector<R, D>],
+    /// `drho/dt` per particle.
+    pub density_rate: &'a [R],
+    /// The rates of the advanced registered fields.
+    pub fields: &'a RegisteredFields<R, D>,
+}
+
 /// Accelerations and density rates of the last evaluation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "R: Real + Serialize + for<'a> Deserialize<'a>")]
@@ -733,8 +783,26 @@ where
         s
     }
 
-    /// Everything that determines the steps to come, for a checkpoint: continuing from
-    /// [`Simulation::restore`] of this state gives bit-identical particles to not stopping.
+    /// Everything that determines the steps to come, borrowed, for a checkpoint:
+    /// continuing from [`Simulation::restore`] of this state gives bit-identical particles
+    /// to not stopping.
+    pub fn state_view(&self) -> SimulationStateView<'_, R, D> {
+        SimulationStateView {
+            particles: &self.particles,
+            time: self.time,
+            step: self.step,
+            original_index: &self.original_index,
+            evaluations_since_reorder: self.evaluations_since_reorder,
+            fields: &self.fields.values,
+            rates: self.rates_valid.then(|| CachedRatesView {
+                acceleration: &self.buffers.acceleration,
+                density_rate: &self.buffers.density_rate,
+                fields: &self.fields.rates,
+            }),
+        }
+    }
+
+    /// A copy of the state that [`Simulation::restore`] continues from.
     pub fn state(&self) -> SimulationState<R, D> {
         SimulationState {
             particles: self.particles.clone(),
