@@ -272,7 +272,10 @@ fn partner_mass_lanes<R: Real, L: Lane<R>, const D: usize>(pair: &LanePair<L, D>
 }
 
 /// The summation density with the walls at rest density,
-/// `rho_i = m_i W_ii + sum_j m_j W_ij + sum_b Psi_b W_ib + rho0 (1 - gamma_i)`.
+/// `rho_i = m_i W_ii + sum_j m_j W_ij + sum_b Psi_b W_ib + rho0 (1 - gamma_i)`: boundary
+/// masses `Psi_b = rho0 V_b` (Akinci et al. 2012), the kernel fraction outside the fluid
+/// as wall (Koschier & Bender 2017; see the module docs). The self term goes first
+/// ([`PairEquation::start`]).
 #[derive(Clone, Copy, Debug)]
 pub struct RestWallDensity<K, R> {
     /// The kernel (for `W_ii`).
