@@ -152,8 +152,9 @@ impl<R: Real, const D: usize> CellGrid<R, D> {
     ///
     /// One cell per radius makes each row of cells a run of about `3 (r / dx)^3` slots,
     /// which the AVX-512 test takes eight at a time, so testing the extra candidates costs
-    /// less than the finer cells that would prune them (timings in BENCHMARKS.md). Without
-    /// the vector test (`f32`, 2D, periodic axes), two cells per radius prune more
+    /// less than the finer cells that would prune them (timings in
+    /// docs/2026-12-24-benchmarks-history.md). Without the vector test (`f32`, 2D,
+    /// periodic axes), two cells per radius prune more
     /// candidates and win. The choice does not depend on the CPU, so a simulation orders
     /// its particles, and sums its pairs, the same way on every machine.
     pub fn new(domain: Domain<R, D>) -> Self {
