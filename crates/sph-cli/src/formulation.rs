@@ -9,7 +9,10 @@
 
 use sph_core::operators::{ArtificialViscosity, Interactions};
 use sph_core::{Kernel, Real};
-use sph_io::{FormulationSection, IisphSolverSection, ViscositySection};
+use sph_io::{
+    DensityEvolutionKind, ErrorMeasureKind, FormulationSection, IisphSolverSection,
+    ViscositySection,
+};
 use sph_schemes::projection::{PressureProblem, ProjectionOutput};
 use sph_schemes::{
     DeltaSph, DensityErrorMeasure, DensityEvolution, Error, Formulation, Iisph, IisphSolver,
@@ -50,15 +53,31 @@ fn tolerance<R: Real>(
     default: PressureTolerance<R>,
     eta: Option<f64>,
     max_iterations: Option<u32>,
-    measure: DensityErrorMeasure,
+    measure: ErrorMeasureKind,
 ) -> PressureTolerance<R> {
     let max_iterations = max_iterations.unwrap_or(default.max_iterations);
     PressureTolerance {
         average: eta.map_or(default.average, R::of),
         max_iterations,
         min_iterations: default.min_iterations.min(max_iterations),
-        measure,
+        measure: error_measure(measure),
         ..default
+    }
+}
+
+/// The error measure a case's `error_measure` key names.
+fn error_measure(kind: ErrorMeasureKind) -> DensityErrorMeasure {
+    match kind {
+        ErrorMeasureKind::Complementarity => DensityErrorMeasure::Complementarity,
+        ErrorMeasureKind::AverageDensity => DensityErrorMeasure::AverageDensity,
+    }
+}
+
+/// The density evolution a case's `density` key names.
+fn density_evolution(kind: DensityEvolutionKind) -> DensityEvolution {
+    match kind {
+        DensityEvolutionKind::Continuity => DensityEvolution::Continuity,
+        DensityEvolutionKind::Summation => DensityEvolution::Summation,
     }
 }
 
@@ -71,7 +90,7 @@ impl<R: Real, const D: usize> AnyFormulation<R, D> {
                 viscosity: v,
             } => {
                 let f = Wcsph::new(viscosity(v));
-                AnyFormulation::Wcsph(match density {
+                AnyFormulation::Wcsph(match density_evolution(density) {
                     DensityEvolution::Continuity => f,
                     DensityEvolution::Summation => f.with_summation_density(),
                 })
@@ -175,5 +194,27 @@ impl<R: Real, const D: usize> Formulation<R, D> for AnyFormulation<R, D> {
         out: ProjectionOutput<'_, R, D>,
     ) -> Result<SolveReport, Error> {
         each!(self, f => f.project(problem, out))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The case file's names and the schemes' own serde names pick the same option.
+    #[test]
+    fn option_names_map_to_the_same_options() {
+        for name in ["complementarity", "average_density"] {
+            let quoted = format!("\"{name}\"");
+            let kind: ErrorMeasureKind = serde_json::from_str(&quoted).unwrap();
+            let expected: DensityErrorMeasure = serde_json::from_str(&quoted).unwrap();
+            assert_eq!(error_measure(kind), expected, "{name}");
+        }
+        for name in ["continuity", "summation"] {
+            let quoted = format!("\"{name}\"");
+            let kind: DensityEvolutionKind = serde_json::from_str(&quoted).unwrap();
+            let expected: DensityEvolution = serde_json::from_str(&quoted).unwrap();
+            assert_eq!(density_evolution(kind), expected, "{name}");
+        }
     }
 }

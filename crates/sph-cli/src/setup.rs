@@ -11,8 +11,8 @@ use sph_core::{
     Real, SmoothingLength, Vector,
 };
 use sph_io::{
-    BlockShape, BoundarySection, Case, EosKind, FaceSide, InitialPressure, NeighborKind,
-    ParticleVolume, Wall,
+    BlockShape, BoundarySection, Case, EosKind, FaceSide, InitialPressure, IntegratorKind,
+    NeighborKind, ParticleVolume, Wall,
 };
 use sph_kernels::lattice_sums;
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
@@ -202,7 +202,16 @@ pub fn time_step<R: Real>(case: &Case, formulation_default: TimeStep<R>) -> Time
 
 /// The integrator.
 pub fn integrator(case: &Case) -> Integrator {
-    case.time.integrator
+    integrator_of(case.time.integrator)
+}
+
+/// The integrator a case's `integrator` key names.
+pub fn integrator_of(kind: IntegratorKind) -> Integrator {
+    match kind {
+        IntegratorKind::KickDriftKick => Integrator::KickDriftKick,
+        IntegratorKind::PositionVerlet => Integrator::PositionVerlet,
+        IntegratorKind::PredictorCorrector => Integrator::PredictorCorrector,
+    }
 }
 
 /// The density filter and its interval, if any.
@@ -557,4 +566,20 @@ where
             )
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The case file's names and the schemes' own serde names pick the same integrator.
+    #[test]
+    fn integrator_names_map_to_the_same_integrator() {
+        for name in ["kick_drift_kick", "position_verlet", "predictor_corrector"] {
+            let quoted = format!("\"{name}\"");
+            let kind: IntegratorKind = serde_json::from_str(&quoted).unwrap();
+            let expected: Integrator = serde_json::from_str(&quoted).unwrap();
+            assert_eq!(integrator_of(kind), expected, "{name}");
+        }
+    }
 }

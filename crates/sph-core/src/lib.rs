@@ -45,6 +45,7 @@ pub mod parallel;
 mod particles;
 mod permutation;
 mod real;
+mod state;
 pub mod terms;
 
 pub use boundary::{
@@ -63,6 +64,7 @@ pub use neighbor_list::NeighborList;
 pub use particles::{FieldsMut, ParticleFields, Particles, SmoothingLength};
 pub use permutation::{Permutation, Permute};
 pub use real::Real;
+pub use state::{CachedRates, CachedRatesView, SimulationState, SimulationStateView};
 
 /// A column vector of `D` reals: positions, velocities, gradients.
 pub type Vector<R, const D: usize> = nalgebra::SVector<R, D>;

@@ -7,9 +7,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use sph_core::{Particles, SmoothingLength, Vector};
+use sph_core::{CachedRates, Particles, SimulationState, SmoothingLength, Vector};
 use sph_io::{Checkpoint, OutputState, PointCloud};
-use sph_schemes::{CachedRates, SimulationState};
 
 const N: usize = 100_000;
 

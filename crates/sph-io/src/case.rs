@@ -31,7 +31,6 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 pub use sph_boundaries::{GhostPressure, WallSlip};
 pub use sph_core::{SurfaceClosure, TangentialRenormalisation, WallContact, WallShear};
-pub use sph_schemes::{DensityErrorMeasure, DensityEvolution, Integrator};
 use toml_edit::{Document, DocumentMut, Item};
 
 use crate::error::{Error, Location};
@@ -174,6 +173,42 @@ pub enum NeighborKind {
     BruteForce,
 }
 
+/// `density` of `[formulation]` (WCSPH): how densities evolve (`sph_schemes::DensityEvolution`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityEvolutionKind {
+    /// The continuity equation (default).
+    #[default]
+    Continuity,
+    /// Summation, `rho_i = sum_j m_j W_ij`.
+    Summation,
+}
+
+/// `error_measure` of `[formulation]` (PCISPH, IISPH): the density error a pressure
+/// iteration stops on (`sph_schemes::DensityErrorMeasure`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorMeasureKind {
+    /// The complementarity residual (default).
+    #[default]
+    Complementarity,
+    /// Ihmsen et al.'s (2014) average density deviation.
+    AverageDensity,
+}
+
+/// `integrator` of `[time]`: the time integrator (`sph_schemes::Integrator`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// Kick-drift-kick leapfrog (default).
+    #[default]
+    KickDriftKick,
+    /// Position Verlet (drift-kick-drift).
+    PositionVerlet,
+    /// Predictor-corrector (Monaghan 1989).
+    PredictorCorrector,
+}
+
 /// `[fluid]`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -312,7 +347,7 @@ pub enum FormulationSection {
     Wcsph {
         /// `"continuity"` (default) or `"summation"`.
         #[serde(default)]
-        density: DensityEvolution,
+        density: DensityEvolutionKind,
         /// Viscosity (default artificial, alpha 0.02).
         #[serde(default)]
         viscosity: ViscositySection,
@@ -348,7 +383,7 @@ pub enum FormulationSection {
         /// is clamped) or `"average_density"` (Ihmsen et al.'s `rho_avg - rho0` over the
         /// pressurised particles, signed, as SPlisHSPlasH's IISPH counts it).
         #[serde(default)]
-        error_measure: DensityErrorMeasure,
+        error_measure: ErrorMeasureKind,
         /// The factor on the prototype's `delta`, in `(0, 1]` (default 0.5).
         #[serde(default = "default_relaxation")]
         relaxation: f64,
@@ -370,7 +405,7 @@ pub enum FormulationSection {
         /// is clamped) or `"average_density"` (Ihmsen et al.'s `rho_avg - rho0` over the
         /// pressurised particles, signed, as SPlisHSPlasH's IISPH counts it).
         #[serde(default)]
-        error_measure: DensityErrorMeasure,
+        error_measure: ErrorMeasureKind,
         /// How the system is solved (default relaxed Jacobi, omega 0.25).
         #[serde(default)]
         solver: IisphSolverSection,
@@ -704,7 +739,7 @@ pub struct BodyForceSection {
 pub struct TimeSection {
     /// `"kick_drift_kick"` (default), `"position_verlet"` or `"predictor_corrector"`.
     #[serde(default)]
-    pub integrator: Integrator,
+    pub integrator: IntegratorKind,
     /// A fixed step, s. Default: adaptive.
     #[serde(default)]
     pub dt: Option<f64>,
@@ -742,7 +777,7 @@ fn default_eighth() -> f64 {
 impl Default for TimeSection {
     fn default() -> Self {
         TimeSection {
-            integrator: Integrator::default(),
+            integrator: IntegratorKind::default(),
             dt: None,
             cfl: None,
             force: default_quarter(),

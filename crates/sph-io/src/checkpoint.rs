@@ -16,14 +16,16 @@
 //! ```
 //!
 //! Reals are stored as `f64` (an `f32` converts to `f64` and back exactly). The simulation
-//! state is [`sph_schemes::SimulationState`]: particles in their current order, time, step,
+//! state is [`sph_core::SimulationState`]: particles in their current order, time, step,
 //! the locality-reordering counter, the original indices, the registered fields and the
 //! rates the integrator carries into the next step (the advanced fields' included).
 
 use std::path::Path;
 
-use sph_core::{FieldKind, Particles, Real, RegisteredFields, SmoothingLength, Vector};
-use sph_schemes::{CachedRates, SimulationState, SimulationStateView};
+use sph_core::{
+    CachedRates, FieldKind, Particles, Real, RegisteredFields, SimulationState,
+    SimulationStateView, SmoothingLength, Vector,
+};
 
 use crate::error::Error;
 use crate::points::write_atomic;

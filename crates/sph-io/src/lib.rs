@@ -9,10 +9,10 @@ mod case;
 mod error;
 
 pub use case::{
-    BlockShape, BodyForceSection, BoundarySection, Case, DensityErrorMeasure, DensityEvolution,
-    DomainSection, EosKind, EosSection, Estimate, FaceSide, FilterKind, FilterSection, FluidBlock,
-    FluidSection, FormulationSection, FrameFormat, GhostPressure, IisphSolverSection,
-    InitialPressure, Integrator, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
+    BlockShape, BodyForceSection, BoundarySection, Case, DensityEvolutionKind, DomainSection,
+    EosKind, EosSection, ErrorMeasureKind, Estimate, FaceSide, FilterKind, FilterSection,
+    FluidBlock, FluidSection, FormulationSection, FrameFormat, GhostPressure, IisphSolverSection,
+    InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
     NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
     SimulationSection, SlidingFace, SurfaceClosure, TangentialRenormalisation, TimeSection,
     ViscositySection, Wall, WallContact, WallShear, WallSlip, apply_overrides,

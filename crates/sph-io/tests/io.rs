@@ -3,12 +3,13 @@
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
-use sph_core::{Particles, RegisteredFields, SmoothingLength, Vector};
+use sph_core::{
+    CachedRates, Particles, RegisteredFields, SimulationState, SmoothingLength, Vector,
+};
 use sph_io::{
     BoundarySection, Case, Checkpoint, Error, FaceSide, FormulationSection, KernelKind,
     OutputState, Series, SlidingFace, ViscositySection, Wall, WallContact,
 };
-use sph_schemes::{CachedRates, SimulationState};
 
 fn cases_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases")

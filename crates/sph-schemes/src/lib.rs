@@ -67,10 +67,10 @@ pub use projection::{
     ViscousAcceleration,
 };
 pub use riemann_zhang2017::{RiemannEquation, RiemannSph};
-pub use simulation::{
-    CachedRates, CachedRatesView, DEFAULT_SKIN, Simulation, SimulationBuilder, SimulationState,
-    SimulationStateView, StepStats, global_quantities,
-};
+pub use simulation::{DEFAULT_SKIN, Simulation, SimulationBuilder, StepStats, global_quantities};
+/// The driver's state types live in `sph-core` (so that checkpoint readers need no scheme);
+/// re-exported here beside [`Simulation`], which produces and restores them.
+pub use sph_core::{CachedRates, CachedRatesView, SimulationState, SimulationStateView};
 pub use tensile_monaghan2000::TensileCorrection;
 pub use wcsph_monaghan1994::{Wcsph, WcsphEquation, WithWcsphEquation};
 pub use with_fields::{FieldEquation, WithFieldEquation};

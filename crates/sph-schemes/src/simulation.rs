@@ -4,15 +4,15 @@
 use std::sync::Arc;
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use sph_core::boundary::{BoundaryContext, BoundaryModel};
 use sph_core::equation::clusters_pay;
 use sph_core::lane::vector_lanes;
 use sph_core::operators::{ClusterLists, FluidFields, Interactions};
 use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
-    Axis, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList, Particles, Permutation,
-    Permute, Real, RegisteredFields, Vector,
+    Axis, CachedRates, CachedRatesView, EquationOfState, Field, IntegralNeglect, Kernel,
+    NeighborList, Particles, Permutation, Permute, Real, RegisteredFields, SimulationState,
+    SimulationStateView, Vector,
 };
 use sph_kernels::WendlandC2;
 use sph_neighbors::{CellGrid, NeighborSearch};
@@ -393,89 +393,6 @@ where
         sim.evaluate()?;
         Ok(sim)
     }
-}
-
-/// The state of a [`Simulation`] between two steps: what a checkpoint holds.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound = "R: Real + Serialize + for<'a> Deserialize<'a>")]
-pub struct SimulationState<R: Real, const D: usize> {
-    /// The particles, in the simulation's current (possibly reordered) order.
-    pub particles: Particles<R, D>,
-    /// The simulated time.
-    pub time: R,
-    /// The number of steps taken.
-    pub step: u64,
-    /// For each particle, its index in the initial particle set.
-    pub original_index: Vec<u32>,
-    /// Rate evaluations since the last locality reordering.
-    pub evaluations_since_reorder: u32,
-    /// The registered fields, in the particles' order.
-    pub fields: RegisteredFields<R, D>,
-    /// The rates the integrator carries into the next step, if it carries any (the
-    /// leapfrog and position Verlet reuse the last evaluation).
-    pub rates: Option<CachedRates<R, D>>,
-}
-
-impl<R: Real, const D: usize> SimulationState<R, D> {
-    /// The state borrowed.
-    pub fn view(&self) -> SimulationStateView<'_, R, D> {
-        SimulationStateView {
-            particles: &self.particles,
-            time: self.time,
-            step: self.step,
-            original_index: &self.original_index,
-            evaluations_since_reorder: self.evaluations_since_reorder,
-            fields: &self.fields,
-            rates: self.rates.as_ref().map(|r| CachedRatesView {
-                acceleration: &r.acceleration,
-                density_rate: &r.density_rate,
-                fields: &r.fields,
-            }),
-        }
-    }
-}
-
-/// A [`SimulationState`] borrowed from where it lives (a running [`Simulation`]): what a
-/// checkpoint writes, without a copy of the particles.
-#[derive(Clone, Copy, Debug)]
-pub struct SimulationStateView<'a, R: Real, const D: usize> {
-    /// The particles, in the simulation's current order.
-    pub particles: &'a Particles<R, D>,
-    /// The simulated time.
-    pub time: R,
-    /// The number of steps taken.
-    pub step: u64,
-    /// For each particle, its index in the initial particle set.
-    pub original_index: &'a [u32],
-    /// Rate evaluations since the last locality reordering.
-    pub evaluations_since_reorder: u32,
-    /// The registered fields.
-    pub fields: &'a RegisteredFields<R, D>,
-    /// The rates the integrator carries into the next step, if any.
-    pub rates: Option<CachedRatesView<'a, R, D>>,
-}
-
-/// [`CachedRates`] borrowed.
-#[derive(Clone, Copy, Debug)]
-pub struct CachedRatesView<'a, R: Real, const D: usize> {
-    /// `dv/dt` per particle.
-    pub acceleration: &'a [Vector<R, D>],
-    /// `drho/dt` per particle.
-    pub density_rate: &'a [R],
-    /// The rates of the advanced registered fields.
-    pub fields: &'a RegisteredFields<R, D>,
-}
-
-/// Accelerations and density rates of the last evaluation.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound = "R: Real + Serialize + for<'a> Deserialize<'a>")]
-pub struct CachedRates<R: Real, const D: usize> {
-    /// `dv/dt` per particle, body force included.
-    pub acceleration: Vec<Vector<R, D>>,
-    /// `drho/dt` per particle.
-    pub density_rate: Vec<R>,
-    /// The rates of the advanced registered fields.
-    pub fields: RegisteredFields<R, D>,
 }
 
 /// The arrays the operators read besides the particles: neighbour lists, volumes and
