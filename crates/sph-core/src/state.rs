@@ -67,6 +67,25 @@ pub struct SimulationStateView<'a, R: Real, const D: usize> {
     pub rates: Option<CachedRatesView<'a, R, D>>,
 }
 
+impl<R: Real, const D: usize> SimulationStateView<'_, R, D> {
+    /// An owned copy of the borrowed state.
+    pub fn to_state(&self) -> SimulationState<R, D> {
+        SimulationState {
+            particles: self.particles.clone(),
+            time: self.time,
+            step: self.step,
+            original_index: self.original_index.to_vec(),
+            evaluations_since_reorder: self.evaluations_since_reorder,
+            fields: self.fields.clone(),
+            rates: self.rates.map(|r| CachedRates {
+                acceleration: r.acceleration.to_vec(),
+                density_rate: r.density_rate.to_vec(),
+                fields: r.fields.clone(),
+            }),
+        }
+    }
+}
+
 /// [`CachedRates`] borrowed.
 #[derive(Clone, Copy, Debug)]
 pub struct CachedRatesView<'a, R: Real, const D: usize> {

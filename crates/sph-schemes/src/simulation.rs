@@ -10,9 +10,9 @@ use sph_core::lane::vector_lanes;
 use sph_core::operators::{ClusterLists, FluidFields, Interactions};
 use sph_core::parallel::{ELEMENTS_PER_TASK, PARTICLES_PER_TASK};
 use sph_core::{
-    Axis, CachedRates, CachedRatesView, EquationOfState, Field, IntegralNeglect, Kernel,
-    NeighborList, Particles, Permutation, Permute, Real, RegisteredFields, SimulationState,
-    SimulationStateView, Vector,
+    Axis, CachedRatesView, EquationOfState, Field, IntegralNeglect, Kernel, NeighborList,
+    Particles, Permutation, Permute, Real, RegisteredFields, SimulationState, SimulationStateView,
+    Vector,
 };
 use sph_kernels::WendlandC2;
 use sph_neighbors::{CellGrid, NeighborSearch};
@@ -721,19 +721,7 @@ where
 
     /// A copy of the state that [`Simulation::restore`] continues from.
     pub fn state(&self) -> SimulationState<R, D> {
-        SimulationState {
-            particles: self.particles.clone(),
-            time: self.time,
-            step: self.step,
-            original_index: self.original_index.clone(),
-            evaluations_since_reorder: self.evaluations_since_reorder,
-            fields: self.fields.values.clone(),
-            rates: self.rates_valid.then(|| CachedRates {
-                acceleration: self.buffers.acceleration.clone(),
-                density_rate: self.buffers.density_rate.clone(),
-                fields: self.fields.rates.clone(),
-            }),
-        }
+        self.state_view().to_state()
     }
 
     /// Continues from a saved [`SimulationState`] (a restart). The simulation must have been
