@@ -11,8 +11,8 @@ use sph_core::{
     Real, SmoothingLength, Vector,
 };
 use sph_io::{
-    BlockShape, BoundarySection, Case, EosKind, FaceSide, InitialPressure, IntegratorKind,
-    NeighborKind, ParticleVolume, Wall,
+    BlockShape, BoundarySection, Case, EosKind, Expression, ExpressionConstants, FaceSide,
+    InitialPressure, InitialValue, IntegratorKind, NeighborKind, ParticleVolume, Wall,
 };
 use sph_kernels::lattice_sums;
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
@@ -38,19 +38,52 @@ pub fn fluid_particles<R: Real, const D: usize>(
         .iter()
         .map(|c| if g_norm > 0.0 { -c / g_norm } else { 0.0 })
         .collect();
+    let constants = ExpressionConstants {
+        rho0: case.fluid.density,
+        dx,
+    };
     let (mut x, mut v, mut m, mut rho, mut p) = (vec![], vec![], vec![], vec![], vec![]);
-    for block in &case.fluid.blocks {
+    for (k, block) in case.fluid.blocks.iter().enumerate() {
+        let key = |name: &str| format!("fluid.block[{k}].{name}");
+        let parse = |name: String, value: &InitialValue| {
+            value
+                .expression(D)
+                .map(|e| (name, e))
+                .map_err(|reason| CliError::Setup(format!("{} {reason}", value.text())))
+        };
+        let velocity = match &block.velocity {
+            Some(components) => components
+                .iter()
+                .enumerate()
+                .map(|(a, c)| parse(key(&format!("velocity[{a}]")), c))
+                .collect::<Result<Vec<_>, _>>()?,
+            None => vec![],
+        };
+        let pressure_expression = match &block.pressure {
+            InitialPressure::Expression(text) => Some(parse(
+                key("pressure"),
+                &InitialValue::Expression(text.clone()),
+            )?),
+            _ => None,
+        };
+        let density_expression = match &block.density {
+            Some(value) => Some(parse(key("density"), value)?),
+            None => None,
+        };
         let points = block_points(block, dx, D);
         let height = |q: &[f64]| q.iter().zip(&up).map(|(a, b)| a * b).sum::<f64>();
         let surface = points.iter().map(|q| height(q)).fold(f64::MIN, f64::max) + 0.5 * dx;
         for q in points {
-            let mut vel = block.velocity.clone().unwrap_or_else(|| vec![0.0; D]);
+            let mut vel = vec![0.0; D];
+            for (a, (name, e)) in velocity.iter().enumerate() {
+                vel[a] = evaluate(name, e, &q, &constants)?;
+            }
             if let Some(grad) = &block.velocity_gradient {
                 for (a, row) in grad.iter().enumerate() {
                     vel[a] += row.iter().zip(&q).map(|(g, c)| g * c).sum::<f64>();
                 }
             }
-            let pressure = match block.pressure {
+            let pressure = match &block.pressure {
                 InitialPressure::Zero => 0.0,
                 InitialPressure::Hydrostatic => {
                     case.fluid.density * g_norm * (surface - height(&q))
@@ -61,25 +94,58 @@ pub fn fluid_particles<R: Real, const D: usize>(
                     let d2: f64 = q.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum();
                     peak * (1.0 - d2 / (r * r))
                 }
+                InitialPressure::Expression(_) => match &pressure_expression {
+                    Some((name, e)) => evaluate(name, e, &q, &constants)?,
+                    None => 0.0,
+                },
             };
             // An incompressible fluid is at its rest density under any pressure; the
             // equation of state's compression would be a density error the first solve
             // has to undo, enough to send the IISPH dam break's first solve to the
             // iteration limit.
-            let density = if case.formulation.is_projection() {
-                eos.rho0()
-            } else {
-                eos.density(R::of(pressure))
+            let (density, pressure) = match &density_expression {
+                Some((name, e)) => {
+                    let density = evaluate(name, e, &q, &constants)?;
+                    if density <= 0.0 {
+                        return Err(CliError::Setup(format!(
+                            "{name} = \"{}\" is {density} at the particle at {q:?}: expected a \
+                             positive density",
+                            e.text()
+                        )));
+                    }
+                    (R::of(density), eos.pressure(R::of(density)))
+                }
+                None if case.formulation.is_projection() => (eos.rho0(), R::of(pressure)),
+                None => (eos.density(R::of(pressure)), R::of(pressure)),
             };
             x.push(vector::<R, D>(&q));
             v.push(vector::<R, D>(&vel));
             m.push(density * R::of(volume));
             rho.push(density);
-            p.push(R::of(pressure));
+            p.push(pressure);
         }
     }
     let h = SmoothingLength::Uniform(R::of(case.kernel.h_over_dx * dx));
     Ok(Particles::new(x, v, m, rho, h)?.with_pressure(p)?)
+}
+
+/// The value of the expression of key `name` at the particle at `q`; an error naming the
+/// key, the expression and the position where it is not finite.
+fn evaluate(
+    name: &str,
+    e: &Expression,
+    q: &[f64],
+    constants: &ExpressionConstants,
+) -> Result<f64, CliError> {
+    let value = e.at(q, constants);
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(CliError::Setup(format!(
+            "{name} = \"{}\" is {value} at the particle at {q:?}: expected a finite value",
+            e.text()
+        )))
+    }
 }
 
 /// The volume of a fluid particle and of a fixed-ghost wall particle under the case's

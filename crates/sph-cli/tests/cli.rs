@@ -370,6 +370,15 @@ fn malformed_cases_fail_cleanly_and_name_the_problem() {
         ("too few pressure iterations", with_base("[formulation]\nkind = \"pcisph\"\nmax_iterations = 1\n"), &["formulation.max_iterations", "at least 3"]),
         ("a density filter on a projection scheme", with_base("[formulation]\nkind = \"iisph\"\n[density_filter]\nkind = \"shepard\"\nevery = 20\n"), &["density_filter", "summation"]),
         ("a particle count that would exhaust the machine", base_case("dx = 0.05", "dx = 1e-5"), &["fluid.dx", "at most"]),
+        ("an expression that does not parse", with_base("velocity = [\"2*(x\", 0.0]\n"), &["fluid.block[0].velocity[0]", "\"2*(x\"", "does not parse", "variables x, y"]),
+        ("an expression naming an unknown variable", with_base("pressure = { expression = \"sin(t)\" }\n"), &["fluid.block[0].pressure", "`t`", "not a variable here"]),
+        ("z in a 2D expression", with_base("density = \"1000 + z\"\n"), &["fluid.block[0].density", "`z`"]),
+        ("a minus sign before a power", with_base("velocity = [\"exp(-x^2)\", 0.0]\n"), &["fluid.block[0].velocity[0]", "minus sign before a power", "-(x^2)"]),
+        ("a velocity of the wrong length", with_base("velocity = [\"x\"]\n"), &["fluid.block[0].velocity", "2 components"]),
+        ("a density and a pressure", with_base("density = 1000.0\npressure = { expression = \"1.0\" }\n"), &["fluid.block[0].density", "not both"]),
+        ("a negative density", with_base("density = -1.0\n"), &["fluid.block[0].density", "positive"]),
+        ("an initial density with a projection scheme", with_base("density = 1000.0\n[formulation]\nkind = \"iisph\"\n"), &["fluid.block[0].density", "projection"]),
+        ("an expression with no value at a particle", with_base("pressure = { expression = \"1 / (x - 0.025)\" }\n"), &["fluid.block[0].pressure", "1 / (x - 0.025)", "inf", "[0.025, 0.025]"]),
     ];
     std::fs::write(dir.join("broken.obj"), "v 0 0 0\nf 1 2 3\n").unwrap();
     let mut table: Vec<Bad> = cases

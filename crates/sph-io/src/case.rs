@@ -34,6 +34,7 @@ pub use sph_core::{SurfaceClosure, TangentialRenormalisation, WallContact, WallS
 use toml_edit::{Document, DocumentMut, Item};
 
 use crate::error::{Error, Location};
+use crate::expression::{EXPRESSION_SYNTAX, Expression};
 
 /// A whole case file.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -298,9 +299,11 @@ pub struct FluidBlock {
     /// Radius (ball).
     #[serde(default)]
     pub radius: Option<f64>,
-    /// Initial velocity `v0` in `v(x) = v0 + G x` (default zero).
+    /// Initial velocity `v0` in `v(x) = v0 + G x` (default zero): one number or expression
+    /// of the position per axis, e.g. the Taylor-Green vortex's
+    /// `["-cos(2*PI*x)*sin(2*PI*y)", "sin(2*PI*x)*cos(2*PI*y)"]` ([`Expression`]).
     #[serde(default)]
-    pub velocity: Option<Vec<f64>>,
+    pub velocity: Option<Vec<InitialValue>>,
     /// Initial velocity gradient `G`, row by row (default zero); e.g. the elliptical drop's
     /// `[[-100, 0], [0, 100]]`.
     #[serde(default)]
@@ -308,6 +311,42 @@ pub struct FluidBlock {
     /// Initial pressure (default `"zero"`).
     #[serde(default)]
     pub pressure: InitialPressure,
+    /// Initial density, kg/m^3: a number or an expression of the position, in place of a
+    /// pressure (the pressure follows from the equation of state; a particle's mass is its
+    /// density times its volume, so a block denser than `rho0` has heavier particles).
+    /// Weakly compressible formulations only. Default: from the pressure.
+    #[serde(default)]
+    pub density: Option<InitialValue>,
+}
+
+/// A block's initial value of one quantity: a number, or an expression of the position
+/// ([`Expression`]: `x`, `y`, `z`, `rho0`, `dx`).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum InitialValue {
+    /// The same value at every particle.
+    Number(f64),
+    /// An expression evaluated at each particle's position.
+    Expression(String),
+}
+
+impl InitialValue {
+    /// The value as an expression of the position, parsed for `dimension` axes (a number
+    /// is a constant expression).
+    pub fn expression(&self, dimension: usize) -> Result<Expression, String> {
+        match self {
+            InitialValue::Number(c) => Expression::parse(&format!("{c:?}"), dimension),
+            InitialValue::Expression(text) => Expression::parse(text, dimension),
+        }
+    }
+
+    /// The value as written, for messages.
+    pub fn text(&self) -> String {
+        match self {
+            InitialValue::Number(c) => fmt(*c),
+            InitialValue::Expression(text) => format!("\"{text}\""),
+        }
+    }
 }
 
 /// The shape of a fluid block.
@@ -322,7 +361,7 @@ pub enum BlockShape {
 }
 
 /// The initial pressure of a block (densities follow from the equation of state).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum InitialPressure {
     /// `p = 0`, `rho = rho0` (default).
@@ -337,6 +376,9 @@ pub enum InitialPressure {
         /// The pressure at the centre, Pa.
         peak: f64,
     },
+    /// `p(x)`, Pa, an expression of the position (`{ expression = "..." }`, see
+    /// [`Expression`]).
+    Expression(String),
 }
 
 /// `[formulation]`, chosen by `kind`.
@@ -1337,8 +1379,54 @@ impl Case {
                     }
                 }
             }
+            let expression = |path: &str, value: &InitialValue| match value {
+                InitialValue::Number(c) if !c.is_finite() => {
+                    Err(invalid(path, fmt(*c), "a finite number"))
+                }
+                _ => value.expression(d).map(|_| ()).map_err(|reason| {
+                    invalid(
+                        path,
+                        value.text(),
+                        &format!("{EXPRESSION_SYNTAX} (this one {reason})"),
+                    )
+                }),
+            };
             if let Some(v) = &b.velocity {
-                point(&key("velocity"), v)?;
+                if v.len() != d {
+                    return Err(invalid(
+                        &key("velocity"),
+                        format!("{} components", v.len()),
+                        &format!("{d} components (simulation.dimension)"),
+                    ));
+                }
+                for (a, c) in v.iter().enumerate() {
+                    expression(&format!("fluid.block[{k}].velocity[{a}]"), c)?;
+                }
+            }
+            if let InitialPressure::Expression(text) = &b.pressure {
+                expression(&key("pressure"), &InitialValue::Expression(text.clone()))?;
+            }
+            if let Some(density) = &b.density {
+                expression(&key("density"), density)?;
+                if let InitialValue::Number(rho) = density {
+                    positive(&key("density"), *rho)?;
+                }
+                if b.pressure != InitialPressure::Zero {
+                    return Err(invalid(
+                        &key("density"),
+                        density.text(),
+                        "a density or a pressure, not both (the other follows from the \
+                         equation of state)",
+                    ));
+                }
+                if self.formulation.is_projection() {
+                    return Err(invalid(
+                        &key("density"),
+                        density.text(),
+                        "no initial density with a projection formulation (pcisph, iisph \
+                         hold every particle at rho0)",
+                    ));
+                }
             }
             if let Some(g) = &b.velocity_gradient
                 && (g.len() != d

@@ -7,17 +7,19 @@
 
 mod case;
 mod error;
+mod expression;
 
 pub use case::{
     BlockShape, BodyForceSection, BoundarySection, Case, DensityEvolutionKind, DomainSection,
     EosKind, EosSection, ErrorMeasureKind, Estimate, FaceSide, FilterKind, FilterSection,
     FluidBlock, FluidSection, FormulationSection, FrameFormat, GhostPressure, IisphSolverSection,
-    InitialPressure, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES, NeighborKind,
-    NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
+    InitialPressure, InitialValue, IntegratorKind, KernelKind, KernelSection, MAX_PARTICLES,
+    NeighborKind, NeighborSection, OutputSection, ParticleVolume, Precision, Probe, ProbeQuantity,
     SimulationSection, SlidingFace, SurfaceClosure, TangentialRenormalisation, TimeSection,
     ViscositySection, Wall, WallContact, WallShear, WallSlip, apply_overrides,
 };
 pub use error::{Error, InvalidValue, Location};
+pub use expression::{EXPRESSION_SYNTAX, Expression, ExpressionConstants};
 mod checkpoint;
 mod mesh;
 mod ply;

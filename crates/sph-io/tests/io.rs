@@ -7,8 +7,8 @@ use sph_core::{
     CachedRates, Particles, RegisteredFields, SimulationState, SmoothingLength, Vector,
 };
 use sph_io::{
-    BoundarySection, Case, Checkpoint, Error, FaceSide, FormulationSection, KernelKind,
-    OutputState, Series, SlidingFace, ViscositySection, Wall, WallContact,
+    BoundarySection, Case, Checkpoint, Error, FaceSide, FormulationSection, InitialValue,
+    KernelKind, OutputState, Series, SlidingFace, ViscositySection, Wall, WallContact,
 };
 
 fn cases_dir() -> PathBuf {
@@ -142,7 +142,10 @@ fn overrides_replace_and_create_keys() {
     )
     .unwrap();
     assert_eq!(c.fluid.blocks[0].upper, Some(vec![1.0, 0.5]));
-    assert_eq!(c.fluid.blocks[0].velocity, Some(vec![1.0, 0.0]));
+    assert_eq!(
+        c.fluid.blocks[0].velocity,
+        Some(vec![InitialValue::Number(1.0), InitialValue::Number(0.0)])
+    );
     for (bad, says) in [
         ("fluid.block[3].upper=[1.0, 1.0]", "no element 3"),
         ("fluid.block[x].upper=[1.0, 1.0]", "bad index"),

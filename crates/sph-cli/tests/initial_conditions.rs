@@ -1,0 +1,122 @@
+//! Initial conditions given as expressions of the position: the particles the command's
+//! setup builds carry the values the expressions give at their positions.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use sph_cli::setup;
+use sph_io::Case;
+
+fn bundled(name: &str) -> Case {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../cases")
+        .join(name);
+    sph_cli::read_case(&path, &[]).unwrap().0
+}
+
+/// The bundled Taylor-Green vortex starts from the exact solution at t = 0 at every particle
+/// (to a few rounding errors: the expression evaluator's order of operations is its own).
+#[test]
+fn the_taylor_green_case_starts_from_the_exact_solution() {
+    let case = bundled("taylor_green_2d.toml");
+    let eos = setup::equation_of_state::<f64>(&case).unwrap();
+    let dx = case.fluid.dx;
+    let particles = setup::fluid_particles::<f64, 2>(&case, &eos, dx * dx).unwrap();
+    assert_eq!(particles.len(), 50 * 50);
+    let (mut worst_v, mut worst_p) = (0.0_f64, 0.0_f64);
+    for i in 0..particles.len() {
+        let (x, y) = (particles.x()[i][0], particles.x()[i][1]);
+        let u = -(2.0 * PI * x).cos() * (2.0 * PI * y).sin();
+        let v = (2.0 * PI * x).sin() * (2.0 * PI * y).cos();
+        let p = -0.25 * ((4.0 * PI * x).cos() + (4.0 * PI * y).cos());
+        worst_v = worst_v
+            .max((particles.v()[i][0] - u).abs())
+            .max((particles.v()[i][1] - v).abs());
+        worst_p = worst_p.max((particles.p()[i] - p).abs());
+        assert_eq!(
+            particles.rho()[i],
+            eos.density(particles.p()[i]),
+            "particle {i}"
+        );
+        assert_eq!(
+            particles.m()[i],
+            particles.rho()[i] * (dx * dx),
+            "particle {i}"
+        );
+    }
+    assert!(worst_v <= 1e-15, "largest velocity error {worst_v:e}");
+    assert!(worst_p <= 1e-15, "largest pressure error {worst_p:e}");
+}
+
+/// A block may state its density instead of its pressure: the particles carry it, their
+/// masses are density times volume, their pressures the equation of state's; a number and
+/// an expression both work, and blocks keep their own states (a density jump).
+#[test]
+fn blocks_with_their_own_densities_make_a_density_jump() {
+    let text = r#"
+[simulation]
+dimension = 2
+end_time = 0.1
+[fluid]
+dx = 0.1
+[[fluid.block]]
+lower = [0.0, 0.0]
+upper = [0.5, 1.0]
+density = 1000.0
+[[fluid.block]]
+lower = [0.5, 0.0]
+upper = [1.0, 1.0]
+density = "1010 + 10 * y"
+velocity = [0.5, "x"]
+"#;
+    let case = Case::parse(text, "jump.toml").unwrap();
+    let eos = setup::equation_of_state::<f64>(&case).unwrap();
+    let particles = setup::fluid_particles::<f64, 2>(&case, &eos, 0.01).unwrap();
+    assert_eq!(particles.len(), 100);
+    for i in 0..particles.len() {
+        let q = particles.x()[i];
+        let (rho, v) = if q[0] < 0.5 {
+            (1000.0, [0.0, 0.0])
+        } else {
+            (1010.0 + 10.0 * q[1], [0.5, q[0]])
+        };
+        assert_eq!(particles.rho()[i], rho, "particle {i} at {q:?}");
+        assert_eq!(particles.m()[i], rho * 0.01, "particle {i}");
+        assert_eq!(particles.p()[i], eos.pressure(rho), "particle {i}");
+        assert_eq!(
+            [particles.v()[i][0], particles.v()[i][1]],
+            v,
+            "particle {i}"
+        );
+    }
+}
+
+/// An expression that is not finite at a particle is refused before the run, with the key,
+/// the expression and the particle's position.
+#[test]
+fn an_expression_without_a_value_at_a_particle_is_refused_with_its_position() {
+    let text = r#"
+[simulation]
+dimension = 2
+end_time = 0.1
+[fluid]
+dx = 0.05
+[[fluid.block]]
+lower = [0.0, 0.0]
+upper = [0.5, 0.5]
+pressure = { expression = "sqrt(0.2 - x)" }
+"#;
+    let case = Case::parse(text, "sqrt.toml").unwrap();
+    let eos = setup::equation_of_state::<f64>(&case).unwrap();
+    let error = setup::fluid_particles::<f64, 2>(&case, &eos, 0.0025)
+        .unwrap_err()
+        .to_string();
+    for part in [
+        "fluid.block[0].pressure",
+        "sqrt(0.2 - x)",
+        "NaN",
+        "[0.225, 0.025]",
+    ] {
+        assert!(error.contains(part), "{part} missing from: {error}");
+    }
+}
