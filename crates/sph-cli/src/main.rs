@@ -3,7 +3,7 @@
 //! ```text
 //! sph run CASE.toml [--out DIR] [--set key=value ...] [--threads N] [--quiet] [--force]
 //! sph check CASE.toml [--set key=value ...]
-//! sph restart CHECKPOINT [--until T] [--out DIR] [--threads N] [--quiet]
+//! sph restart CHECKPOINT [--until T] [--out DIR] [--threads N] [--quiet] [--set KEY=VALUE]...
 //! sph study STUDY.toml [--out DIR] [--jobs N] [--threads N] [--check] [--report FILE] [--rescore]
 //! ```
 
@@ -101,7 +101,18 @@ enum Command {
         /// No progress bar and no summary.
         #[arg(long)]
         quiet: bool,
+        /// Override a key of the saved case that does not determine the saved state
+        /// (`simulation.end_time`, `output.*`), `key=value` as for `sph run`; repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
+}
+
+/// Whether a restart may override `key`: the end time and the output, which do not
+/// determine the state the checkpoint holds (the physics, the resolution and the
+/// particles do, and changing them would not continue the saved run).
+fn restart_may_set(key: &str) -> bool {
+    key == "simulation.end_time" || key.starts_with("output.")
 }
 
 fn main() -> ExitCode {
@@ -283,11 +294,23 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
             out,
             threads: n,
             quiet,
+            set,
         } => {
             threads(n)?;
             let header = sph_io::read_header(&checkpoint)?;
             let origin = format!("{} (case text)", checkpoint.display());
-            let mut parsed = Case::parse(&header.case_text, &origin)?;
+            if let Some(refused) = set
+                .iter()
+                .find(|s| !restart_may_set(s.split_once('=').map_or(s.as_str(), |(k, _)| k.trim())))
+            {
+                return Err(CliError::Setup(format!(
+                    "--set {refused}: a restart continues the saved state, so it may change \
+                     simulation.end_time and output.* only"
+                )));
+            }
+            let saved = Case::parse(&header.case_text, &origin)?;
+            let case_text = sph_io::apply_overrides(&header.case_text, &origin, &set)?;
+            let mut parsed = Case::parse(&case_text, &origin)?;
             parsed.base_dir = PathBuf::from(&header.case_dir);
             let out = out.unwrap_or_else(|| {
                 checkpoint
@@ -296,20 +319,20 @@ fn execute(command: Command) -> Result<Option<Summary>, CliError> {
                     .unwrap_or_else(|| PathBuf::from("."))
             });
             let mut sim = driver::build(&parsed)?;
-            let resume = sim.restore(&checkpoint)?;
+            let mut resume = sim.restore(&checkpoint)?;
+            let every = parsed.frame_interval();
+            if every != saved.frame_interval() {
+                // The saved next frame counts frames of the old interval: continue on the
+                // new grid from the saved time, as a fresh run starts on it.
+                resume.next_grid_frame = (sim.globals().stats.time / every).floor() as u64 + 1;
+            }
             let options = RunOptions {
                 out_dir: out,
                 until,
                 progress: !quiet,
                 stop: stop_flag(),
             };
-            let summary = run::run(
-                sim.as_mut(),
-                &parsed,
-                &header.case_text,
-                Some(resume),
-                &options,
-            )?;
+            let summary = run::run(sim.as_mut(), &parsed, &case_text, Some(resume), &options)?;
             if !quiet {
                 print_summary(&checkpoint, &parsed, &summary, &options.out_dir)?;
             }

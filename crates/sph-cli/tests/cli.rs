@@ -737,13 +737,30 @@ fn restart_matches_uninterrupted_run(name: &str) {
     );
     assert!(o.status.success(), "{name}: {}", text(&o));
     let half = final_state(&split);
-    let o = run(&[
-        "restart",
-        split.join("checkpoint.sphc").to_str().unwrap(),
-        "--until",
-        "0.3",
-        "--quiet",
-    ]);
+    let checkpoint = split.join("checkpoint.sphc");
+    let checkpoint = checkpoint.to_str().unwrap();
+    // A key that determines the saved state is refused, and the checkpoint is untouched.
+    let o = run(&["restart", checkpoint, "--set", "fluid.dx=0.01", "--quiet"]);
+    let refusal = text(&o);
+    assert!(
+        !o.status.success()
+            && refusal.contains("--set fluid.dx=0.01")
+            && refusal.contains("simulation.end_time and output.*"),
+        "{name}: {refusal}"
+    );
+    assert_eq!(
+        final_state(&split),
+        half,
+        "{name}: a refused restart changed the checkpoint"
+    );
+    // The weakly compressible case continues to `--until`, the IISPH one to the end time
+    // a `--set` gives the saved case: the same run either way.
+    let until: [&str; 2] = if name.contains("iisph") {
+        ["--set", "simulation.end_time=0.3"]
+    } else {
+        ["--until", "0.3"]
+    };
+    let o = run(&["restart", checkpoint, until[0], until[1], "--quiet"]);
     assert!(o.status.success(), "{name}: {}", text(&o));
     let (a, b) = (final_state(&full), final_state(&split));
     assert!(
@@ -768,6 +785,50 @@ fn restart_matches_uninterrupted_run(name: &str) {
             "{name}: {file}"
         );
     }
+}
+
+/// The distinct frame times a run's PVD index lists, in order.
+fn pvd_times(dir: &Path) -> Vec<f64> {
+    let index = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    let mut times: Vec<f64> = index
+        .split("timestep=\"")
+        .skip(1)
+        .map(|rest| rest.split('"').next().unwrap().parse().unwrap())
+        .collect();
+    times.dedup();
+    times
+}
+
+/// `sph restart --set output.every=...` continues on the new frame grid from the saved
+/// time, keeping the frames written before the checkpoint.
+#[test]
+fn a_restart_may_change_the_frame_interval() {
+    let dir = scratch("every");
+    let sets = ["output.every=0.05", COARSE, "simulation.end_time=0.15"];
+    let o = run_case("dam_break_2d.toml", &dir, &sets, QUIET);
+    assert!(o.status.success(), "{}", text(&o));
+    let checkpoint = dir.join("checkpoint.sphc");
+    let o = run(&[
+        "restart",
+        checkpoint.to_str().unwrap(),
+        "--set",
+        "output.every=0.1",
+        "--set",
+        "simulation.end_time=0.4",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let times = pvd_times(&dir);
+    let expected = [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4];
+    assert!(
+        times.len() == expected.len()
+            && times
+                .iter()
+                .zip(expected)
+                .all(|(t, e)| (t - e).abs() < 1e-9),
+        "frame times {times:?}, expected {expected:?}"
+    );
+    assert_eq!(final_state(&dir).time, 0.4);
 }
 
 #[test]
