@@ -7,6 +7,13 @@ use std::path::Path;
 use sph_cli::setup;
 use sph_io::Case;
 
+/// A 2D case of spacing `dx` with the fluid blocks `blocks` (TOML).
+fn case_2d(dx: f64, blocks: &str) -> Case {
+    let text =
+        format!("[simulation]\ndimension = 2\nend_time = 0.1\n[fluid]\ndx = {dx:?}\n{blocks}");
+    Case::parse(&text, "blocks.toml").unwrap()
+}
+
 fn bundled(name: &str) -> Case {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../cases")
@@ -53,12 +60,9 @@ fn the_taylor_green_case_starts_from_the_exact_solution() {
 /// an expression both work, and blocks keep their own states (a density jump).
 #[test]
 fn blocks_with_their_own_densities_make_a_density_jump() {
-    let text = r#"
-[simulation]
-dimension = 2
-end_time = 0.1
-[fluid]
-dx = 0.1
+    let case = case_2d(
+        0.1,
+        r#"
 [[fluid.block]]
 lower = [0.0, 0.0]
 upper = [0.5, 1.0]
@@ -68,8 +72,8 @@ lower = [0.5, 0.0]
 upper = [1.0, 1.0]
 density = "1010 + 10 * y"
 velocity = [0.5, "x"]
-"#;
-    let case = Case::parse(text, "jump.toml").unwrap();
+"#,
+    );
     let eos = setup::equation_of_state::<f64>(&case).unwrap();
     let particles = setup::fluid_particles::<f64, 2>(&case, &eos, 0.01).unwrap();
     assert_eq!(particles.len(), 100);
@@ -95,18 +99,15 @@ velocity = [0.5, "x"]
 /// the expression and the particle's position.
 #[test]
 fn an_expression_without_a_value_at_a_particle_is_refused_with_its_position() {
-    let text = r#"
-[simulation]
-dimension = 2
-end_time = 0.1
-[fluid]
-dx = 0.05
+    let case = case_2d(
+        0.05,
+        r#"
 [[fluid.block]]
 lower = [0.0, 0.0]
 upper = [0.5, 0.5]
 pressure = { expression = "sqrt(0.2 - x)" }
-"#;
-    let case = Case::parse(text, "sqrt.toml").unwrap();
+"#,
+    );
     let eos = setup::equation_of_state::<f64>(&case).unwrap();
     let error = setup::fluid_particles::<f64, 2>(&case, &eos, 0.0025)
         .unwrap_err()
