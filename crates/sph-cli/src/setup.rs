@@ -1,6 +1,8 @@
 //! From a validated [`Case`] to the typed pieces of a simulation: particles, domain,
 //! finder, boundary model, equation of state, body force, time control.
 
+use std::path::Path;
+
 use sph_boundaries::{
     BoundaryIntegral, DummyParticles, MirroredGhosts, Plane, Polyline, SurfaceQuadrature,
     TriangleMesh, WallBox,
@@ -12,7 +14,8 @@ use sph_core::{
 };
 use sph_io::{
     BlockShape, BoundarySection, Case, EosKind, Expression, ExpressionConstants, FaceSide,
-    InitialPressure, InitialValue, IntegratorKind, NeighborKind, ParticleVolume, Wall,
+    InitialPressure, InitialValue, IntegratorKind, NeighborKind, ParticleTable, ParticleVolume,
+    Wall, read_particle_csv,
 };
 use sph_kernels::lattice_sums;
 use sph_neighbors::{BruteForce, CellGrid, KdTree, NeighborSearch};
@@ -70,31 +73,44 @@ pub fn fluid_particles<R: Real, const D: usize>(
             Some(value) => Some(parse(key("density"), value)?),
             None => None,
         };
-        let points = block_points(block, dx, D);
+        let table = match block.shape {
+            BlockShape::File => Some(particle_table(case, block, D)?),
+            BlockShape::Box | BlockShape::Ball => None,
+        };
+        let points = match &table {
+            Some(t) => t.x.clone(),
+            None => block_points(block, dx, D),
+        };
         let height = |q: &[f64]| q.iter().zip(&up).map(|(a, b)| a * b).sum::<f64>();
         let surface = points.iter().map(|q| height(q)).fold(f64::MIN, f64::max) + 0.5 * dx;
-        for q in points {
+        for (n, q) in points.into_iter().enumerate() {
             let mut vel = vec![0.0; D];
-            for (a, (name, e)) in velocity.iter().enumerate() {
-                vel[a] = evaluate(name, e, &q, &constants)?;
+            match table.as_ref().and_then(|t| t.v.as_ref()) {
+                Some(v) => vel.clone_from(&v[n]),
+                None => {
+                    for (a, (name, e)) in velocity.iter().enumerate() {
+                        vel[a] = evaluate(name, e, &q, &constants)?;
+                    }
+                }
             }
             if let Some(grad) = &block.velocity_gradient {
                 for (a, row) in grad.iter().enumerate() {
                     vel[a] += row.iter().zip(&q).map(|(g, c)| g * c).sum::<f64>();
                 }
             }
-            let pressure = match &block.pressure {
-                InitialPressure::Zero => 0.0,
-                InitialPressure::Hydrostatic => {
+            let pressure = match (table.as_ref().and_then(|t| t.p.as_ref()), &block.pressure) {
+                (Some(p), _) => p[n],
+                (None, InitialPressure::Zero) => 0.0,
+                (None, InitialPressure::Hydrostatic) => {
                     case.fluid.density * g_norm * (surface - height(&q))
                 }
-                InitialPressure::Paraboloid { peak } => {
+                (None, InitialPressure::Paraboloid { peak }) => {
                     let c = block.center.as_deref().unwrap_or(&[]);
                     let r = block.radius.unwrap_or(1.0);
                     let d2: f64 = q.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum();
                     peak * (1.0 - d2 / (r * r))
                 }
-                InitialPressure::Expression(_) => match &pressure_expression {
+                (None, InitialPressure::Expression(_)) => match &pressure_expression {
                     Some((name, e)) => evaluate(name, e, &q, &constants)?,
                     None => 0.0,
                 },
@@ -103,8 +119,13 @@ pub fn fluid_particles<R: Real, const D: usize>(
             // equation of state's compression would be a density error the first solve
             // has to undo, enough to send the IISPH dam break's first solve to the
             // iteration limit.
-            let (density, pressure) = match &density_expression {
-                Some((name, e)) => {
+            let file_density = table
+                .as_ref()
+                .and_then(|t| t.rho.as_ref())
+                .map(|rho| rho[n]);
+            let (density, pressure) = match (file_density, &density_expression) {
+                (Some(rho), _) => (R::of(rho), eos.pressure(R::of(rho))),
+                (None, Some((name, e))) => {
                     let density = evaluate(name, e, &q, &constants)?;
                     if density <= 0.0 {
                         return Err(CliError::Setup(format!(
@@ -115,8 +136,8 @@ pub fn fluid_particles<R: Real, const D: usize>(
                     }
                     (R::of(density), eos.pressure(R::of(density)))
                 }
-                None if case.formulation.is_projection() => (eos.rho0(), R::of(pressure)),
-                None => (eos.density(R::of(pressure)), R::of(pressure)),
+                (None, None) if case.formulation.is_projection() => (eos.rho0(), R::of(pressure)),
+                (None, None) => (eos.density(R::of(pressure)), R::of(pressure)),
             };
             x.push(vector::<R, D>(&q));
             v.push(vector::<R, D>(&vel));
@@ -127,6 +148,53 @@ pub fn fluid_particles<R: Real, const D: usize>(
     }
     let h = SmoothingLength::Uniform(R::of(case.kernel.h_over_dx * dx));
     Ok(Particles::new(x, v, m, rho, h)?.with_pressure(p)?)
+}
+
+/// The particles of a file block, read and checked against the case: every point inside
+/// the domain's bounded axes, and a density column only with a weakly compressible
+/// formulation.
+fn particle_table(
+    case: &Case,
+    block: &sph_io::FluidBlock,
+    d: usize,
+) -> Result<ParticleTable, CliError> {
+    let path = case
+        .base_dir
+        .join(block.file.as_deref().unwrap_or(Path::new("")));
+    let table = read_particle_csv(&path, d)?;
+    let refuse = |line: usize, reason: String| {
+        CliError::Io(sph_io::Error::ParticleFile {
+            path: path.clone(),
+            line,
+            reason,
+        })
+    };
+    if table.rho.is_some() && case.formulation.is_projection() {
+        return Err(refuse(
+            0,
+            "a rho column with a projection formulation (pcisph, iisph hold every particle \
+             at rho0)"
+                .into(),
+        ));
+    }
+    if let Some(dom) = &case.domain {
+        for (q, &line) in table.x.iter().zip(&table.lines) {
+            let outside = (0..d).any(|a| {
+                !dom.periodic.get(a).copied().unwrap_or(false)
+                    && (q[a] < dom.lower[a] || q[a] > dom.upper[a])
+            });
+            if outside {
+                return Err(refuse(
+                    line,
+                    format!(
+                        "the particle at {q:?} is outside [domain] ({:?} to {:?})",
+                        dom.lower, dom.upper
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(table)
 }
 
 /// The value of the expression of key `name` at the particle at `q`; an error naming the
@@ -185,6 +253,7 @@ fn block_points(block: &sph_io::FluidBlock, dx: f64, d: usize) -> Vec<Vec<f64>> 
                 out.push(q);
             }
         }
+        BlockShape::File => {}
         BlockShape::Ball => {
             let c = block.center.clone().unwrap_or_default();
             let r = block.radius.unwrap_or(0.0);

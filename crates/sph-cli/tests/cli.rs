@@ -378,9 +378,14 @@ fn malformed_cases_fail_cleanly_and_name_the_problem() {
         ("a density and a pressure", with_base("density = 1000.0\npressure = { expression = \"1.0\" }\n"), &["fluid.block[0].density", "not both"]),
         ("a negative density", with_base("density = -1.0\n"), &["fluid.block[0].density", "positive"]),
         ("an initial density with a projection scheme", with_base("density = 1000.0\n[formulation]\nkind = \"iisph\"\n"), &["fluid.block[0].density", "projection"]),
+        ("a file block without a file", base_case("lower = [0.0, 0.0]\nupper = [0.5, 0.5]", "shape = \"file\""), &["fluid.block[0].shape", "needs `file`"]),
+        ("a missing particle file", base_case("lower = [0.0, 0.0]\nupper = [0.5, 0.5]", "shape = \"file\"\nfile = \"no_such_particles.csv\""), &["no_such_particles.csv", "No such file"]),
+        ("a malformed particle file", base_case("lower = [0.0, 0.0]\nupper = [0.5, 0.5]", "shape = \"file\"\nfile = \"broken.csv\""), &["broken.csv:3:", "1 fields, the header has 2"]),
+        ("a file block under gravity without a sound speed", base_case("lower = [0.0, 0.0]\nupper = [0.5, 0.5]", "shape = \"file\"\nfile = \"broken.csv\"\n[body_force]\ngravity = [0.0, -9.81]"), &["fluid.block[0].shape", "sound_speed or max_velocity"]),
         ("an expression with no value at a particle", with_base("pressure = { expression = \"1 / (x - 0.025)\" }\n"), &["fluid.block[0].pressure", "1 / (x - 0.025)", "inf", "[0.025, 0.025]"]),
     ];
     std::fs::write(dir.join("broken.obj"), "v 0 0 0\nf 1 2 3\n").unwrap();
+    std::fs::write(dir.join("broken.csv"), "x,y\n0.1,0.1\n0.2\n").unwrap();
     let mut table: Vec<Bad> = cases
         .into_iter()
         .map(|(what, case, expect)| Bad {

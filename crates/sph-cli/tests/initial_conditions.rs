@@ -121,3 +121,63 @@ pressure = { expression = "sqrt(0.2 - x)" }
         assert!(error.contains(part), "{part} missing from: {error}");
     }
 }
+
+/// A file block's particles are the file's rows: positions, velocities and densities as
+/// written (masses density times volume, pressures from the equation of state), a
+/// quantity the file lacks from the block's keys; a point outside the domain is refused
+/// with the file and line.
+#[test]
+fn a_file_block_carries_the_rows_of_its_file() {
+    let dir = std::env::temp_dir().join(format!("sph-file-block-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("particles.csv"),
+        "# three particles\nx,y,vx,vy,rho\n0.1,0.2,1.0,-1.0,1000.0\n0.3,0.2,0.5,0.0,1002.5\n0.2,0.4,0.0,2.0,999.0\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("positions.csv"), "y,x\n0.5,0.25\n0.5,2.5\n").unwrap();
+    let block = |file: &str| {
+        format!(
+            "[[fluid.block]]\nshape = \"file\"\nfile = \"{file}\"\npressure = {{ expression = \"100 * x\" }}\n[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n"
+        )
+    };
+    let mut case = case_2d(0.1, &block("particles.csv"));
+    case.base_dir = dir.clone();
+    let eos = setup::equation_of_state::<f64>(&case).unwrap();
+    let particles = setup::fluid_particles::<f64, 2>(&case, &eos, 0.01).unwrap();
+    let rows = [
+        ([0.1, 0.2], [1.0, -1.0], 1000.0),
+        ([0.3, 0.2], [0.5, 0.0], 1002.5),
+        ([0.2, 0.4], [0.0, 2.0], 999.0),
+    ];
+    assert_eq!(particles.len(), rows.len());
+    for (i, (x, v, rho)) in rows.into_iter().enumerate() {
+        assert_eq!(
+            [particles.x()[i][0], particles.x()[i][1]],
+            x,
+            "particle {i}"
+        );
+        assert_eq!(
+            [particles.v()[i][0], particles.v()[i][1]],
+            v,
+            "particle {i}"
+        );
+        assert_eq!(particles.rho()[i], rho, "particle {i}");
+        assert_eq!(particles.m()[i], rho * 0.01, "particle {i}");
+        assert_eq!(particles.p()[i], eos.pressure(rho), "particle {i}");
+    }
+    // Positions alone: the pressure from the block's expression; the second row is outside.
+    let mut case = case_2d(0.1, &block("positions.csv"));
+    case.base_dir = dir.clone();
+    let error = setup::fluid_particles::<f64, 2>(&case, &eos, 0.01)
+        .unwrap_err()
+        .to_string();
+    for part in ["positions.csv:3:", "[2.5, 0.5]", "outside [domain]"] {
+        assert!(error.contains(part), "{part} missing from: {error}");
+    }
+    std::fs::write(dir.join("positions.csv"), "y,x\n0.5,0.25\n").unwrap();
+    let particles = setup::fluid_particles::<f64, 2>(&case, &eos, 0.01).unwrap();
+    assert_eq!(particles.p()[0], 100.0 * 0.25);
+    assert_eq!(particles.rho()[0], eos.density(25.0));
+    let _ = std::fs::remove_dir_all(&dir);
+}

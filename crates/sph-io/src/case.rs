@@ -299,6 +299,9 @@ pub struct FluidBlock {
     /// Radius (ball).
     #[serde(default)]
     pub radius: Option<f64>,
+    /// The particle file (file), relative to the case file's directory.
+    #[serde(default)]
+    pub file: Option<PathBuf>,
     /// Initial velocity `v0` in `v(x) = v0 + G x` (default zero): one number or expression
     /// of the position per axis, e.g. the Taylor-Green vortex's
     /// `["-cos(2*PI*x)*sin(2*PI*y)", "sin(2*PI*x)*cos(2*PI*y)"]` ([`Expression`]).
@@ -358,6 +361,10 @@ pub enum BlockShape {
     Box,
     /// A disc (2D) or ball (3D).
     Ball,
+    /// The particles of a CSV file (`file`, relative to the case file; see
+    /// [`crate::read_particle_csv`]): its positions, and the velocities, pressures or
+    /// densities it gives.
+    File,
 }
 
 /// The initial pressure of a block (densities follow from the equation of state).
@@ -1059,7 +1066,7 @@ impl Case {
         let dx = self.fluid.dx;
         let mut fluid = 0.0;
         for b in &self.fluid.blocks {
-            fluid += b.count_estimate(dx, d);
+            fluid += b.count_estimate(dx, d, &self.base_dir);
         }
         let support = self.support_radius();
         let mut boundary = 0.0;
@@ -1358,6 +1365,28 @@ impl Case {
                             &key("upper"),
                             format!("{up:?}"),
                             "at least one dx above `lower` on every axis (an empty block)",
+                        ));
+                    }
+                }
+                BlockShape::File => {
+                    if b.file.is_none() {
+                        return Err(invalid(
+                            &key("shape"),
+                            "\"file\"".into(),
+                            "a file block needs `file`",
+                        ));
+                    }
+                    let eos = &self.fluid.equation_of_state;
+                    if eos.sound_speed.is_none()
+                        && eos.max_velocity.is_none()
+                        && self.body_force.gravity.is_some()
+                    {
+                        return Err(invalid(
+                            &key("shape"),
+                            "\"file\"".into(),
+                            "fluid.equation_of_state.sound_speed or max_velocity with a file \
+                             block under gravity (the default c0 = 10 sqrt(2 g H) needs the \
+                             fluid's height before the file is read)",
                         ));
                     }
                 }
@@ -1676,11 +1705,26 @@ impl FluidBlock {
                 }
                 out
             }
+            // Its points are known only once the file is read: the setup checks them
+            // against the domain; the wall-overlap check does not see them.
+            BlockShape::File => Vec::new(),
         }
     }
 
-    fn count_estimate(&self, dx: f64, d: usize) -> f64 {
+    /// The number of particles the block holds, from its geometry; a file block's rows
+    /// are counted (0 if the file cannot be read: the setup reports that).
+    fn count_estimate(&self, dx: f64, d: usize, base_dir: &Path) -> f64 {
         match self.shape {
+            BlockShape::File => self.file.as_ref().map_or(0.0, |f| {
+                std::fs::read_to_string(base_dir.join(f)).map_or(0.0, |text| {
+                    let rows = text
+                        .lines()
+                        .map(str::trim)
+                        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+                        .count();
+                    rows.saturating_sub(1) as f64
+                })
+            }),
             BlockShape::Box => match (&self.lower, &self.upper) {
                 (Some(lo), Some(up)) => lo
                     .iter()

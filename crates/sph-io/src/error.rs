@@ -102,6 +102,16 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
+    /// A particle file that cannot be read as one ([`crate::read_particle_csv`]).
+    #[error("{}:{line}: {reason}", path.display())]
+    ParticleFile {
+        /// The particle file.
+        path: PathBuf,
+        /// 1-based line (0 when the problem is the file as a whole).
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
     /// A checkpoint that is not one, or is damaged.
     #[error("{}: not a usable checkpoint: {reason}", path.display())]
     Checkpoint {

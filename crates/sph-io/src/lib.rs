@@ -22,6 +22,7 @@ pub use error::{Error, InvalidValue, Location};
 pub use expression::{EXPRESSION_SYNTAX, Expression, ExpressionConstants};
 mod checkpoint;
 mod mesh;
+mod particle_file;
 mod ply;
 mod points;
 mod reference;
@@ -34,6 +35,7 @@ pub use checkpoint::{
     Checkpoint, CheckpointHeader, FORMAT_VERSION, OutputState, read_header, write_checkpoint,
 };
 pub use mesh::{ObjMesh, parse_obj, read_obj};
+pub use particle_file::{PARTICLE_COLUMNS, ParticleTable, read_particle_csv};
 pub use ply::write_ply;
 pub use points::{PointCloud, pad, write_atomic};
 pub use reference::ReferenceTable;
